@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from intelligent_lead.errors import InvalidInputError
+from intelligent_lead.experiments.definitions import system_config_for_scenario
 from intelligent_lead.io.bag import LogReader, LogWriter
 from intelligent_lead.kinematics.dh import forward_kinematics
 from intelligent_lead.kinematics.encoder import MAE2_A2
@@ -31,7 +32,7 @@ from intelligent_lead.monitor.sources import (
 )
 from intelligent_lead.runtime.loop import run_closed_loop
 from intelligent_lead.runtime.replay import INPUT_TOPICS, read_run_metadata
-from intelligent_lead.runtime.system import GuideRobotSystem, scenario_config
+from intelligent_lead.runtime.system import GuideRobotSystem
 from intelligent_lead.sim.scenario import load_scenario
 from intelligent_lead.sim.simulation import Simulation, SimulationConfig
 from tests.monitor.conftest import RecordedRun
@@ -80,7 +81,7 @@ def test_live_frames_hold_the_closed_loop_values() -> None:
     assert source.step_once() is None
     # the same run through the library's loop, configured the one documented way
     scenario = load_scenario("guide_dog")
-    config = scenario_config(scenario)
+    config = system_config_for_scenario(scenario)
     sim = Simulation(SimulationConfig(scenario=scenario, seed=5))
     records = run_closed_loop(sim, GuideRobotSystem(config), duration)
     assert [f.t for f in frames] == [r.t for r in records]

@@ -132,8 +132,8 @@ def test_long_out_of_view_case_only_when_it_outlasts_skeleton_lost() -> None:
     labels = [label for label, _ in robustness_cases(2.0, 3.0, 7.0)]
     assert labels[-1] == "user_out_of_view[long]"
     assert "user_out_of_view[long]" not in [label for label, _ in robustness_cases(2.0, 3.0)]
-    assert robustness._long_case(9.0, 2.0) == 7.0
-    assert robustness._long_case(5.0, 2.0) is None
+    assert robustness._long_case(9.0, 2.0, "guide_dog") == 7.0
+    assert robustness._long_case(5.0, 2.0, "guide_dog") is None
 
 
 def _row(fault: dict[str, object]) -> dict[str, object]:

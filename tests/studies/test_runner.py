@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from intelligent_lead.experiments.robustness import system_config
 from intelligent_lead.sim.faults import FaultKind, FaultSpec
 from intelligent_lead.sim.scenario import load_scenario
 from intelligent_lead.studies.runner import (
@@ -31,7 +32,7 @@ def test_parameters_reach_the_configuration() -> None:
                 "sensors.noise_scale": 2.0,
                 "laser.dropout_probability": 0.01,
                 "controller.heading_kp": 2.5,
-                "safety.deceleration": 1.5,
+                "safety.deceleration": 1.2,
                 "terrain.roughness": 0.7,
             }
         )
@@ -41,9 +42,9 @@ def test_parameters_reach_the_configuration() -> None:
     assert cfg.sensors.laser.sigma_near == 2.0 * 0.03
     assert cfg.sensors.landmark.position_std == 2.0 * 0.015
     assert cfg.sensors.laser.dropout_probability == 0.01
-    assert cfg.controller is not None
-    assert cfg.controller.heading_gains.kp == 2.5
-    assert cfg.safety.deceleration == 1.5
+    on_board = system_config(cfg)
+    assert on_board.controller.heading_gains.kp == 2.5
+    assert on_board.safety.deceleration == 1.2
     assert cfg.roughness == 0.7
 
 

@@ -45,18 +45,20 @@ def live(
 ) -> None:
     """Run the guide robot live on real devices (laser, landmark camera, IMU, wheel servo)."""
     from intelligent_lead.errors import DeviceError, IntelligentLeadError
+    from intelligent_lead.experiments.definitions import system_config_for_scenario
     from intelligent_lead.io.bag import LogWriter
     from intelligent_lead.io.drivers import open_device, parse_device_option
     from intelligent_lead.messages import DriveMode
+    from intelligent_lead.runtime.configure import build_system_config
     from intelligent_lead.runtime.live import LivePlant, check_devices, device_configs, run_live
     from intelligent_lead.runtime.loop import ControlClock, LoopHooks
     from intelligent_lead.runtime.replay import (
         RunMetadata,
         RunRecorder,
-        scenario_system_config,
         write_run_metadata,
     )
-    from intelligent_lead.runtime.system import GuideRobotSystem, SystemConfig
+    from intelligent_lead.runtime.system import GuideRobotSystem
+    from intelligent_lead.sim.robot import load_robot_config
 
     try:
         ports: dict[str, str] = {}
@@ -71,12 +73,13 @@ def live(
             from intelligent_lead.sim.scenario import load_scenario
 
             loaded = load_scenario(scenario)
-            config = scenario_system_config(loaded, drive_mode)
+            config = system_config_for_scenario(loaded, drive_mode)
             configs = device_configs(loaded)
         elif drive_mode is None:
             raise _fail("give --mode (or --scenario)")
         else:
-            config = SystemConfig(mode=drive_mode)
+            # the guide robot's own file, with no route (modes without a pose)
+            config = build_system_config(load_robot_config("guide_robot"), drive_mode)
         check_devices(config, ports)
         clock = ControlClock(rate)
         if duration is not None and not duration > 0:

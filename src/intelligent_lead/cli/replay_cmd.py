@@ -64,8 +64,9 @@ def replay(
 ) -> None:
     """Replay a log through the pipeline and compare the outputs with the recorded ones."""
     from intelligent_lead.errors import IntelligentLeadError
+    from intelligent_lead.experiments.definitions import system_config_for_scenario
     from intelligent_lead.messages import DriveMode
-    from intelligent_lead.runtime.replay import replay_log, scenario_system_config, write_replay
+    from intelligent_lead.runtime.replay import replay_log, write_replay
 
     topics = _parse_remap(remap)
     try:
@@ -79,7 +80,7 @@ def replay(
         if scenario is not None:
             from intelligent_lead.sim.scenario import load_scenario
 
-            config = scenario_system_config(load_scenario(scenario), drive_mode)
+            config = system_config_for_scenario(load_scenario(scenario), drive_mode)
         result = replay_log(log, config, topics, rate, mode=drive_mode)
         bag, table = write_replay(result, target)
     except IntelligentLeadError as exc:

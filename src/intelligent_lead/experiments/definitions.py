@@ -23,26 +23,31 @@ thesis's "robot still" set-up.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from enum import Enum
-from typing import TypeVar
+from types import MappingProxyType
 
 from intelligent_lead.messages import DriveMode
-from intelligent_lead.navigation.control import ControllerConfig, DiffDriveKinematics, PDGains
-from intelligent_lead.navigation.safety import SafetyConfig
-from intelligent_lead.runtime.system import guide_controller_config
-from intelligent_lead.sim.robot import RobotConfig
+from intelligent_lead.navigation.control import PDGains
+from intelligent_lead.runtime.configure import (
+    Overrides,
+    merge_overrides,
+    scenario_system_config,
+)
+from intelligent_lead.runtime.system import SystemConfig
+from intelligent_lead.sim.scenario import Scenario
 from intelligent_lead.sim.user import GestureSegment, UserBehaviour, experiment_5_1_script
 
 __all__ = [
     "DEFINITIONS",
-    "ControllerSettings",
     "ExperimentDefinition",
     "StopRule",
+    "definition_for_scenario",
+    "experiment_system_config",
     "gesture_windows",
+    "system_config_for_scenario",
 ]
-
-_T = TypeVar("_T")
 
 
 class StopRule(Enum):
@@ -56,47 +61,6 @@ class StopRule(Enum):
     """The gesture script is over."""
     DURATION = "duration"
     """Only the scenario's (or the caller's) duration."""
-
-
-@dataclass(frozen=True, slots=True)
-class ControllerSettings:
-    """Per-experiment overrides of the guide robot's controller (None: keep
-    :func:`~intelligent_lead.runtime.system.guide_controller_config`).
-
-    The drive kinematics always come from the scenario's robot (wheel base, wheel limits).
-    """
-
-    feedforward: bool = True
-    cruise_speed: float | None = None
-    heading_gains: PDGains | None = None
-    distance_gains: PDGains | None = None
-    max_linear: float | None = None
-    max_angular: float | None = None
-    turn_slowdown: bool | None = None
-    max_linear_accel: float | None = None
-
-    def build(self, robot: RobotConfig) -> ControllerConfig:
-        """The controller configuration for a robot."""
-        kin = DiffDriveKinematics(
-            wheel_base=robot.wheel_base,
-            max_wheel_speed=robot.max_wheel_speed,
-            max_wheel_accel=robot.max_wheel_accel,
-        )
-        base = replace(guide_controller_config(kin), feedforward=self.feedforward)
-        return replace(
-            base,
-            cruise_speed=_or(self.cruise_speed, base.cruise_speed),
-            heading_gains=_or(self.heading_gains, base.heading_gains),
-            distance_gains=_or(self.distance_gains, base.distance_gains),
-            max_linear=_or(self.max_linear, base.max_linear),
-            max_angular=_or(self.max_angular, base.max_angular),
-            turn_slowdown=_or(self.turn_slowdown, base.turn_slowdown),
-            max_linear_accel=_or(self.max_linear_accel, base.max_linear_accel),
-        )
-
-
-def _or(value: _T | None, default: _T) -> _T:
-    return default if value is None else value
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,13 +79,13 @@ class ExperimentDefinition:
         stop: when the run ends early.
         runs: seeded runs (seed, seed + 1, ...): 2 for the repeatability of 5.2.
         hold_still: wheels held at zero whatever the controller says (5.1).
-        controller: controller overrides.
+        overrides: what this experiment sets on top of the robot's configuration
+            (:func:`~intelligent_lead.runtime.configure.build_system_config`): field names
+            or dotted paths of ``SystemConfig``, e.g. ``"controller.max_angular"``. A
+            smaller ``reach_radius`` makes the robot drive closer to the waypoints on its
+            estimated pose; the metrics judge against the configuration's tolerance.
         settle: seconds run on after the stop rule fired (the robot comes to rest), s.
         max_duration: cap on the scenario's duration, s (None: the scenario's).
-        reach_radius: the system's waypoint reach radius, m (the metrics always judge
-            against the 0.15 m target; a smaller radius here makes the robot drive closer
-            on its estimated pose).
-        safety: safety-supervisor configuration (None: the default).
         notes: how this set-up differs from the thesis's (printed in the report).
     """
 
@@ -136,11 +100,9 @@ class ExperimentDefinition:
     stop: StopRule = StopRule.GOAL
     runs: int = 1
     hold_still: bool = False
-    controller: ControllerSettings = ControllerSettings()
+    overrides: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
     settle: float = 0.0
     max_duration: float | None = None
-    reach_radius: float = 0.15
-    safety: SafetyConfig | None = None
     notes: tuple[str, ...] = ()
 
     def script_end(self) -> float:
@@ -180,17 +142,20 @@ def gesture_windows(
 
 _SCRIPT = experiment_5_1_script()
 
-_GUIDE_CONTROLLER = ControllerSettings(
-    feedforward=True,
-    max_angular=0.6,
-    heading_gains=PDGains(1.0, 0.05),
-    turn_slowdown=False,
-    max_linear_accel=0.4,
+_GUIDE_OVERRIDES: Mapping[str, object] = MappingProxyType(
+    {
+        "controller.max_angular": 0.6,
+        "controller.heading_gains": PDGains(1.0, 0.05),
+        "controller.turn_slowdown": False,
+        "controller.max_linear_accel": 0.4,
+        "reach_radius": 0.08,
+    }
 )
 """Guide-dog and collaboration controller (tuned here, seeds 0 and 1): turning at most
 0.6 rad/s keeps the user inside the skeleton camera's 57° view in the turns (faster turns
 lose the user → NO_USER → stop); accelerating at most 0.4 m/s² and not slowing in turns
-keeps the follower's distance within ±0.05 m of 0.8 m (the user has a reaction delay)."""
+keeps the follower's distance within ±0.05 m of 0.8 m (the user has a reaction delay);
+a reach radius of 0.08 m brings the robot within the 0.15 m target on its estimated pose."""
 _COMMON = (
     "Robot, user and sensors are simulated (sim.*): the user is a kinematic walker with a "
     "reaction delay holding the handle, not a person; the thesis's hardware numbers set "
@@ -228,13 +193,15 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         with_user=False,
         stop=StopRule.GOAL,
         runs=2,
-        controller=ControllerSettings(
-            feedforward=False,
-            cruise_speed=0.3,
-            max_angular=0.6,
-            heading_gains=PDGains(1.0, 0.05),
+        overrides=MappingProxyType(
+            {
+                "controller.feedforward": False,
+                "controller.cruise_speed": 0.3,
+                "controller.max_angular": 0.6,
+                "controller.heading_gains": PDGains(1.0, 0.05),
+                "reach_radius": 0.08,
+            }
         ),
-        reach_radius=0.08,
         notes=(
             "Robot and sensors are simulated; no user takes part (as in the thesis).",
             "The clutter outside the waypoint square (desks, chairs) is placed here; the "
@@ -266,8 +233,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.COLLABORATION,
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.GOAL,
-        controller=_GUIDE_CONTROLLER,
-        reach_radius=0.08,
+        overrides=_GUIDE_OVERRIDES,
         notes=(
             *_COMMON,
             "The user walks the same route as the robot's waypoints (one lap, 120 s) and "
@@ -282,8 +248,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.GUIDE_DOG,
         behaviour=UserBehaviour.FOLLOWER,
         stop=StopRule.GOAL,
-        controller=_GUIDE_CONTROLLER,
-        reach_radius=0.08,
+        overrides=_GUIDE_OVERRIDES,
         notes=(
             *_COMMON,
             "The thesis gives the points, not the walls: the room is placed so that the "
@@ -295,3 +260,51 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
     ),
 }
 """The five single experiments, by ``ilead run`` name."""
+
+
+def definition_for_scenario(name: str) -> ExperimentDefinition | None:
+    """The experiment that runs the shipped scenario ``name`` (None: no experiment does)."""
+    for definition in DEFINITIONS.values():
+        if definition.scenario == name:
+            return definition
+    return None
+
+
+def experiment_system_config(
+    definition: ExperimentDefinition,
+    scenario: Scenario,
+    *,
+    overrides: Overrides | None = None,
+) -> SystemConfig:
+    """The configuration ``ilead run <definition>`` runs on ``scenario``: the one builder
+    with the experiment's mode and overrides, then the caller's (e.g. an ablation's)."""
+    return scenario_system_config(
+        scenario,
+        definition.mode,
+        overrides=merge_overrides(definition.overrides, overrides),
+    )
+
+
+def system_config_for_scenario(
+    scenario: Scenario,
+    mode: DriveMode | None = None,
+    *,
+    overrides: Overrides | None = None,
+    plan_routes: bool = True,
+) -> SystemConfig:
+    """The configuration of a scenario as its experiment runs it.
+
+    The robustness study, ``ilead sweep``, ``ilead monitor``, ``ilead replay`` and ``ilead
+    live`` use this, so they run the robot ``ilead run`` reports on: the experiment that
+    runs ``scenario`` (by name) gives the mode and overrides; a scenario no experiment runs
+    gets the robot's configuration alone. A ``mode`` other than the experiment's drops the
+    experiment's overrides (they were tuned for its mode).
+    """
+    definition = definition_for_scenario(scenario.name)
+    own: Overrides = {}
+    if definition is not None and (mode is None or mode is (definition.mode or mode)):
+        own = definition.overrides
+        mode = mode or definition.mode
+    return scenario_system_config(
+        scenario, mode, overrides=merge_overrides(own, overrides), plan_routes=plan_routes
+    )

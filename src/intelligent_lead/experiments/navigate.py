@@ -54,16 +54,15 @@ from intelligent_lead.errors import (
 )
 from intelligent_lead.messages import DriveMode, InputMessage, LandmarkFix, Pose2D, WheelCommand
 from intelligent_lead.navigation import maps
-from intelligent_lead.navigation.control import ControllerConfig, DiffDriveKinematics
+from intelligent_lead.navigation.control import ControllerConfig
 from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate, load_map_server
 from intelligent_lead.navigation.planner import line_of_sight, plan_path
-from intelligent_lead.navigation.safety import SafetyConfig
 from intelligent_lead.navigation.vfh import VFHConfig
 from intelligent_lead.navigation.waypoints import WaypointTracker
-from intelligent_lead.runtime.localisation import LocalisationConfig
+from intelligent_lead.runtime.configure import build_system_config
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord, SystemConfig
-from intelligent_lead.sim.robot import MOUNT_LASER, RobotConfig, load_robot_config
+from intelligent_lead.sim.robot import RobotConfig, load_robot_config
 from intelligent_lead.sim.scenario import Scenario
 from intelligent_lead.sim.sensors_laser import LaserConfig
 from intelligent_lead.sim.simulation import SensorSuite, Simulation, SimulationConfig
@@ -395,24 +394,23 @@ def _remaining(pose: Pose2D, tracker: WaypointTracker) -> float:
 
 # ---------------------------------------------------------------------- the run
 def _system_config(config: NavigationConfig, waypoints: list[Point]) -> SystemConfig:
-    robot = config.robot
-    mount = robot.mounts[MOUNT_LASER]
-    kinematics = DiffDriveKinematics(
-        wheel_base=robot.wheel_base,
-        max_wheel_speed=robot.max_wheel_speed,
-        max_wheel_accel=robot.max_wheel_accel,
-    )
-    return SystemConfig(
-        mode=DriveMode.AUTONOMOUS,
-        waypoints=tuple(waypoints),
-        reach_radius=config.reach_radius,
-        vfh=VFHConfig(robot_radius=robot.footprint_radius, slow_clearance=config.slow_clearance),
-        controller=ControllerConfig(
-            cruise_speed=config.max_speed, max_linear=config.max_speed, kinematics=kinematics
-        ),
-        safety=SafetyConfig(robot_radius=robot.footprint_radius),
-        localisation=LocalisationConfig(wheel_base=robot.wheel_base),
-        laser_pose_in_base=(mount.x, mount.y, mount.yaw),
+    """The one builder on the tool's robot; the tool states what it sets on purpose: its
+    speed, reach and slow-down distance, and the plain controller and VFH+ turn limits
+    (no user walks behind the robot, so the guide robot's gentler turns do not apply)."""
+    plain_controller = ControllerConfig()
+    overrides: dict[str, object] = {
+        "reach_radius": config.reach_radius,
+        "vfh.slow_clearance": config.slow_clearance,
+        "vfh.max_yaw_rate": VFHConfig().max_yaw_rate,
+        "controller.cruise_speed": config.max_speed,
+        "controller.max_linear": config.max_speed,
+        "controller.distance_gains": plain_controller.distance_gains,
+        "controller.max_angular": plain_controller.max_angular,
+        "controller.max_curvature": plain_controller.max_curvature,
+        "controller.feedforward": plain_controller.feedforward,
+    }
+    return build_system_config(
+        config.robot, DriveMode.AUTONOMOUS, waypoints=waypoints, overrides=overrides
     )
 
 

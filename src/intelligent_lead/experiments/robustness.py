@@ -39,25 +39,24 @@ import math
 import time
 import tomllib
 import traceback
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from intelligent_lead.errors import ConfigurationError, ScenarioError
+from intelligent_lead.experiments.definitions import system_config_for_scenario
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult
-from intelligent_lead.messages import DriveMode, Source
-from intelligent_lead.navigation.control import ControllerConfig, DiffDriveKinematics
-from intelligent_lead.navigation.safety import SafetyConfig
+from intelligent_lead.messages import Source
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import (
     GuideRobotSystem,
     StepRecord,
     SystemConfig,
-    default_lead_config,
 )
 from intelligent_lead.sim.faults import (
     FaultInjector,
@@ -81,6 +80,7 @@ __all__ = [
     "run_robustness",
     "run_robustness_experiment",
     "scenario_with_cylinders",
+    "system_config",
 ]
 
 Cylinder = tuple[float, float, float]
@@ -101,9 +101,9 @@ class GuideDogRunConfig:
         sensors: sensor models.
         roughness: ground roughness (``TerrainConfig.roughness``); None keeps the scenario's.
         cylinders: extra obstacles (x, y, radius), m, added to the scenario and validated.
-        controller: the motion controller; None = defaults with the robot's kinematics and
-            feed-forward on (its ``kinematics`` is always replaced by the robot's).
-        safety: the safety supervisor.
+        overrides: system overrides on top of the scenario's experiment configuration
+            (:func:`~intelligent_lead.experiments.definitions.system_config_for_scenario`:
+            the robot ``ilead run`` reports on), e.g. ``{"safety.max_user_speed": 1.2}``.
         stop_speed: speed below which the robot counts as stopped, m/s.
         slow_speed: speed at or below which the robot counts as slowed, m/s.
         recovery_tolerance: |O_D − truth| that counts as recovered, m.
@@ -118,8 +118,7 @@ class GuideDogRunConfig:
     sensors: SensorSuite = field(default_factory=SensorSuite)
     roughness: float | None = None
     cylinders: tuple[Cylinder, ...] = ()
-    controller: ControllerConfig | None = None
-    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    overrides: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
     stop_speed: float = 0.05
     slow_speed: float = 0.31
     recovery_tolerance: float = 0.05
@@ -272,28 +271,8 @@ def run_guide_dog(config: GuideDogRunConfig) -> GuideDogRunResult:
             message_filter=injector.filter,
         )
     )
-    robot = scenario.robot
-    kinematics = DiffDriveKinematics(
-        wheel_base=robot.wheel_base,
-        max_wheel_speed=robot.max_wheel_speed,
-        max_wheel_accel=robot.max_wheel_accel,
-    )
-    controller = (
-        replace(config.controller, kinematics=kinematics)
-        if config.controller is not None
-        else ControllerConfig(kinematics=kinematics, feedforward=True)
-    )
-    mount = robot.mounts["laser"]
-    system = GuideRobotSystem(
-        SystemConfig(
-            mode=scenario.mode or DriveMode.GUIDE_DOG,
-            waypoints=scenario.waypoints,
-            laps=scenario.laps,
-            laser_pose_in_base=(mount.x, mount.y, mount.yaw),
-            controller=controller,
-            safety=config.safety,
-        )
-    )
+    on_board = system_config(config, scenario)
+    system = GuideRobotSystem(on_board)
     ticks: list[tuple[StepRecord, Truth]] = []
 
     def on_step(record: StepRecord) -> None:
@@ -306,11 +285,25 @@ def run_guide_dog(config: GuideDogRunConfig) -> GuideDogRunResult:
         config.duration,
         hooks=LoopHooks(on_step=on_step, should_stop=lambda r: r.finished),
     )
-    return _score(config, sim, injector, ticks, time.perf_counter() - wall0)
+    return _score(config, on_board, sim, injector, ticks, time.perf_counter() - wall0)
+
+
+def system_config(config: GuideDogRunConfig, scenario: Scenario | None = None) -> SystemConfig:
+    """The on-board configuration a run uses: the scenario's experiment configuration (the
+    robot ``ilead run`` reports on) with the run's overrides.
+
+    Args:
+        config: the run.
+        scenario: the scenario with the run's extra cylinders (None: loaded from ``config``).
+    """
+    if scenario is None:
+        scenario = scenario_with_cylinders(config.scenario, config.cylinders)
+    return system_config_for_scenario(scenario, overrides=config.overrides)
 
 
 def _score(
     config: GuideDogRunConfig,
+    on_board: SystemConfig,
     sim: Simulation,
     injector: FaultInjector,
     ticks: list[tuple[StepRecord, Truth]],
@@ -340,7 +333,7 @@ def _score(
             if must_stop:
                 ref = spec.start
                 if spec.kind is FaultKind.USER_OVER_SPEED:
-                    fast = np.nonzero(user_speed[i0:] > config.safety.max_user_speed)[0]
+                    fast = np.nonzero(user_speed[i0:] > on_board.safety.max_user_speed)[0]
                     ref = float(t[i0 + fast[0]]) if fast.size else spec.start
                 reference = ref
                 stopped = np.nonzero(np.abs(speed[i0:]) < config.stop_speed)[0]
@@ -355,7 +348,7 @@ def _score(
             elif response is FaultResponse.SLOW:
                 slow = np.nonzero(np.abs(speed[i0:]) <= config.slow_speed)[0]
                 slowed = float(t[i0 + slow[0]] - spec.start) if slow.size else None
-                limit = _slow_fault_timeout(spec, config)
+                limit = _slow_fault_timeout(spec, on_board)
                 if limit is not None and spec.duration > limit and spec.start + limit < t[-1]:
                     timeout = limit
                     j0 = int(np.searchsorted(t, spec.start + limit))
@@ -416,13 +409,14 @@ def _score(
     )
 
 
-def _slow_fault_timeout(spec: FaultSpec, config: GuideDogRunConfig) -> float | None:
-    """How long a SLOW fault may last before the robot must stop, s (see FaultOutcome)."""
+def _slow_fault_timeout(spec: FaultSpec, on_board: SystemConfig) -> float | None:
+    """How long a SLOW fault may last before the robot must stop, s (see FaultOutcome),
+    read from the configuration that ran."""
     source = spec.params.get("source")
     landmark = spec.kind is FaultKind.LANDMARK_DROPOUT
     if landmark or (spec.kind is FaultKind.STREAM_STALL and source == Source.LANDMARK.value):
-        return config.safety.required_sources.get(DriveMode.GUIDE_DOG, {}).get(Source.LANDMARK)
-    return default_lead_config().skeleton_lost
+        return on_board.safety.required_sources.get(on_board.mode, {}).get(Source.LANDMARK)
+    return on_board.lead.skeleton_lost
 
 
 def _ticks(duration: float) -> list[float]:
@@ -529,7 +523,9 @@ def run_robustness(
                 scenario=scenario, duration=duration, seed=s, faults=faults, fault_seed=s
             ),
         )
-        for label, faults in robustness_cases(onset, fault_duration, _long_case(duration, onset))
+        for label, faults in robustness_cases(
+            onset, fault_duration, _long_case(duration, onset, scenario)
+        )
         for s in range(seed, seed + seeds)
     ]
     if workers == 1:
@@ -568,11 +564,12 @@ def run_robustness(
     return summary
 
 
-def _long_case(duration: float, onset: float) -> float | None:
-    """Length of the long out-of-view case, s: to the run's end, when that outlasts
-    ``skeleton_lost`` by at least a second (else no such case)."""
+def _long_case(duration: float, onset: float, scenario: str) -> float | None:
+    """Length of the long out-of-view case, s: to the run's end, when that outlasts the
+    configured ``skeleton_lost`` by at least a second (else no such case)."""
     length = duration - onset
-    return length if length >= default_lead_config().skeleton_lost + 1.0 else None
+    lost = system_config(GuideDogRunConfig(scenario=scenario)).lead.skeleton_lost
+    return length if length >= lost + 1.0 else None
 
 
 def run_robustness_experiment(request: ExperimentRequest) -> ExperimentResult:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import ClassVar
@@ -31,6 +31,7 @@ from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.experiments.definitions import (
     ExperimentDefinition,
     StopRule,
+    experiment_system_config,
     gesture_windows,
 )
 from intelligent_lead.io.bag import LogWriter
@@ -51,13 +52,14 @@ from intelligent_lead.report.summary import (
     run_metrics,
 )
 from intelligent_lead.report.trace import RunTrace
+from intelligent_lead.runtime.configure import merge_overrides
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.replay import RunMetadata, write_run_metadata
 from intelligent_lead.runtime.system import (
     MODE_INPUTS,
     GuideRobotSystem,
     StepRecord,
-    scenario_config,
+    SystemConfig,
 )
 from intelligent_lead.sim.scenario import Scenario, load_scenario
 from intelligent_lead.sim.simulation import (
@@ -76,6 +78,7 @@ __all__ = [
     "SimulatedRun",
     "TickHook",
     "load_definition_scenario",
+    "run_system_config",
     "simulate",
 ]
 
@@ -101,6 +104,8 @@ class RunOptions:
         message_filter: fault injection on the sensor streams (dropouts).
         terrain: overrides the scenario's floor roughness.
         lead: overrides the lead pipeline configuration.
+        overrides: further system overrides on top of the experiment's (see
+            :func:`~intelligent_lead.runtime.configure.build_system_config`).
         sensors: overrides the sensor models.
         events: user events (let go, stumble, ...).
         on_message: extra observer of every input message.
@@ -115,6 +120,7 @@ class RunOptions:
     message_filter: MessageFilter | None = None
     terrain: TerrainConfig | None = None
     lead: LeadPipelineConfig | None = None
+    overrides: Mapping[str, object] = field(default_factory=dict)
     sensors: SensorSuite | None = None
     events: tuple[ScheduledEvent, ...] = ()
     on_message: Callable[[InputMessage], None] | None = None
@@ -345,6 +351,18 @@ def _truth_values(truth: Truth) -> dict[str, float]:
     return values
 
 
+def run_system_config(
+    definition: ExperimentDefinition, scenario: Scenario, options: RunOptions | None = None
+) -> SystemConfig:
+    """The on-board configuration ``ilead run`` uses: the one builder with the robot file,
+    the experiment's overrides, then the options' (an ablation's lead, ``overrides``)."""
+    options = options or RunOptions()
+    extra: dict[str, object] = dict(options.overrides)
+    if options.lead is not None:
+        extra["lead"] = options.lead
+    return experiment_system_config(definition, scenario, overrides=merge_overrides(extra))
+
+
 def simulate(
     definition: ExperimentDefinition, scenario: Scenario, options: RunOptions
 ) -> SimulatedRun:
@@ -383,16 +401,7 @@ def simulate(
         )
     )
     uses_pose = MODE_INPUTS[mode].pose
-    # One wiring of scenario → on-board software (runtime.system.scenario_config), with
-    # the experiment's own controller, reach radius and safety settings on top.
-    base = scenario_config(
-        scenario, mode, lead=options.lead, controller=definition.controller.build(scenario.robot)
-    )
-    system_config = replace(
-        base,
-        reach_radius=definition.reach_radius,
-        safety=definition.safety or base.safety,
-    )
+    system_config = run_system_config(definition, scenario, options)
     writer = LogWriter(options.log_dir) if options.log_dir is not None else None
     clock = ControlClock(_CONTROL_RATE_HZ)
     if writer is not None:

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead.errors import InvalidInputError
+from intelligent_lead.experiments.definitions import system_config_for_scenario
 from intelligent_lead.io.bag import LogReader
 from intelligent_lead.io.ros_convert import HistogramRecord, NamedValuesRecord
 from intelligent_lead.kinematics.dh import DHChain
@@ -53,8 +54,8 @@ from intelligent_lead.monitor.buffer import FrameBuffer, Pacer, check_speed
 from intelligent_lead.monitor.frames import MonitorFrame, lead_base_pose_from_planar, link_points
 from intelligent_lead.monitor.scene import Scene, scene_from_world
 from intelligent_lead.runtime.loop import ControlClock
-from intelligent_lead.runtime.replay import read_run_metadata, scenario_system_config
-from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord, vfh_record
+from intelligent_lead.runtime.replay import read_run_metadata
+from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord, SystemConfig, vfh_record
 from intelligent_lead.sim.robot import (
     MOUNT_LASER,
     MOUNT_LEAD_BASE,
@@ -76,6 +77,7 @@ __all__ = [
     "ReplayConfig",
     "ReplaySource",
     "SourceKind",
+    "live_system_config",
     "truth_values",
 ]
 
@@ -305,6 +307,12 @@ class LiveConfig:
             raise InvalidInputError("duration must be positive")
 
 
+def live_system_config(scenario: Scenario) -> SystemConfig:
+    """The configuration ``ilead monitor --scenario`` runs: the scenario's experiment
+    configuration, the robot ``ilead run`` reports on."""
+    return system_config_for_scenario(scenario)
+
+
 class LiveSource:
     """A closed-loop simulation producing frames, paced to the wall clock.
 
@@ -317,7 +325,7 @@ class LiveSource:
         self.config = config
         self.scenario = load_scenario(config.scenario)
         self.sim = Simulation(SimulationConfig(scenario=self.scenario, seed=config.seed))
-        self.system = GuideRobotSystem(scenario_system_config(self.scenario))
+        self.system = GuideRobotSystem(live_system_config(self.scenario))
         lead_cfg: LeadPipelineConfig = self.system.config.lead
         self._builder = FrameBuilder(
             lead_cfg.ekf.chain, lead_cfg.ekf.encoder, self.system.config.laser_pose_in_base

@@ -63,6 +63,7 @@ from intelligent_lead.messages import (
     WheelCommand,
     WheelOdometry,
 )
+from intelligent_lead.runtime.configure import scenario_system_config
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord, SystemConfig
 
@@ -465,37 +466,6 @@ class LogPlant:
     def last_time(self) -> float:
         """Bag time of the last input, s (0 if none)."""
         return self._inputs[-1][0] if self._inputs else 0.0
-
-
-def scenario_system_config(
-    scenario: Any, mode: DriveMode | None = None, *, feedforward: bool = True
-) -> SystemConfig:
-    """The system configuration matching a :class:`~intelligent_lead.sim.scenario.Scenario`.
-
-    Delegates to :func:`intelligent_lead.runtime.system.scenario_config` (the one place that
-    wires a scenario's robot into the on-board software).
-
-    Args:
-        scenario: a loaded scenario.
-        mode: drive mode; None = the scenario's; if it names none, guide dog when it
-            has waypoints, else mobile joystick (the one mode that needs no pose).
-        feedforward: the controller's user-speed feed-forward.
-    """
-    import dataclasses
-
-    from intelligent_lead.runtime.system import scenario_config
-
-    chosen = (
-        mode
-        or scenario.mode
-        or (DriveMode.GUIDE_DOG if scenario.waypoints else DriveMode.MOBILE_JOYSTICK)
-    )
-    config = scenario_config(scenario, chosen)
-    if config.controller.feedforward != feedforward:
-        config = dataclasses.replace(
-            config, controller=dataclasses.replace(config.controller, feedforward=feedforward)
-        )
-    return config
 
 
 # ---------------------------------------------------------------------------- replay

@@ -65,7 +65,6 @@ from intelligent_lead.navigation.vfh import VFHConfig, VFHPlus, VFHResult
 from intelligent_lead.navigation.waypoints import WaypointTracker
 from intelligent_lead.runtime.localisation import LocalisationConfig, PoseTracker
 from intelligent_lead.runtime.route import RouteTracker, plan_route
-from intelligent_lead.sim.scenario import Scenario
 
 __all__ = [
     "MODE_INPUTS",
@@ -77,7 +76,6 @@ __all__ = [
     "default_lead_config",
     "guide_controller_config",
     "guide_vfh_config",
-    "scenario_config",
 ]
 
 Sink = Callable[[object], None]
@@ -428,61 +426,4 @@ def vfh_record(result: VFHResult, config: VFHConfig) -> HistogramRecord:
         candidates=np.asarray([c.direction for c in result.candidates], np.float64),
         direction=result.chosen,
         speed_factor=float(result.speed_factor),
-    )
-
-
-def scenario_config(
-    scenario: Scenario,
-    mode: DriveMode | None = None,
-    *,
-    plan_routes: bool = True,
-    lead: LeadPipelineConfig | None = None,
-    controller: ControllerConfig | None = None,
-) -> SystemConfig:
-    """The robot's configuration for a simulated scenario: one place that wires it.
-
-    The robot description gives the laser mount, wheel geometry, footprint and the lead
-    base offset; the scenario gives mode, waypoints and laps; when the mode uses the pose
-    and ``plan_routes`` is set, the room's map (rasterised from the world) plans the legs
-    between the waypoints.
-
-    Args:
-        scenario: a loaded scenario.
-        mode: drive mode; None takes the scenario's (guide dog if it names none).
-        plan_routes: plan legs on the known map (see :mod:`intelligent_lead.runtime.route`).
-        lead: lead pipeline configuration (default :func:`default_lead_config`).
-        controller: motion controller (default :func:`guide_controller_config`).
-    """
-    from intelligent_lead.navigation.safety import SafetyConfig
-    from intelligent_lead.runtime.route import rasterize
-
-    robot = scenario.robot
-    mode = mode or scenario.mode or DriveMode.GUIDE_DOG
-    laser = robot.mounts["laser"]
-    lead_mount = robot.mounts["lead_base"]
-    kinematics = DiffDriveKinematics(
-        wheel_base=robot.wheel_base,
-        max_wheel_speed=robot.max_wheel_speed,
-        max_wheel_accel=robot.max_wheel_accel,
-    )
-    uses_pose = MODE_INPUTS[mode].pose
-    grid = (
-        rasterize(scenario.world.clearance, scenario.world.bounds)
-        if uses_pose and plan_routes
-        else None
-    )
-    return SystemConfig(
-        mode=mode,
-        waypoints=tuple(scenario.waypoints) if uses_pose else (),
-        laps=scenario.laps,
-        lead=lead or default_lead_config(),
-        vfh=guide_vfh_config(robot.footprint_radius),
-        controller=controller or guide_controller_config(kinematics),
-        safety=SafetyConfig(
-            robot_radius=robot.footprint_radius,
-            lead_base_offset=(lead_mount.x, lead_mount.y),
-        ),
-        localisation=LocalisationConfig(wheel_base=robot.wheel_base),
-        laser_pose_in_base=(laser.x, laser.y, laser.yaw),
-        route_map=grid,
     )

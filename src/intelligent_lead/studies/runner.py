@@ -32,8 +32,6 @@ from intelligent_lead.experiments.robustness import (
     run_guide_dog,
     scenario_with_cylinders,
 )
-from intelligent_lead.navigation.control import ControllerConfig, PDGains
-from intelligent_lead.navigation.safety import SafetyConfig
 from intelligent_lead.sim.scenario import load_scenario
 from intelligent_lead.sim.simulation import SensorSuite
 from intelligent_lead.sim.user import UserConfig
@@ -155,6 +153,28 @@ def _apply_fields(obj: Any, section: str, spec: RunSpec) -> Any:
     return replace(obj, **changes) if changes else obj
 
 
+_GAIN_PARAMETERS = {
+    "controller.heading_kp": "controller.heading_gains.kp",
+    "controller.heading_kd": "controller.heading_gains.kd",
+    "controller.distance_kp": "controller.distance_gains.kp",
+    "controller.distance_kd": "controller.distance_gains.kd",
+}
+"""Sweep names of the PD gains → their dotted paths in the system configuration."""
+
+
+def _system_overrides(spec: RunSpec) -> dict[str, object]:
+    """The spec's ``controller.*`` and ``safety.*`` parameters as system overrides (checked
+    against the dataclass fields by the one builder)."""
+    out: dict[str, object] = {}
+    for key, value in spec.params:
+        if not key.startswith(("controller.", "safety.")):
+            continue
+        if isinstance(value, str):
+            raise ConfigurationError(f"parameter {key} must be a number")
+        out[_GAIN_PARAMETERS.get(key, key)] = value
+    return out
+
+
 def build_config(spec: RunSpec) -> GuideDogRunConfig:
     """The run configuration a :class:`RunSpec` describes."""
     if spec.experiment != "guide-dog":
@@ -173,16 +193,7 @@ def build_config(spec: RunSpec) -> GuideDogRunConfig:
             cfg = replace(cfg, **{f: getattr(cfg, f) * scale for f in _NOISE_FIELDS[section]})
         parts[section] = _apply_fields(cfg, section, spec)
     sensors = replace(sensors, **parts)
-    controller = _apply_fields(ControllerConfig(feedforward=True), "controller", spec)
-    gains = {}
-    for which in ("heading", "distance"):
-        old: PDGains = getattr(controller, f"{which}_gains")
-        kp = _numeric(spec, f"controller.{which}_kp", old.kp)
-        kd = _numeric(spec, f"controller.{which}_kd", old.kd)
-        if (kp, kd) != (old.kp, old.kd):
-            gains[f"{which}_gains"] = PDGains(kp, kd)
-    controller = replace(controller, **gains) if gains else controller
-    safety = _apply_fields(SafetyConfig(), "safety", spec)
+    overrides = _system_overrides(spec)
     roughness = spec.param("terrain.roughness", -1.0)
     count = round(_numeric(spec, "obstacles.count", 0.0))
     radius = _numeric(spec, "obstacles.radius", 0.25)
@@ -199,8 +210,7 @@ def build_config(spec: RunSpec) -> GuideDogRunConfig:
         sensors=sensors,
         roughness=None if isinstance(roughness, str) or roughness < 0 else float(roughness),
         cylinders=cylinders,
-        controller=controller,
-        safety=safety,
+        overrides=overrides,
     )
 
 
