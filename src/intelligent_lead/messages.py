@@ -16,6 +16,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum, StrEnum
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,18 +24,22 @@ from numpy.typing import NDArray
 from intelligent_lead.errors import InvalidInputError
 
 __all__ = [
+    "CONTROL_RATE_HZ",
     "DriveMode",
     "EncoderReading",
     "ForceReading",
     "Frame",
     "GateReason",
     "GpsFix",
+    "Handedness",
+    "HistogramRecord",
     "ImuSample",
     "InputMessage",
     "Joint",
     "LandmarkFix",
     "LaserScan",
     "LeadOutput",
+    "NamedValuesRecord",
     "Pose2D",
     "SafetyEvent",
     "SkeletonFrame",
@@ -50,6 +55,39 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+CONTROL_RATE_HZ = 20.0
+"""The guide robot's control rate, Hz: one control tick (and one monitor frame) each
+1/20 s. Every default rate of the loops, logs, replays and the monitor is this one."""
+
+
+class Handedness(Enum):
+    """Which hand holds the lead (the thesis assumes RIGHT)."""
+
+    RIGHT = "right"
+    LEFT = "left"
+
+
+@dataclass(frozen=True)
+class HistogramRecord:
+    """A VFH+ decision as logged (see ``VfhHistogram`` in docs/logs.md)."""
+
+    t: float
+    sector_width: float
+    primary: np.ndarray[Any, np.dtype[np.float64]]
+    binary: np.ndarray[Any, np.dtype[np.uint8]]
+    masked: np.ndarray[Any, np.dtype[np.uint8]]
+    candidates: np.ndarray[Any, np.dtype[np.float64]]
+    direction: float | None
+    speed_factor: float
+
+
+@dataclass(frozen=True)
+class NamedValuesRecord:
+    """Named scalars at one time (simulator truth, diagnostics)."""
+
+    t: float
+    values: Mapping[str, float]
 
 
 class Frame(StrEnum):

@@ -14,7 +14,11 @@ from intelligent_lead.cli.lead_cmd import register
 from intelligent_lead.kinematics.dh import forward_kinematics
 from intelligent_lead.kinematics.encoder import angles_to_counts
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
-from intelligent_lead.lead.gestures import experiment_5_1_trajectory, write_gesture_csv
+from intelligent_lead.lead.gestures import (
+    experiment_5_1_schedule,
+    experiment_5_1_trajectory,
+    write_gesture_csv,
+)
 from intelligent_lead.lead.offline import OUTPUT_COLUMNS
 from intelligent_lead.lead.outputs import Handedness
 
@@ -53,12 +57,15 @@ def test_experiment_5_1_script(tmp_path, hand):
     assert res.exit_code == 0, res.output
     rows = _read(out)
     assert tuple(rows[0].keys()) == OUTPUT_COLUMNS
-    assert len(rows) == 601
-    # the four gestures at their peaks (t = 3, 5, 7, 9 s): faster, slower, left, right
-    assert float(_at(rows, 3.0)["speed_command"]) > 0.05
-    assert float(_at(rows, 5.0)["speed_command"]) < -0.05
-    assert float(_at(rows, 7.0)["turn_command"]) > 0.1
-    assert float(_at(rows, 9.0)["turn_command"]) < -0.1
+    window = {p.name: (p.start, p.end) for p in experiment_5_1_schedule()}
+    end = max(e for _, e in window.values()) + window["speed_up"][0]
+    assert len(rows) == round(end * 30.0) + 1  # 30 Hz, both ends included
+    mid = {name: 0.5 * (a + b) for name, (a, b) in window.items()}
+    # the four gestures at their peaks: faster, slower, left, right
+    assert float(_at(rows, mid["speed_up"])["speed_command"]) > 0.05
+    assert float(_at(rows, mid["slow_down"])["speed_command"]) < -0.05
+    assert float(_at(rows, mid["left"])["turn_command"]) > 0.1
+    assert float(_at(rows, mid["right"])["turn_command"]) < -0.1
     # gated ⇔ commands exactly 0; distance output throughout
     for r in rows:
         assert math.isfinite(float(r["user_distance"]))
@@ -69,8 +76,9 @@ def test_experiment_5_1_script(tmp_path, hand):
     gates = [r["gate"] for r in rows]
     reasons = [r["reason"] for r in rows]
     # θ_V crosses 45° both ways while bending, the wrist crosses torso height both ways
-    bend = [r for r in rows if 10.0 <= float(r["t"]) <= 14.0]
-    low = [r for r in rows if 14.0 <= float(r["t"]) <= 18.0]
+    (b0, b1), (l0, l1) = window["bend"], window["lower_wrist"]
+    bend = [r for r in rows if b0 <= float(r["t"]) <= b1]
+    low = [r for r in rows if l0 <= float(r["t"]) <= l1]
     for seg, reason in ((bend, "bent_over"), (low, "arm_low")):
         g = "".join(r["gate"] for r in seg)
         assert "10" in g

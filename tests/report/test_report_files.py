@@ -171,7 +171,7 @@ def test_figures_and_report_are_written(tmp_path: Path) -> None:
             start=(0.5, 1.0),
             labels={"C1": (2.0, 2.5)},
         ),
-        plot_distance(trace, m.user_distance, tmp_path / "c.png", thesis_mean=0.7969),
+        plot_distance(trace, m.user_distance, tmp_path / "c.png", desired=0.8, thesis_mean=0.7969),
         plot_comparison(
             {"guide-dog": {"VFH+": True, "O_D": True}},
             [("guide-dog", world, [TrackSet(trace.robot_x, trace.robot_y, "robot")], [(3.0, 1.0)])],

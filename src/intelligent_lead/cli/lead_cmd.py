@@ -14,6 +14,8 @@ from pathlib import Path
 
 import typer
 
+from intelligent_lead.lead.outputs import DEFAULT_FOREARM, DEFAULT_UPPER_ARM
+
 __all__ = ["register"]
 
 
@@ -27,8 +29,10 @@ def lead(
         None, help="Lead CSV (wrist form or sensor form); not needed with --demo."
     ),
     output: Path | None = typer.Option(None, "-o", "--output", help="Output CSV."),
-    upper_arm: float = typer.Option(0.30, "--upper-arm", help="Upper-arm length L_UA, m."),
-    forearm: float = typer.Option(0.27, "--forearm", help="Forearm length L_LA, m."),
+    upper_arm: float = typer.Option(
+        DEFAULT_UPPER_ARM, "--upper-arm", help="Upper-arm length L_UA, m."
+    ),
+    forearm: float = typer.Option(DEFAULT_FOREARM, "--forearm", help="Forearm length L_LA, m."),
     left_handed: bool = typer.Option(False, "--left-handed", help="The left hand holds the lead."),
     rate: float = typer.Option(30.0, "--rate", help="Output rate of the sensor form, Hz."),
     demo: Path | None = typer.Option(

@@ -498,6 +498,7 @@ def simulate(
         waypoints=unrolled,
         uses_pose=uses_pose,
         reach_radius=REACH_TOLERANCE,
+        desired_distance=system_config.controller.desired_distance,
         robot_collisions=st.robot_collisions,
         user_collisions=st.user_collisions,
         min_robot_clearance=st.min_robot_clearance,

@@ -139,6 +139,7 @@ def _figures(
                     first.trace,
                     first.metrics.user_distance,
                     out / f"fig_{dist_no}_distance.png",
+                    desired=first.metrics.context.desired_distance,
                     thesis_mean=thesis_mean,
                     title=f"{definition.title}: user distance",
                 ),

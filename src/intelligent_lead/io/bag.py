@@ -30,13 +30,12 @@ import numpy as np
 from intelligent_lead.errors import LogFormatError
 from intelligent_lead.io.ros_convert import (
     DEFAULT_TOPICS,
-    HistogramRecord,
-    NamedValuesRecord,
     RosConverter,
     custom_typestore,
     ns_to_seconds,
     seconds_to_ns,
 )
+from intelligent_lead.messages import HistogramRecord, NamedValuesRecord
 
 __all__ = ["METADATA_TOPIC", "LogInfo", "LogReader", "LogRecord", "LogWriter", "TopicSummary"]
 

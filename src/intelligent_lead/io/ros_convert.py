@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -22,11 +21,13 @@ from intelligent_lead.messages import (
     Frame,
     GateReason,
     GpsFix,
+    HistogramRecord,
     ImuSample,
     Joint,
     LandmarkFix,
     LaserScan,
     LeadOutput,
+    NamedValuesRecord,
     Pose2D,
     SafetyEvent,
     SkeletonFrame,
@@ -79,28 +80,6 @@ def seconds_to_ns(t: float) -> int:
 def ns_to_seconds(ns: int) -> float:
     """Integer nanoseconds → seconds, the inverse the simulator's clock also uses."""
     return ns / 1e9
-
-
-@dataclass(frozen=True)
-class HistogramRecord:
-    """A VFH+ decision as logged (see ``VfhHistogram`` in docs/logs.md)."""
-
-    t: float
-    sector_width: float
-    primary: np.ndarray[Any, np.dtype[np.float64]]
-    binary: np.ndarray[Any, np.dtype[np.uint8]]
-    masked: np.ndarray[Any, np.dtype[np.uint8]]
-    candidates: np.ndarray[Any, np.dtype[np.float64]]
-    direction: float | None
-    speed_factor: float
-
-
-@dataclass(frozen=True)
-class NamedValuesRecord:
-    """Named scalars at one time (simulator truth, diagnostics)."""
-
-    t: float
-    values: Mapping[str, float]
 
 
 class RosConverter:

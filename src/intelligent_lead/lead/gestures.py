@@ -25,9 +25,11 @@ from intelligent_lead.lead.outputs import ArmLengths, Handedness, Trims
 from intelligent_lead.messages import Joint
 
 __all__ = [
+    "EXPERIMENT_5_1_ORDER",
     "GESTURE_CSV_JOINTS",
     "GesturePhase",
     "GestureTrajectory",
+    "experiment_5_1_schedule",
     "experiment_5_1_trajectory",
     "write_gesture_csv",
 ]
@@ -66,6 +68,29 @@ class GestureTrajectory:
     bend_pitch: FloatArray
 
 
+EXPERIMENT_5_1_ORDER = ("speed_up", "slow_down", "left", "right", "bend", "lower_wrist")
+"""The gestures of experiment 5.1 in order: the four commands of Fig. 4.1, then a forward
+bend past 45° and a wrist lowered below the torso (both must close the gate)."""
+
+
+def experiment_5_1_schedule(start: float = 2.0, hold: float = 3.0) -> tuple[GesturePhase, ...]:
+    """The one timing of experiment 5.1's gestures (the simulated user's script and the
+    analytic trajectory both follow it): each gesture of :data:`EXPERIMENT_5_1_ORDER` held
+    ``hold`` seconds with a ``hold``-long rest between, the first at ``start``.
+
+    The thesis describes the gestures but not their timing; this schedule is chosen here.
+
+    Raises:
+        ConfigurationError: ``start`` < 0 or ``hold`` ≤ 0.
+    """
+    if not (math.isfinite(start) and start >= 0 and math.isfinite(hold) and hold > 0):
+        raise ConfigurationError(f"need start ≥ 0 and hold > 0, got {start}, {hold}")
+    return tuple(
+        GesturePhase(name, start + 2.0 * hold * i, start + 2.0 * hold * i + hold)
+        for i, name in enumerate(EXPERIMENT_5_1_ORDER)
+    )
+
+
 def _bump(t: FloatArray, start: float, end: float) -> FloatArray:
     """0 → 1 → 0 raised-cosine bump over [start, end] (1 at the midpoint)."""
     x = np.clip((t - start) / (end - start), 0.0, 1.0)
@@ -82,9 +107,9 @@ def experiment_5_1_trajectory(
 ) -> GestureTrajectory:
     """The script of experiment 5.1 as analytic joint trajectories.
 
-    Phases (s): 0–2 neutral, 2–4 push forward, 4–6 pull back, 6–8 wrist left, 8–10 wrist
-    right, 10–14 bend over to ``max_bend`` and back, 14–18 wrist down below the torso and
-    back up, 18–20 neutral.
+    The phases follow :func:`experiment_5_1_schedule` (2 s neutral, then each gesture held
+    3 s with 3 s rests: push forward, pull back, wrist left, wrist right, bend over to
+    ``max_bend`` and back, wrist down below the torso and back up; 2 s neutral at the end).
 
     Args:
         rate_hz: sample rate, Hz (the skeleton camera's ≈ 30 Hz).
@@ -100,17 +125,15 @@ def experiment_5_1_trajectory(
     if not (rate_hz > 0 and distance > 0 and gesture_amplitude > 0 and 0 < max_bend < 1.5):
         raise ConfigurationError("rate, distance and amplitude must be > 0, max_bend in (0, 1.5)")
     arms_ = arms if arms is not None else ArmLengths()
+    schedule = experiment_5_1_schedule()
+    window = {p.name: (p.start, p.end) for p in schedule}
+    end = schedule[-1].end + schedule[0].start
     phases = (
-        GesturePhase("neutral", 0.0, 2.0),
-        GesturePhase("push_forward", 2.0, 4.0),
-        GesturePhase("pull_back", 4.0, 6.0),
-        GesturePhase("wrist_left", 6.0, 8.0),
-        GesturePhase("wrist_right", 8.0, 10.0),
-        GesturePhase("bend_over", 10.0, 14.0),
-        GesturePhase("arm_down", 14.0, 18.0),
-        GesturePhase("neutral_end", 18.0, 20.0),
+        GesturePhase("neutral", 0.0, schedule[0].start),
+        *schedule,
+        GesturePhase("neutral_end", schedule[-1].end, end),
     )
-    t = np.arange(0.0, 20.0 + 0.5 / rate_hz, 1.0 / rate_hz)
+    t = np.arange(0.0, end + 0.5 / rate_hz, 1.0 / rate_hz)
     hip = np.array([0.0, -distance, 0.9])
     body = {
         Joint.HEAD: np.array([0.0, -distance, 1.65]),
@@ -122,14 +145,14 @@ def experiment_5_1_trajectory(
     neutral = body[arm_joint] + np.array([0.0, Trims.default(arms_).speed, 0.0])
     a = gesture_amplitude
     offset = (
-        _bump(t, 2.0, 4.0)[:, None] * np.array([0.0, a, 0.0])
-        + _bump(t, 4.0, 6.0)[:, None] * np.array([0.0, -a, 0.0])
-        + _bump(t, 6.0, 8.0)[:, None] * np.array([-a, 0.0, 0.0])
-        + _bump(t, 8.0, 10.0)[:, None] * np.array([a, 0.0, 0.0])
-        + _bump(t, 14.0, 18.0)[:, None] * np.array([0.0, -0.1, -0.5])
+        _bump(t, *window["speed_up"])[:, None] * np.array([0.0, a, 0.0])
+        + _bump(t, *window["slow_down"])[:, None] * np.array([0.0, -a, 0.0])
+        + _bump(t, *window["left"])[:, None] * np.array([-a, 0.0, 0.0])
+        + _bump(t, *window["right"])[:, None] * np.array([a, 0.0, 0.0])
+        + _bump(t, *window["lower_wrist"])[:, None] * np.array([0.0, -0.1, -0.5])
     )
     wrist = neutral + offset
-    pitch = max_bend * _bump(t, 10.0, 14.0)
+    pitch = max_bend * _bump(t, *window["bend"])
     c, s = np.cos(pitch), np.sin(pitch)
     joints: dict[Joint, FloatArray] = {}
     for joint, p in body.items():

@@ -42,9 +42,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
-from intelligent_lead.messages import GateReason, check_vector
+from intelligent_lead.messages import GateReason, Handedness, check_vector
 
 __all__ = [
+    "DEFAULT_FOREARM",
+    "DEFAULT_UPPER_ARM",
     "ArmLengths",
     "BodyCovariances",
     "Handedness",
@@ -61,12 +63,10 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-
-class Handedness(Enum):
-    """Which hand holds the lead (the thesis assumes RIGHT)."""
-
-    RIGHT = "right"
-    LEFT = "left"
+DEFAULT_UPPER_ARM = 0.30
+"""L_UA of an adult, m: the lead's assumed upper arm and the simulated user's."""
+DEFAULT_FOREARM = 0.27
+"""L_LA of an adult, m: the lead's assumed forearm and the simulated user's."""
 
 
 class NormalOrientation(Enum):
@@ -88,8 +88,8 @@ class ArmLengths:
         forearm: L_LA, elbow to wrist, m (> 0).
     """
 
-    upper_arm: float = 0.30
-    forearm: float = 0.27
+    upper_arm: float = DEFAULT_UPPER_ARM
+    forearm: float = DEFAULT_FOREARM
 
     def __post_init__(self) -> None:
         for name in ("upper_arm", "forearm"):

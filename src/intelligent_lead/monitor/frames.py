@@ -25,9 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead.errors import InvalidInputError
-from intelligent_lead.io.ros_convert import HistogramRecord
 from intelligent_lead.kinematics.dh import DHChain, forward_kinematics, joint_transforms
 from intelligent_lead.messages import (
+    HistogramRecord,
     Joint,
     LaserScan,
     LeadOutput,

@@ -35,15 +35,16 @@ from numpy.typing import NDArray
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.experiments.definitions import system_config_for_scenario
 from intelligent_lead.io.bag import LogReader
-from intelligent_lead.io.ros_convert import HistogramRecord, NamedValuesRecord
 from intelligent_lead.kinematics.dh import DHChain
 from intelligent_lead.kinematics.encoder import EncoderSpec, counts_to_angles
 from intelligent_lead.lead.pipeline import LeadPipelineConfig
 from intelligent_lead.messages import (
     EncoderReading,
+    HistogramRecord,
     Joint,
     LaserScan,
     LeadOutput,
+    NamedValuesRecord,
     Pose2D,
     SafetyEvent,
     SkeletonFrame,

@@ -40,6 +40,7 @@ from intelligent_lead.navigation.user_speed import UserSpeedEstimator, has_user_
 from intelligent_lead.navigation.vfh import VFHResult
 
 __all__ = [
+    "DEFAULT_DESIRED_DISTANCE",
     "ControlInputs",
     "ControlOutput",
     "ControllerConfig",
@@ -48,6 +49,9 @@ __all__ = [
     "PDGains",
     "target_direction",
 ]
+
+DEFAULT_DESIRED_DISTANCE = 0.8
+"""p_d of (4.11), m: the user distance the controller holds (thesis §4.4)."""
 
 
 def _wrap(a: float) -> float:
@@ -145,7 +149,7 @@ class ControllerConfig:
         kinematics: the drive.
     """
 
-    desired_distance: float = 0.8
+    desired_distance: float = DEFAULT_DESIRED_DISTANCE
     heading_gains: PDGains = field(default_factory=lambda: PDGains(1.5, 0.05))
     distance_gains: PDGains = field(default_factory=lambda: PDGains(1.2, 0.05))
     feedforward: bool = False

@@ -149,7 +149,7 @@ def difference_notes(doc: Mapping[str, Any], reference: ThesisReference | None) 
         notes.append(
             f"Mean user distance {float(d['mean']):.4f} m against the thesis's "
             f"{thesis.mean:.4f} m ({diff:+.4f} m); the controller's set-point is "
-            f"{DESIRED_DISTANCE} m."
+            f"{float(doc.get('desired_distance', DESIRED_DISTANCE)):g} m."
         )
         spread = _spread(d)
         if spread is not None and math.isfinite(thesis.max):

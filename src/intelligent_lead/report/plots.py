@@ -202,7 +202,7 @@ def plot_distance(
     stats: Stats | None,
     path: Path,
     *,
-    desired: float = 0.8,
+    desired: float,
     thesis_mean: float | None = None,
     title: str = "",
 ) -> Path:

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from intelligent_lead.navigation.control import DEFAULT_DESIRED_DISTANCE
+
 __all__ = [
     "DESIRED_DISTANCE",
     "DISTANCE_MEAN_TOLERANCE",
@@ -22,8 +24,8 @@ __all__ = [
     "ThesisReference",
 ]
 
-DESIRED_DISTANCE = 0.8
-"""p_d of (4.11), m."""
+DESIRED_DISTANCE = DEFAULT_DESIRED_DISTANCE
+"""p_d of (4.11), m: the controller's default (reports read the value that ran)."""
 DISTANCE_MEAN_TOLERANCE = 0.02
 """Allowed |mean O_D − p_d|, m."""
 REACH_TOLERANCE = 0.15

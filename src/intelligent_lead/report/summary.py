@@ -35,7 +35,6 @@ from intelligent_lead.report.metrics import (
 from intelligent_lead.report.reference import (
     DESIRED_DISTANCE,
     DISTANCE_MEAN_TOLERANCE,
-    REACH_TOLERANCE,
     ThesisReference,
 )
 from intelligent_lead.report.trace import RunTrace
@@ -61,7 +60,8 @@ class RunContext:
         seed: master seed.
         waypoints: the waypoint sequence with laps unrolled, world m (empty: none).
         uses_pose: the mode drives to waypoints with the pose.
-        reach_radius: m.
+        reach_radius: a waypoint counts as reached within this (the target judged), m.
+        desired_distance: p_d of (4.11) the controller ran with, m.
         robot_collisions, user_collisions: contact episodes counted by the simulator.
         min_robot_clearance, min_user_clearance: over every physics step, m.
         duration: simulated seconds run.
@@ -93,6 +93,7 @@ class RunContext:
     safety_events: int = 0
     messages: dict[str, int] = field(default_factory=dict)
     dropped: dict[str, int] = field(default_factory=dict)
+    desired_distance: float = DESIRED_DISTANCE
 
 
 @dataclass(frozen=True, slots=True)
@@ -198,11 +199,11 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
         return checks
     d = metrics.user_distance
     if reference.distance_target and reference.distance is not None and d is not None:
-        off = abs(d.mean - DESIRED_DISTANCE)
+        off = abs(d.mean - ctx.desired_distance)
         checks.append(
             TargetCheck(
                 "distance_mean",
-                f"|mean distance − {DESIRED_DISTANCE}| ≤ {DISTANCE_MEAN_TOLERANCE} m",
+                f"|mean distance − {ctx.desired_distance:g}| ≤ {DISTANCE_MEAN_TOLERANCE} m",
                 off,
                 DISTANCE_MEAN_TOLERANCE,
                 bool(off <= DISTANCE_MEAN_TOLERANCE),
@@ -226,10 +227,10 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
         checks.append(
             TargetCheck(
                 "waypoints_reached",
-                f"every waypoint within {REACH_TOLERANCE} m",
+                f"every waypoint within {ctx.reach_radius:g} m",
                 worst,
-                REACH_TOLERANCE,
-                bool(worst <= REACH_TOLERANCE),
+                ctx.reach_radius,
+                bool(worst <= ctx.reach_radius),
             )
         )
     if metrics.gate is not None and ctx.gestures:
@@ -283,6 +284,8 @@ def run_document(
         "real_time_factor": ctx.duration / ctx.wall_time if ctx.wall_time > 0 else None,
         "stop_reason": ctx.stop_reason,
         "finished": ctx.finished,
+        "desired_distance": ctx.desired_distance,
+        "reach_tolerance": ctx.reach_radius,
         "user_distance": stats(metrics.user_distance),
         "user_distance_estimated": stats(metrics.user_distance_estimated),
         "user_distance_error": stats(metrics.user_distance_error),

@@ -44,17 +44,19 @@ from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, IntelligentLeadError, LogFormatError
 from intelligent_lead.io.bag import LogInfo, LogReader, LogRecord, LogWriter, TopicSummary
-from intelligent_lead.io.ros_convert import DEFAULT_TOPICS, HistogramRecord, NamedValuesRecord
+from intelligent_lead.io.ros_convert import DEFAULT_TOPICS
 from intelligent_lead.messages import (
     DriveMode,
     EncoderReading,
     ForceReading,
     GpsFix,
+    HistogramRecord,
     ImuSample,
     InputMessage,
     LandmarkFix,
     LaserScan,
     LeadOutput,
+    NamedValuesRecord,
     Pose2D,
     SafetyEvent,
     SkeletonFrame,

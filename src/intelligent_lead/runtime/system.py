@@ -24,13 +24,13 @@ import numpy as np
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.estimation.lead_ekf import LeadEKFConfig
 from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
-from intelligent_lead.io.ros_convert import HistogramRecord
 from intelligent_lead.lead.pipeline import LeadPipeline, LeadPipelineConfig
 from intelligent_lead.messages import (
     DriveMode,
     EncoderReading,
     ForceReading,
     GateReason,
+    HistogramRecord,
     ImuSample,
     InputMessage,
     LandmarkFix,

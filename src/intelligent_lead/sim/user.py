@@ -38,8 +38,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
-from intelligent_lead.lead.outputs import Handedness
-from intelligent_lead.messages import Joint, Pose2D, check_time, check_vector
+from intelligent_lead.lead.gestures import experiment_5_1_schedule
+from intelligent_lead.lead.outputs import DEFAULT_FOREARM, DEFAULT_UPPER_ARM
+from intelligent_lead.messages import Handedness, Joint, Pose2D, check_time, check_vector
 
 __all__ = [
     "ClearanceFn",
@@ -222,8 +223,8 @@ class UserConfig:
 
     height: float = 1.70
     shoulder_width: float = 0.40
-    upper_arm: float = 0.30
-    forearm: float = 0.27
+    upper_arm: float = DEFAULT_UPPER_ARM
+    forearm: float = DEFAULT_FOREARM
     handedness: Handedness = Handedness.RIGHT
     neutral_wrist_forward: float = 0.35
     neutral_wrist_drop: float = 0.19
@@ -433,7 +434,8 @@ def solve_elbow(
 
 
 def experiment_5_1_script(start: float = 2.0, hold: float = 3.0) -> tuple[GestureSegment, ...]:
-    """The gesture sequence of thesis experiment 5.1 (robot still).
+    """The gesture sequence of thesis experiment 5.1 (robot still), on the one schedule
+    :func:`~intelligent_lead.lead.gestures.experiment_5_1_schedule`.
 
     Speed-up, slow-down, left, right, then a forward bend past 45° and a lowered wrist,
     each held ``hold`` seconds with a ``hold``-long rest between.
@@ -442,16 +444,9 @@ def experiment_5_1_script(start: float = 2.0, hold: float = 3.0) -> tuple[Gestur
         start: time of the first gesture, s.
         hold: duration of each gesture and of each rest, s.
     """
-    order = (
-        Gesture.SPEED_UP,
-        Gesture.SLOW_DOWN,
-        Gesture.LEFT,
-        Gesture.RIGHT,
-        Gesture.BEND,
-        Gesture.LOWER_WRIST,
-    )
     return tuple(
-        GestureSegment(start + 2.0 * hold * i, hold, gesture) for i, gesture in enumerate(order)
+        GestureSegment(p.start, p.end - p.start, Gesture(p.name))
+        for p in experiment_5_1_schedule(start, hold)
     )
 
 
