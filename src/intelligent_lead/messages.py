@@ -25,6 +25,7 @@ from intelligent_lead.errors import InvalidInputError
 
 __all__ = [
     "CONTROL_RATE_HZ",
+    "LEAD_OUTPUT_VALUES",
     "DriveMode",
     "EncoderReading",
     "ForceReading",
@@ -59,6 +60,19 @@ FloatArray = NDArray[np.float64]
 CONTROL_RATE_HZ = 20.0
 """The guide robot's control rate, Hz: one control tick (and one monitor frame) each
 1/20 s. Every default rate of the loops, logs, replays and the monitor is this one."""
+
+
+LEAD_OUTPUT_VALUES = (
+    "user_distance",
+    "speed_command",
+    "turn_command",
+    "theta_v",
+    "theta_h",
+    "theta_e",
+    "shoulder_wrist",
+)
+"""The scalar values of :class:`LeadOutput` in their one order: O_D, O_S, O_T (4.7)-(4.9),
+θ_V, θ_H, θ_E (4.2)-(4.4), D_SH (4.1). Logs, CSVs, traces and the monitor list them so."""
 
 
 class Handedness(Enum):

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import typer
 
+from intelligent_lead.messages import CONTROL_RATE_HZ
+
 __all__ = ["register"]
 
 
@@ -41,7 +43,7 @@ def live(
     duration: float | None = typer.Option(
         None, "--duration", help="Stop after this many seconds (default: run until Ctrl-C)."
     ),
-    rate: float = typer.Option(20.0, "--rate", help="Control rate, Hz."),
+    rate: float = typer.Option(CONTROL_RATE_HZ, "--rate", help="Control rate, Hz."),
 ) -> None:
     """Run the guide robot live on real devices (laser, landmark camera, IMU, wheel servo)."""
     from intelligent_lead.errors import DeviceError, IntelligentLeadError

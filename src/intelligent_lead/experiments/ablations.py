@@ -83,7 +83,11 @@ _DROPOUT_CAP = 60.0
 """Default cap on a dropout run, s (covers the sharp turns of the guide-dog route)."""
 _BODY = (Joint.LEFT_SHOULDER, Joint.RIGHT_SHOULDER, Joint.TORSO)
 _SKELETON_FRESH = 0.2
-_NO_FK_GATE = replace(LeadPipelineConfig(), ekf=replace(LeadPipelineConfig().ekf, fk_gate=None))
+THESIS_LEAD = LeadPipelineConfig()
+"""The lead pipeline the ablations run on purpose: the thesis's rules (the chi-square FK
+gate, the drop-below-threshold manipulability rule, its skeleton_lost), each ablation
+varying one of them. The robot itself runs ``runtime.system.default_lead_config``."""
+_NO_FK_GATE = replace(THESIS_LEAD, ekf=replace(THESIS_LEAD.ekf, fk_gate=None))
 """The default pipeline without the chi-square gate on the forward-kinematics update."""
 
 
@@ -224,7 +228,7 @@ def _probe_run(
     **changes: object,
 ) -> tuple[SimulatedRun, _LeadProbe]:
     scenario = load_definition_scenario(definition, request.scenario_override)
-    lead = LeadPipelineConfig()
+    lead = THESIS_LEAD
     probe = _LeadProbe(definition, lead)
     probe.keep_messages = keep_messages
     options = RunOptions(
@@ -541,7 +545,8 @@ def run_dropout(definition: ExperimentDefinition, request: ExperimentRequest) ->
         f"Closed-loop runs of up to {duration:g} s, seed {request.seed}, the skeleton stream "
         "cut by the simulator's message filter. 'skeleton missing' counts every tick without a "
         "complete body in the last 0.2 s, including the user leaving the camera's view in "
-        "turns (variant 'none'). A gap longer than the pipeline's skeleton_lost (2 s) must "
+        "turns (variant 'none'). A gap longer than the pipeline's skeleton_lost "
+        f"({THESIS_LEAD.skeleton_lost:g} s, the thesis pipeline these ablations study) must "
         "turn the lead to NO_USER and stop the robot."
     )
     summary = tuple(
@@ -610,7 +615,7 @@ def run_manipulability(
     low = np.isfinite(mom) & (mom < LOW_MANIPULABILITY)
     low_share = float(np.mean(low))
     variants: list[dict[str, object]] = []
-    base = LeadPipelineConfig()
+    base = THESIS_LEAD
     for (label, policy), gated in itertools.product(_POLICIES, (True, False)):
         ekf = replace(base.ekf, manipulability_policy=policy)
         if not gated:

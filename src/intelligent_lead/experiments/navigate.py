@@ -52,7 +52,14 @@ from intelligent_lead.errors import (
     NoPathError,
     ScenarioError,
 )
-from intelligent_lead.messages import DriveMode, InputMessage, LandmarkFix, Pose2D, WheelCommand
+from intelligent_lead.messages import (
+    CONTROL_RATE_HZ,
+    DriveMode,
+    InputMessage,
+    LandmarkFix,
+    Pose2D,
+    WheelCommand,
+)
 from intelligent_lead.navigation import maps
 from intelligent_lead.navigation.control import ControllerConfig
 from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate, load_map_server
@@ -138,7 +145,7 @@ class NavigationConfig:
     stuck_progress: float = 0.1
     max_replans: int = 3
     slow_clearance: float = 0.3
-    control_rate_hz: float = 20.0
+    control_rate_hz: float = CONTROL_RATE_HZ
     fix_rate_hz: float = 10.0
     physics_rate_hz: float = 100.0
     seed: int = 0

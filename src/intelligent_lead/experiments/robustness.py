@@ -560,7 +560,10 @@ def run_robustness(
         encoding="utf-8",
     )
     _figure(rows, out_dir / "robustness.png", latency_target)
-    (out_dir / "report.md").write_text(_markdown(summary, latency_target), encoding="utf-8")
+    on_board = system_config(GuideDogRunConfig(scenario=scenario))
+    (out_dir / "report.md").write_text(
+        _markdown(summary, latency_target, on_board), encoding="utf-8"
+    )
     return summary
 
 
@@ -690,19 +693,29 @@ def _latency_cell(f: dict[str, Any] | None) -> str:
     return "—"
 
 
-def _markdown(summary: RobustnessSummary, latency_target: float) -> str:
+def _markdown(summary: RobustnessSummary, latency_target: float, on_board: SystemConfig) -> str:
+    """The report; the timeouts and speeds it quotes are those of ``on_board``, the
+    configuration the runs used."""
+    lost = on_board.lead.skeleton_lost
+    landmark_age = on_board.safety.required_sources.get(on_board.mode, {}).get(Source.LANDMARK)
+    landmark = (
+        "" if landmark_age is None else f", the landmark after its {landmark_age:g} s max age"
+    )
+    degraded = on_board.degraded_speed
     lines = [
         "# Robustness of the guide-dog system to faults",
         "",
         "Short guide-dog runs (thesis §5.5 scenario) with one fault injected mid-run; scored "
         "from ground truth. Intended response per fault: **stop** (lead released, user over "
         "the speed limit, blind laser, stalled encoders/IMU/laser/odometry), **slow** (user "
-        "out of view, stalled skeleton, stalled landmark camera: ≤ 0.3 m/s degraded speed; "
-        "the skeleton stops the robot only after the pipeline's skeleton_lost = 5 s, the "
-        "landmark after its 1 s max age), **none** (the rest). Stop latency: reference time "
+        f"out of view, stalled skeleton, stalled landmark camera: ≤ {degraded:g} m/s degraded "
+        f"speed; the skeleton stops the robot only after the pipeline's skeleton_lost = "
+        f"{lost:g} s{landmark}), **none** (the rest). Stop latency: reference time "
         "→ true forward speed < 0.05 m/s; the reference is the onset, for over-speed the "
-        "moment the true user speed exceeds 1 m/s (onset-based figure in brackets). Slow "
-        "latency (in parentheses): onset → true speed ≤ 0.31 m/s; a slow fault that outlasts "
+        f"moment the true user speed exceeds {on_board.safety.max_user_speed:g} m/s "
+        "(onset-based figure in brackets). Slow "
+        f"latency (in parentheses): onset → true speed ≤ {degraded + 0.01:g} m/s; a slow fault "
+        "that outlasts "
         "its timeout must then stop the robot within the target after onset + timeout "
         "('stop … after'). Recovery: fault end → |O_D − truth| < 5 cm.",
         "",

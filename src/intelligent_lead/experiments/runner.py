@@ -37,6 +37,8 @@ from intelligent_lead.experiments.definitions import (
 from intelligent_lead.io.bag import LogWriter
 from intelligent_lead.lead.pipeline import LeadPipelineConfig
 from intelligent_lead.messages import (
+    CONTROL_RATE_HZ,
+    LEAD_OUTPUT_VALUES,
     DriveMode,
     InputMessage,
     Joint,
@@ -70,6 +72,7 @@ from intelligent_lead.sim.simulation import (
     Truth,
 )
 from intelligent_lead.sim.terrain import TerrainConfig
+from intelligent_lead.sim.truth import truth_values
 from intelligent_lead.sim.user import LeaderRoute, ScheduledEvent
 
 __all__ = [
@@ -87,7 +90,7 @@ ProgressFn = Callable[[float, float, str], None]
 TickHook = Callable[[StepRecord, Truth, GuideRobotSystem], None]
 """Extra per-tick observer (ablations): the tick's record, the truth and the system."""
 
-_CONTROL_RATE_HZ = 20.0
+_CONTROL_RATE_HZ = CONTROL_RATE_HZ
 _BODY = (Joint.LEFT_SHOULDER, Joint.RIGHT_SHOULDER, Joint.TORSO)
 
 
@@ -221,12 +224,7 @@ class _Recorder:
         "user_y",
         "user_distance",
         "user_distance_estimated",
-        "speed_command",
-        "turn_command",
-        "theta_v",
-        "theta_h",
-        "theta_e",
-        "shoulder_wrist",
+        *LEAD_OUTPUT_VALUES[1:],
         "command_v",
         "command_omega",
         "robot_clearance",
@@ -318,37 +316,6 @@ class _Recorder:
             wrist_true=np.asarray(self.wrist_true, dtype=np.float64).reshape(n, 3),
             wrist_fused=np.asarray(self.wrist_fused, dtype=np.float64).reshape(n, 3),
         )
-
-
-def _truth_values(truth: Truth) -> dict[str, float]:
-    """The named truth values logged at each control tick."""
-    r = truth.robot
-    values = {
-        "robot_x": r.x,
-        "robot_y": r.y,
-        "robot_yaw": r.yaw,
-        "robot_v": truth.robot_velocity[0],
-        "robot_omega": truth.robot_velocity[1],
-        "base_roll": truth.base_tilt[0],
-        "base_pitch": truth.base_tilt[1],
-        "base_heave": truth.base_tilt[2],
-        "robot_clearance": truth.robot_clearance,
-    }
-    if truth.user_position is not None:
-        values["user_x"], values["user_y"] = truth.user_position
-        values["user_distance"] = truth.user_distance
-        values["user_clearance"] = truth.user_clearance
-        values["user_speed"] = truth.user_speed
-        values["user_holding"] = float(truth.user_holding)
-        if truth.wrist_lead is not None:
-            for axis, v in zip("xyz", truth.wrist_lead, strict=True):
-                values[f"wrist_{axis}"] = float(v)
-        for joint in _BODY:
-            p = truth.joints_lead.get(joint)
-            if p is not None:
-                for axis, v in zip("xyz", p, strict=True):
-                    values[f"{joint.value}_{axis}"] = float(v)
-    return values
 
 
 def run_system_config(
@@ -452,7 +419,7 @@ def simulate(
         truth = sim.truth()
         recorder.add(record, truth, system)
         if writer is not None:
-            writer.write_truth(record.t, _truth_values(truth))
+            writer.write_truth(record.t, truth_values(truth))
         if laps is not None:
             laps.update(truth.user_position)
         if extra_tick is not None:

@@ -33,6 +33,7 @@ from intelligent_lead.errors import IntelligentLeadError, LogFormatError
 from intelligent_lead.lead.outputs import ArmLengths, OutputConfig, OutputValues, compute_outputs
 from intelligent_lead.lead.pipeline import LeadPipeline, LeadPipelineConfig
 from intelligent_lead.messages import (
+    LEAD_OUTPUT_VALUES,
     EncoderReading,
     ForceReading,
     GateReason,
@@ -53,18 +54,7 @@ __all__ = [
     "write_output_csv",
 ]
 
-OUTPUT_COLUMNS = (
-    "t",
-    "user_distance",
-    "speed_command",
-    "turn_command",
-    "gate",
-    "theta_v",
-    "theta_h",
-    "theta_e",
-    "shoulder_wrist",
-    "reason",
-)
+OUTPUT_COLUMNS = ("t", *LEAD_OUTPUT_VALUES[:3], "gate", *LEAD_OUTPUT_VALUES[3:], "reason")
 """Columns of the output CSV, in order."""
 
 _SKELETON = {

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.kinematics.dh import DHChain, forward_kinematics, joint_transforms
 from intelligent_lead.messages import (
+    LEAD_OUTPUT_VALUES,
     HistogramRecord,
     Joint,
     LaserScan,
@@ -52,14 +53,9 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 SCALAR_NAMES: tuple[str, ...] = (
-    "user_distance",
+    LEAD_OUTPUT_VALUES[0],
     "user_distance_std",
-    "speed_command",
-    "turn_command",
-    "theta_v",
-    "theta_h",
-    "theta_e",
-    "shoulder_wrist",
+    *LEAD_OUTPUT_VALUES[1:],
     "gate",
     "safety_stop",
     "state_code",

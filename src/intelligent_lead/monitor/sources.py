@@ -10,8 +10,8 @@ timeline of frames at the control ticks — the recorded inputs, the recorded ou
 simulator's ``/truth`` — and plays it back with play / pause / speed / seek; nothing is
 recomputed.
 
-Truth names understood on replay (``/truth``, as ``experiments.runner`` and
-:func:`truth_values` write them): ``robot_x``, ``robot_y``, ``robot_yaw`` (true pose, m and
+Truth names understood on replay (``/truth``, as :func:`intelligent_lead.sim.truth.truth_values`
+writes them): ``robot_x``, ``robot_y``, ``robot_yaw`` (true pose, m and
 rad; drawn instead of the estimate when present), ``base_roll``, ``base_pitch``,
 ``base_heave`` (terrain tilt, rad, and heave, m: the lead base's 3-D pose),
 ``user_distance`` (true (4.9), m), ``user_x``, ``user_y`` (the user on the map, m); every
@@ -39,6 +39,7 @@ from intelligent_lead.kinematics.dh import DHChain
 from intelligent_lead.kinematics.encoder import EncoderSpec, counts_to_angles
 from intelligent_lead.lead.pipeline import LeadPipelineConfig
 from intelligent_lead.messages import (
+    CONTROL_RATE_HZ,
     EncoderReading,
     HistogramRecord,
     Joint,
@@ -66,6 +67,7 @@ from intelligent_lead.sim.robot import (
 )
 from intelligent_lead.sim.scenario import Scenario, load_scenario
 from intelligent_lead.sim.simulation import Simulation, SimulationConfig, Truth
+from intelligent_lead.sim.truth import truth_values
 
 __all__ = [
     "Action",
@@ -249,26 +251,6 @@ class FrameBuilder:
         )
 
 
-def truth_values(truth: Truth) -> dict[str, float]:
-    """The simulator's truth as named values (the names a replay's ``/truth`` carries)."""
-    out = {
-        "robot_x": truth.robot.x,
-        "robot_y": truth.robot.y,
-        "robot_yaw": truth.robot.yaw,
-        "base_roll": truth.base_tilt[0],
-        "base_pitch": truth.base_tilt[1],
-        "base_heave": truth.base_tilt[2],
-        "user_distance": truth.user_distance,
-        "robot_clearance": truth.robot_clearance,
-        "user_speed": truth.user_speed,
-        "user_holding": 1.0 if truth.user_holding else 0.0,
-    }
-    if truth.user_position is not None:
-        out["user_x"], out["user_y"] = truth.user_position
-        out["user_clearance"] = truth.user_clearance
-    return out
-
-
 def _scene_for(scenario: Scenario, name: str) -> Scene:
     return scene_from_world(
         name,
@@ -298,7 +280,7 @@ class LiveConfig:
     speed: float = 1.0
     duration: float | None = None
     buffer_seconds: float = 300.0
-    control_rate_hz: float = 20.0
+    control_rate_hz: float = CONTROL_RATE_HZ
 
     def __post_init__(self) -> None:
         check_speed(self.speed)
@@ -541,7 +523,7 @@ class ReplaySource:
         self.metadata = meta
         named = config.scenario or (meta.scenario if meta is not None else "") or None
         scenario = load_scenario(named) if named is not None else None
-        self._rate = config.control_rate_hz or (meta.control_rate_hz if meta else 20.0)
+        self._rate = config.control_rate_hz or (meta.control_rate_hz if meta else CONTROL_RATE_HZ)
         pre = config.outputs_prefix.rstrip("/")
         self._topics = {
             "/lead/output": f"{pre}/lead/output",

@@ -21,7 +21,7 @@ from fractions import Fraction
 from typing import Protocol
 
 from intelligent_lead.errors import ConfigurationError
-from intelligent_lead.messages import InputMessage, WheelCommand
+from intelligent_lead.messages import CONTROL_RATE_HZ, InputMessage, WheelCommand
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord
 
 __all__ = ["ControlClock", "LoopHooks", "Plant", "replay", "run_closed_loop"]
@@ -43,7 +43,7 @@ class Plant(Protocol):
 class ControlClock:
     """Control ticks at ``k / rate_hz`` on an integer-nanosecond grid."""
 
-    rate_hz: float = 20.0
+    rate_hz: float = CONTROL_RATE_HZ
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):

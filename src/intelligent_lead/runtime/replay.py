@@ -46,6 +46,8 @@ from intelligent_lead.errors import ConfigurationError, IntelligentLeadError, Lo
 from intelligent_lead.io.bag import LogInfo, LogReader, LogRecord, LogWriter, TopicSummary
 from intelligent_lead.io.ros_convert import DEFAULT_TOPICS
 from intelligent_lead.messages import (
+    CONTROL_RATE_HZ,
+    LEAD_OUTPUT_VALUES,
     DriveMode,
     EncoderReading,
     ForceReading,
@@ -128,11 +130,7 @@ OUTPUT_TOPICS: Mapping[str, type] = types.MappingProxyType(
 """Topic → message class of every output the system emits."""
 
 COMPARED_FIELDS: tuple[tuple[str, type, str], ...] = (
-    ("user_distance", LeadOutput, "user_distance"),
-    ("speed_command", LeadOutput, "speed_command"),
-    ("turn_command", LeadOutput, "turn_command"),
-    ("theta_v", LeadOutput, "theta_v"),
-    ("theta_h", LeadOutput, "theta_h"),
+    *((name, LeadOutput, name) for name in LEAD_OUTPUT_VALUES[:5]),
     ("linear", VelocityCommand, "linear"),
     ("angular", VelocityCommand, "angular"),
     ("wheel_left", WheelCommand, "left"),
@@ -340,7 +338,7 @@ class RunMetadata:
     """
 
     config: SystemConfig
-    control_rate_hz: float = 20.0
+    control_rate_hz: float = CONTROL_RATE_HZ
     source: str = "simulation"
     scenario: str = ""
     seed: int | None = None
@@ -378,7 +376,7 @@ def read_run_metadata(reader: LogReader) -> RunMetadata | None:
         seed = data.get("seed")
         return RunMetadata(
             config=config,
-            control_rate_hz=float(data.get("control_rate_hz", 20.0)),
+            control_rate_hz=float(data.get("control_rate_hz", CONTROL_RATE_HZ)),
             source=str(data.get("source", "")),
             scenario=str(data.get("scenario", "")),
             seed=None if seed is None else int(seed),
@@ -569,7 +567,7 @@ def replay_log(
         system_config = stored.config
     if mode is not None and mode is not system_config.mode:
         system_config = dataclasses.replace(system_config, mode=mode)
-    rate = control_rate_hz or (stored.control_rate_hz if stored is not None else 20.0)
+    rate = control_rate_hz or (stored.control_rate_hz if stored is not None else CONTROL_RATE_HZ)
     clock = ControlClock(rate)
 
     inputs: list[tuple[float, InputMessage]] = []
