@@ -30,7 +30,9 @@ def test_round_trip(tmp_path: Path, app: typer.Typer) -> None:
     src = tmp_path / "imu.csv"
     sim = simulate_imu_csv(src, 20.0, np.random.default_rng(0))
     out = tmp_path / "att.csv"
-    res = CliRunner().invoke(app, ["ahrs", str(src), "-o", str(out), "--estimate-bias"])
+    res = CliRunner().invoke(
+        app, ["ahrs", str(src), "-o", str(out), "--estimate-bias", "--model", "thesis"]
+    )
     assert res.exit_code == 0, res.output
     header = out.read_text().splitlines()[0]
     assert header == "t,qw,qx,qy,qz,roll,pitch,yaw"
@@ -90,3 +92,40 @@ def test_demo_writes_input_and_output(tmp_path: Path, app: typer.Typer) -> None:
     assert res.exit_code == 0, res.output
     assert (tmp_path / "imu.csv").is_file()
     assert out.is_file()
+
+
+def test_units_are_converted(tmp_path: Path, app: typer.Typer) -> None:
+    """deg/s and g input give the same attitude as rad/s and m/s² (robust default model)."""
+    src = tmp_path / "imu.csv"
+    simulate_imu_csv(src, 5.0, np.random.default_rng(3))
+    data = np.loadtxt(src, delimiter=",", skiprows=1)
+    header = src.read_text().splitlines()[0]
+    scaled = data.copy()
+    scaled[:, 1:4] = np.degrees(scaled[:, 1:4])
+    scaled[:, 4:7] /= 9.80665
+    src2 = tmp_path / "imu_deg_g.csv"
+    np.savetxt(src2, scaled, delimiter=",", header=header, comments="", fmt="%.12g")
+    out1, out2 = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert CliRunner().invoke(app, ["ahrs", str(src), "-o", str(out1)]).exit_code == 0
+    res = CliRunner().invoke(
+        app, ["ahrs", str(src2), "-o", str(out2), "--gyro-unit", "deg/s", "--acc-unit", "g"]
+    )
+    assert res.exit_code == 0, res.output
+    a = np.loadtxt(out1, delimiter=",", skiprows=1)
+    b = np.loadtxt(out2, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(a[:, 1:5], b[:, 1:5], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--gyro-unit", "rpm"), ("--acc-unit", "ft/s2"), ("--model", "kalman")],
+)
+def test_bad_choice_is_one_line_error(
+    tmp_path: Path, app: typer.Typer, option: str, value: str
+) -> None:
+    src = tmp_path / "imu.csv"
+    simulate_imu_csv(src, 0.5, np.random.default_rng(4))
+    res = CliRunner().invoke(app, ["ahrs", str(src), "-o", str(tmp_path / "o.csv"), option, value])
+    assert res.exit_code == 2
+    assert res.output.strip().startswith("error: ")
+    assert len(res.output.strip().splitlines()) == 1
