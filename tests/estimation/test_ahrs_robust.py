@@ -58,6 +58,7 @@ def test_ned_output_is_enu_mapped() -> None:
     ned = estimate_attitude(t, gyr, acc, mag, RobustAHRSConfig(frame=Frame.NED))
     enu_to_ned = Rotation.from_matrix([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
     assert _angle_deg(ned.q[-1], enu_to_ned * truth) < 0.01
+    assert _angle_deg(enu.q[-1], truth) < 0.01
 
 
 def test_constant_rate_about_gravity_is_exact() -> None:
@@ -94,7 +95,7 @@ def test_horizontal_acceleration_does_not_tilt() -> None:
     t = np.arange(n) / rate
     truth = Rotation.from_euler("ZYX", [0.0, 10.0, 0.0], degrees=True)
     a_world = np.column_stack((5.0 * np.sin(2 * np.pi * t), np.zeros(n), np.zeros(n)))
-    acc = truth.inv().apply(a_world + [0.0, 0.0, G])
+    acc = truth.inv().apply(a_world + np.array([0.0, 0.0, G]))
     track = estimate_attitude(t, np.zeros((n, 3)), acc, None, RobustAHRSConfig(frame=Frame.ENU))
     assert float(np.max(_angle_deg(track.q[1500:], truth))) < 0.5
 

@@ -71,7 +71,7 @@ S_BIAS = 9  # 3, rad/s, body
 S_P = 12  # 9, bias covariance (row major)
 S_ALP = 21  # 3 channels × 2 filter states
 S_RLP = 27  # 9 channels × 2
-S_BLP = 45  # 3 channels × 2
+S_BLP = 45  # 3 channels × 2 (the vertical one unused: its pseudo-measurement is zero)
 S_GLP = 51  # 3 channels × 2, rest detector gyro
 S_RESTALP = 57  # 3 channels × 2, rest detector accelerometer
 S_REST_T = 63  # time the rest conditions have held, s
@@ -155,13 +155,13 @@ def _lowpass(
     transient from an arbitrary initial value.
     """
     if count < n_init:
-        mean = s[i] + (x - s[i]) / (count + 1.0)
+        mean: float = s[i] + (x - s[i]) / (count + 1.0)
         s[i] = mean
         if count + 1.0 >= n_init:
             s[i] = mean * (1.0 - b0)  # steady state at ``mean``: y = x = mean
             s[i + 1] = mean * (b0 - a2)
         return mean
-    y = b0 * x + s[i]
+    y: float = b0 * x + s[i]
     s[i] = 2.0 * b0 * x - a1 * y + s[i + 1]
     s[i + 1] = b0 * x - a2 * y
     return y
@@ -205,15 +205,13 @@ def _bias_update(
     ph = work[0:9]  # P Hᵀ
     for r in range(3):
         for c in range(3):
-            ph[3 * r + c] = P[3 * r] * h[3 * c] + P[3 * r + 1] * h[3 * c + 1] + P[3 * r + 2] * h[
-                3 * c + 2
-            ]
+            ph[3 * r + c] = (
+                P[3 * r] * h[3 * c] + P[3 * r + 1] * h[3 * c + 1] + P[3 * r + 2] * h[3 * c + 2]
+            )
     sm = work[9:18]  # H P Hᵀ + W
     for r in range(3):
         for c in range(3):
-            sm[3 * r + c] = (
-                h[3 * r] * ph[c] + h[3 * r + 1] * ph[3 + c] + h[3 * r + 2] * ph[6 + c]
-            )
+            sm[3 * r + c] = h[3 * r] * ph[c] + h[3 * r + 1] * ph[3 + c] + h[3 * r + 2] * ph[6 + c]
     sm[0] += w0
     sm[4] += w1
     sm[8] += w2
@@ -237,9 +235,9 @@ def _bias_update(
     k = work[27:36]  # K = P Hᵀ S⁻¹
     for r in range(3):
         for c in range(3):
-            k[3 * r + c] = ph[3 * r] * inv[c] + ph[3 * r + 1] * inv[3 + c] + ph[3 * r + 2] * inv[
-                6 + c
-            ]
+            k[3 * r + c] = (
+                ph[3 * r] * inv[c] + ph[3 * r + 1] * inv[3 + c] + ph[3 * r + 2] * inv[6 + c]
+            )
     for r in range(3):
         db = k[3 * r] * e0 + k[3 * r + 1] * e1 + k[3 * r + 2] * e2
         s[S_BIAS + r] = min(clip, max(-clip, s[S_BIAS + r] + db))
@@ -290,8 +288,7 @@ def _magnetometer(
         th_n = p[P_MAG_NORM_TH]
         th_d = p[P_MAG_DIP_TH]
         fits_ref = (
-            abs(cur_n - s[S_REF_NORM]) < th_n * s[S_REF_NORM]
-            and abs(cur_d - s[S_REF_DIP]) < th_d
+            abs(cur_n - s[S_REF_NORM]) < th_n * s[S_REF_NORM] and abs(cur_d - s[S_REF_DIP]) < th_d
         )
         if fits_ref:
             s[S_UNDIST_T] += ts
@@ -475,7 +472,6 @@ def run(
         rb = _apply(m6, s[S_BIAS], s[S_BIAS + 1], s[S_BIAS + 2])
         blp0 = _lowpass(s, S_BLP, rb[0], b0, a1, a2, count, na)
         blp1 = _lowpass(s, S_BLP + 2, rb[1], b0, a1, a2, count, na)
-        blp2 = _lowpass(s, S_BLP + 4, rb[2], b0, a1, a2, count, na)
         clip = p[P_BIAS_CLIP]
         if rest and p[P_REST_BIAS] != 0.0:
             for i in range(9):
@@ -502,8 +498,16 @@ def run(
             # δ ≈ (a_y, −a_x) and the E'-frame drift rate is −δ/Ts = LP(R b_true) − LP(R b̂)
             # while LP(R) b_true ≈ LP(R b_true); the vertical row pulls the unobservable
             # vertical component weakly to zero.
-            e0 = -ae1 / ts + blp0 - (rlp[0] * s[S_BIAS] + rlp[1] * s[S_BIAS + 1] + rlp[2] * s[S_BIAS + 2])
-            e1 = ae0 / ts + blp1 - (rlp[3] * s[S_BIAS] + rlp[4] * s[S_BIAS + 1] + rlp[5] * s[S_BIAS + 2])
+            e0 = (
+                -ae1 / ts
+                + blp0
+                - (rlp[0] * s[S_BIAS] + rlp[1] * s[S_BIAS + 1] + rlp[2] * s[S_BIAS + 2])
+            )
+            e1 = (
+                ae0 / ts
+                + blp1
+                - (rlp[3] * s[S_BIAS] + rlp[4] * s[S_BIAS + 1] + rlp[5] * s[S_BIAS + 2])
+            )
             e2 = -(rlp[6] * s[S_BIAS] + rlp[7] * s[S_BIAS + 1] + rlp[8] * s[S_BIAS + 2])
             wm = p[P_BIAS_W_MOTION]
             _bias_update(s, rlp, e0, e1, e2, wm, wm, p[P_BIAS_W_VERTICAL], clip, work)

@@ -410,9 +410,7 @@ class RobustAHRS:
         del k
         return self._q.copy()
 
-    def _run(
-        self, dts: FloatArray, g: FloatArray, a: FloatArray, m: FloatArray | None
-    ) -> None:
+    def _run(self, dts: FloatArray, g: FloatArray, a: FloatArray, m: FloatArray | None) -> None:
         from intelligent_lead.estimation import _ahrs_kernel as k
 
         assert self._params is not None
