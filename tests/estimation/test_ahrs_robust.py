@@ -180,11 +180,13 @@ def test_bad_input() -> None:
 
 # ---- real recordings (BROAD development trials, ../shared/data/broad-dev) ----
 
-# measured total RMS (deg) with the defaults: 02 1.40, 15 2.50, 30 2.82; bounds a little above
+# measured total RMS (deg) with the defaults: 02 1.27, 08 3.45, 15 2.51, 30 1.80; the
+# bounds sit a little above
 _BROAD_BOUNDS = {
-    "02_undisturbed_slow_rotation_B": 1.55,
+    "02_undisturbed_slow_rotation_B": 1.40,
+    "08_undisturbed_fast_rotation_with_breaks_A": 3.75,
     "15_undisturbed_fast_translation_A": 2.75,
-    "30_disturbed_stationary_magnet_C": 3.10,
+    "30_disturbed_stationary_magnet_C": 2.00,
 }
 
 
@@ -199,3 +201,21 @@ def test_broad_trial_error_bound(name: str) -> None:
         trial.t, trial.gyro, trial.accel, trial.mag, RobustAHRSConfig(frame=Frame.ENU)
     )
     assert broad.score(track.q, trial).total <= _BROAD_BOUNDS[name]
+
+
+def test_magnetometer_latency_is_compensated() -> None:
+    """A field sample 10 ms late, at 200 °/s about the vertical: 2° of heading without it."""
+    rate, n, w = 1000.0, 5000, math.radians(200.0)
+    t = np.arange(n) / rate
+    truth = Rotation.from_rotvec(np.outer(t, [0.0, 0.0, w]))
+    late = Rotation.from_rotvec(np.outer(t - 0.01, [0.0, 0.0, w]))
+    gyr = np.tile([0.0, 0.0, w], (n, 1))
+    acc = np.tile([0.0, 0.0, G], (n, 1))
+    mag = late.inv().apply(FIELD_ENU)
+    cfg = RobustAHRSConfig(frame=Frame.ENU, mag_latency=0.01, estimate_bias=False)
+    on = estimate_attitude(t, gyr, acc, mag, cfg)
+    off = estimate_attitude(
+        t, gyr, acc, mag, RobustAHRSConfig(frame=Frame.ENU, mag_latency=0.0, estimate_bias=False)
+    )
+    assert float(np.max(_angle_deg(on.q[-1000:], truth[-1000:]))) < 0.05
+    assert float(np.min(_angle_deg(off.q[-1000:], truth[-1000:]))) > 1.5

@@ -61,7 +61,8 @@ P_NED = 33  # 1.0 = output in NED
 P_GYRO_VAR = 34  # gyro white-noise variance per sample, (rad/s)²
 P_ACC_ATT_VAR = 35  # tilt variance floor the accelerometer correction holds, rad²
 P_MAG_ATT_VAR = 36  # heading variance floor the magnetometer correction holds, rad²
-N_PARAMS = 37
+P_MAG_LATENCY = 37  # s
+N_PARAMS = 38
 
 # ---- state layout ----
 S_QGYR = 0  # 4
@@ -71,7 +72,7 @@ S_BIAS = 9  # 3, rad/s, body
 S_P = 12  # 9, bias covariance (row major)
 S_ALP = 21  # 3 channels × 2 filter states
 S_RLP = 27  # 9 channels × 2
-S_BLP = 45  # 3 channels × 2 (the vertical one unused: its pseudo-measurement is zero)
+S_BLP = 45  # 3 channels × 2
 S_GLP = 51  # 3 channels × 2, rest detector gyro
 S_RESTALP = 57  # 3 channels × 2, rest detector accelerometer
 S_REST_T = 63  # time the rest conditions have held, s
@@ -155,13 +156,13 @@ def _lowpass(
     transient from an arbitrary initial value.
     """
     if count < n_init:
-        mean: float = s[i] + (x - s[i]) / (count + 1.0)
+        mean = s[i] + (x - s[i]) / (count + 1.0)
         s[i] = mean
         if count + 1.0 >= n_init:
             s[i] = mean * (1.0 - b0)  # steady state at ``mean``: y = x = mean
             s[i + 1] = mean * (b0 - a2)
         return mean
-    y: float = b0 * x + s[i]
+    y = b0 * x + s[i]
     s[i] = 2.0 * b0 * x - a1 * y + s[i + 1]
     s[i + 1] = b0 * x - a2 * y
     return y
@@ -255,17 +256,35 @@ def _bias_update(
 
 @numba.njit(cache=True)
 def _magnetometer(
-    p: FloatArray, s: FloatArray, m6: FloatArray, mx: float, my: float, mz: float, wn: float
+    p: FloatArray,
+    s: FloatArray,
+    m6: FloatArray,
+    mx: float,
+    my: float,
+    mz: float,
+    wx: float,
+    wy: float,
+    wz: float,
 ) -> int:
     """Heading correction from one magnetometer sample with disturbance rejection.
 
-    Returns the flags (used / disturbed). ``m6`` is the rotation body → E'.
+    Returns the flags (used / disturbed). ``m6`` is the rotation body → E'; ``w`` the
+    bias-corrected body rate, rad/s.
     """
     ts = p[P_TS]
+    wn = math.sqrt(wx * wx + wy * wy + wz * wz)
     norm = math.sqrt(mx * mx + my * my + mz * mz)
     if not norm > 0.0:
         return 0
-    ex, ey, ez = _apply(m6, mx, my, mz)
+    # The magnetometer lags the gyro (lower output rate, internal filter): its sample is
+    # the field of ``latency`` earlier. The body-frame field turns as dm/dt = −ω × m, so
+    # the field now is m − latency · ω × m (first order; a few degrees at 400 °/s).
+    lat = p[P_MAG_LATENCY]
+    cx = mx - lat * (wy * mz - wz * my)
+    cy = my - lat * (wz * mx - wx * mz)
+    cz = mz - lat * (wx * my - wy * mx)
+    ex, ey, ez = _apply(m6, cx, cy, cz)
+    norm = math.sqrt(ex * ex + ey * ey + ez * ez)
     dip = math.asin(max(-1.0, min(1.0, ez / norm)))
     if s[S_MAG_SEEN] == 0.0:
         s[S_MAG_SEEN] = 1.0
@@ -523,7 +542,7 @@ def run(
             _relax(s, 1, ka, p[P_ACC_ATT_VAR])
         # ---- heading: 1-D offset about the vertical from the magnetometer ----
         if use_mag:
-            flags |= _magnetometer(p, s, m6, mag[k, 0], mag[k, 1], mag[k, 2], wn)
+            flags |= _magnetometer(p, s, m6, mag[k, 0], mag[k, 1], mag[k, 2], wx, wy, wz)
         # ---- output ----
         hd = 0.5 * s[S_DELTA]
         qo = _qmul(math.cos(hd), 0.0, 0.0, math.sin(hd), q6[0], q6[1], q6[2], q6[3])

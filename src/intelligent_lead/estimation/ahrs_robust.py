@@ -22,7 +22,10 @@ published default parameters; the code here is our own):
    and accelerometer) the gyro itself measures it; in motion the inclination correction
    does (the correction the accelerometer keeps applying is the drift the bias error
    causes, horizontal components).
-5. **Magnetic disturbance rejection**: the field's norm and dip angle are compared with a
+5. **Magnetometer latency**: the field sample is carried forward over the magnetometer's
+   delay behind the gyro (``mag_latency``) with the measured rate, so fast rotations do
+   not turn into heading noise and false disturbance alarms.
+6. **Magnetic disturbance rejection**: the field's norm and dip angle are compared with a
    reference learned while undisturbed; a disturbed field is ignored (heading from the
    gyro) for up to ``mag_max_rejection_time``, then followed slowly; a new reference is
    accepted when a steady field is seen while the sensor moves (``mag_new_time``);
@@ -104,6 +107,10 @@ class RobustAHRSConfig:
         mag_rejection_factor: slow-down of the heading gain during a lasting disturbance
             and speed-up during the recovery after it.
         declination: magnetic declination, rad, east of true north positive.
+        mag_latency: delay of the magnetometer behind the gyro, s; the field is carried
+            forward by the gyro over it. 10 ms: a MEMS magnetometer at ~100 Hz output rate
+            with its internal filter (BROAD's IMU, measured against its gyro and the optical
+            truth at > 200 °/s: 9–10 ms). 0 turns the compensation off.
         gyro_noise: gyro white noise, 1-σ per sample, rad/s (for the reported variance).
         tilt_floor: tilt error 1-σ the accelerometer correction holds, rad (reported).
         heading_floor: heading error 1-σ the magnetometer correction holds, rad (reported).
@@ -138,6 +145,7 @@ class RobustAHRSConfig:
     mag_max_rejection_time: float = 60.0
     mag_rejection_factor: float = 2.0
     declination: float = 0.0
+    mag_latency: float = 0.01
     gyro_noise: float = 0.005
     tilt_floor: float = math.radians(1.0)
     heading_floor: float = math.radians(3.0)
@@ -178,6 +186,8 @@ class RobustAHRSConfig:
                 raise ConfigurationError(f"{name} must be positive and finite, got {value}")
         if not math.isfinite(self.declination):
             raise ConfigurationError("declination must be finite")
+        if not (math.isfinite(self.mag_latency) and self.mag_latency >= 0):
+            raise ConfigurationError(f"mag_latency must be ≥ 0, got {self.mag_latency}")
         if self.sample_rate is not None and not (
             math.isfinite(self.sample_rate) and self.sample_rate > 0
         ):
@@ -268,6 +278,7 @@ def _params(cfg: RobustAHRSConfig, ts: float) -> FloatArray:
     p[k.P_GYRO_VAR] = cfg.gyro_noise**2
     p[k.P_ACC_ATT_VAR] = cfg.tilt_floor**2
     p[k.P_MAG_ATT_VAR] = cfg.heading_floor**2
+    p[k.P_MAG_LATENCY] = cfg.mag_latency
     return p
 
 
