@@ -8,7 +8,14 @@ samples at 100 Hz. From the handle's true pose trajectory in ``world`` (z up, gr
   the sign of thesis (2.12) with z up), and
 * body angular velocity ``ω_S`` (rad/s),
 
-plus white noise, a turn-on bias and a bias random walk, and per-axis saturation.
+plus white noise, a turn-on bias and a bias random walk (the bias drift that breaks an
+AHRS without bias estimation), and per-axis saturation. Optional real-world effects, off
+by default so that existing experiments keep their numbers: **vibration** of the drive
+train reaching the handle (a sinusoid of ``vibration_frequency_hz`` on the accelerometer
+and gyro, random phase per axis), and **magnetic disturbance near the robot's motors**
+(an extra field ``magnetic_disturbance_world`` present for the last
+``magnetic_disturbance_duration`` seconds of every ``magnetic_disturbance_period``, as when
+the handle passes close to the drive motors).
 
 Default noise values are those of the Xsens MTi (legacy series, the thesis's unit), from
 *MTi and MTx User Manual and Technical Documentation* (Xsens, doc. MT0100P, rev. N):
@@ -196,6 +203,14 @@ class ImuConfig:
         accel_range: saturation, ± m/s².
         magnetic_field_world: Earth field in world (any unit), or None for no magnetometer.
         magnetometer_noise_std: 1σ per axis, same unit as the field.
+        vibration_frequency_hz: drive-train vibration frequency, Hz (0: no vibration).
+        vibration_accel_amplitude: its amplitude on the accelerometer, m/s².
+        vibration_gyro_amplitude: its amplitude on the gyro, rad/s.
+        magnetic_disturbance_world: extra field near the motors (world, the field's unit),
+            or None.
+        magnetic_disturbance_period: s between the starts of two disturbances.
+        magnetic_disturbance_duration: s each disturbance lasts (the last part of each
+            period, so the first one starts at ``period − duration``).
     """
 
     rate_hz: float = 100.0
@@ -209,6 +224,12 @@ class ImuConfig:
     accel_range: float = 50.0
     magnetic_field_world: tuple[float, float, float] | None = None
     magnetometer_noise_std: float = 0.0005
+    vibration_frequency_hz: float = 0.0
+    vibration_accel_amplitude: float = 0.0
+    vibration_gyro_amplitude: float = 0.0
+    magnetic_disturbance_world: tuple[float, float, float] | None = None
+    magnetic_disturbance_period: float = 60.0
+    magnetic_disturbance_duration: float = 10.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -221,6 +242,9 @@ class ImuConfig:
             self.gyro_bias_walk,
             self.accel_bias_walk,
             self.magnetometer_noise_std,
+            self.vibration_frequency_hz,
+            self.vibration_accel_amplitude,
+            self.vibration_gyro_amplitude,
         )
         if not all(math.isfinite(v) and v >= 0 for v in nonneg):
             raise ConfigurationError("noise and bias parameters must be finite and ≥ 0")
@@ -230,6 +254,17 @@ class ImuConfig:
             math.isfinite(v) for v in self.magnetic_field_world
         ):
             raise ConfigurationError("magnetic_field_world must be finite")
+        if self.magnetic_disturbance_world is not None and not all(
+            math.isfinite(v) for v in self.magnetic_disturbance_world
+        ):
+            raise ConfigurationError("magnetic_disturbance_world must be finite")
+        if not (
+            self.magnetic_disturbance_period > 0
+            and 0 <= self.magnetic_disturbance_duration <= self.magnetic_disturbance_period
+        ):
+            raise ConfigurationError(
+                "need 0 ≤ magnetic_disturbance_duration ≤ magnetic_disturbance_period, period > 0"
+            )
 
     @property
     def gyro_noise_std(self) -> float:
@@ -270,6 +305,9 @@ class ImuModel:
         self._samples = 0
         self._gyro_saturated = 0
         self._accel_saturated = 0
+        vibrating = config.vibration_frequency_hz > 0
+        # phases drawn only when vibration is on, so the default draws stay as they were
+        self._phase = rng.uniform(0.0, 2.0 * math.pi, 6) if vibrating else np.zeros(6)
 
     @property
     def rate_hz(self) -> float:
@@ -319,6 +357,11 @@ class ImuModel:
             + self._accel_bias
             + cfg.accel_noise_std * self._rng.standard_normal(3)
         )
+        if cfg.vibration_frequency_hz > 0:
+            arg = 2.0 * math.pi * cfg.vibration_frequency_hz * truth.t + self._phase
+            wave = np.sin(arg)
+            accel = accel + cfg.vibration_accel_amplitude * wave[:3]
+            gyro = gyro + cfg.vibration_gyro_amplitude * wave[3:]
         if np.any(np.abs(gyro) > cfg.gyro_range):
             self._gyro_saturated += 1
         if np.any(np.abs(accel) > cfg.accel_range):
@@ -329,6 +372,11 @@ class ImuModel:
         magnetic = None
         if cfg.magnetic_field_world is not None:
             field_world = np.asarray(cfg.magnetic_field_world, dtype=np.float64)
+            if cfg.magnetic_disturbance_world is not None and (
+                truth.t % cfg.magnetic_disturbance_period
+                >= cfg.magnetic_disturbance_period - cfg.magnetic_disturbance_duration
+            ):
+                field_world = field_world + np.asarray(cfg.magnetic_disturbance_world)
             magnetic = truth.rotation.T @ field_world + (
                 cfg.magnetometer_noise_std * self._rng.standard_normal(3)
             )
