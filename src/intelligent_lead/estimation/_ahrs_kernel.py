@@ -72,7 +72,7 @@ S_BIAS = 9  # 3, rad/s, body
 S_P = 12  # 9, bias covariance (row major)
 S_ALP = 21  # 3 channels × 2 filter states
 S_RLP = 27  # 9 channels × 2
-S_BLP = 45  # 3 channels × 2
+S_BLP = 45  # 3 channels × 2 (the vertical one unused: its pseudo-measurement is zero)
 S_GLP = 51  # 3 channels × 2, rest detector gyro
 S_RESTALP = 57  # 3 channels × 2, rest detector accelerometer
 S_REST_T = 63  # time the rest conditions have held, s
@@ -156,13 +156,13 @@ def _lowpass(
     transient from an arbitrary initial value.
     """
     if count < n_init:
-        mean = s[i] + (x - s[i]) / (count + 1.0)
+        mean: float = s[i] + (x - s[i]) / (count + 1.0)
         s[i] = mean
         if count + 1.0 >= n_init:
             s[i] = mean * (1.0 - b0)  # steady state at ``mean``: y = x = mean
             s[i + 1] = mean * (b0 - a2)
         return mean
-    y = b0 * x + s[i]
+    y: float = b0 * x + s[i]
     s[i] = 2.0 * b0 * x - a1 * y + s[i + 1]
     s[i + 1] = b0 * x - a2 * y
     return y

@@ -30,7 +30,7 @@ CSV_COLUMNS = ("t", "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z", "mag_x
 
 @dataclass(frozen=True, slots=True)
 class ImuSimConfig:
-    """Sensor and motion parameters (defaults: the AHRS benchmark of issue #3).
+    """Sensor and motion parameters (defaults: the synthetic set of ``benchmarks/bench_ahrs.py``).
 
     Attributes:
         rate: sample rate, Hz.
