@@ -9,12 +9,8 @@ import pytest
 from scipy.stats import chi2
 
 from intelligent_lead.estimation import _quat, ekf
-from intelligent_lead.estimation.lead_ekf import (
-    LeadEKF,
-    _half_xi_dcm,
-    lead_dynamics,
-    lead_jacobian,
-)
+from intelligent_lead.estimation.lead_ekf import LeadEKF, lead_dynamics, lead_jacobian
+from intelligent_lead.estimation.lead_model import half_xi_dcm as _half_xi_dcm
 from intelligent_lead.geometry.rotations import dcm_to_quat, quat_to_dcm
 from intelligent_lead.messages import Frame, ImuSample
 

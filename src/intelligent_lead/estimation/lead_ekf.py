@@ -55,12 +55,23 @@ from intelligent_lead.estimation.quality import (
     QualityIndex,
     QualityPolicy,
 )
-from intelligent_lead.kinematics.dh import DHChain, DHConvention, JointType, joint_transforms
+from intelligent_lead.estimation.lead_model import (
+    BaseMotion,
+    WristKinematics,
+    base_motion_jacobian,
+    compensate_imu,
+    half_xi_dcm,
+    lead_dynamics,
+    lead_jacobian,
+    wrist_kinematics,
+)
+from intelligent_lead.kinematics.dh import DHChain, JointType
 from intelligent_lead.kinematics.encoder import MAE2_A2, EncoderSpec, quantisation_std
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.messages import Frame, ImuSample, Source
 
 __all__ = [
+    "BaseMotion",
     "LeadEKF",
     "LeadEKFConfig",
     "WristKinematics",
@@ -114,6 +125,21 @@ class LeadEKFConfig:
             time are applied at the filter's time; older ones are dropped and counted.
         max_predict_step: longest single prediction step, s (longer gaps are split).
         gravity: m/s².
+        base_accel_density: process noise (m/s²/√Hz) for the base motion that
+            :meth:`LeadEKF.set_base_motion` does not explain (floor shake, odometry error);
+            added only while a base motion is set.
+        isolate_faulty_joint: when an FK innovation fails ``fk_gate``'s threshold, test
+            whether one joint's encoder explains it (stuck, failed); if so that joint is
+            marginalised (its angle taken as unknown) until its reading agrees again.
+        faulty_joint_std: 1-σ (rad) given to a marginalised joint's angle.
+        fk_reset_distance: an FK position innovation larger than this (m) counts as a
+            disagreement with the absolute encoders.
+        fk_reset_after: after this long (s) of continuous disagreement (or of every FK
+            update rejected) the state is re-initialised from the FK and the reset counted
+            (:attr:`LeadEKF.resets`); the encoders are absolute, the IMU only integrates.
+        attachment_policy: the force sensor's index (§3.4, ``QualityIndex.ATTACHMENT``):
+            while the last force reading is below its threshold the lead's base is taken as
+            detached and the FK update is dropped (``QUALITY``).
     """
 
     chain: DHChain = THESIS_LEAD
@@ -135,10 +161,20 @@ class LeadEKFConfig:
     max_measurement_lag: float = 0.02
     max_predict_step: float = 0.02
     gravity: float = STANDARD_GRAVITY
+    base_accel_density: float = 0.1
+    isolate_faulty_joint: bool = True
+    faulty_joint_std: float = 1.0
+    fk_reset_distance: float = 0.05
+    fk_reset_after: float = 1.0
+    attachment_policy: QualityPolicy = field(
+        default_factory=lambda: DEFAULT_POLICIES[QualityIndex.ATTACHMENT]
+    )
 
     def __post_init__(self) -> None:
         if self.manipulability_policy.index is not QualityIndex.MANIPULABILITY:
             raise ConfigurationError("manipulability_policy must read QualityIndex.MANIPULABILITY")
+        if self.attachment_policy.index is not QualityIndex.ATTACHMENT:
+            raise ConfigurationError("attachment_policy must read QualityIndex.ATTACHMENT")
         positive = {
             "gyro_noise_density": self.gyro_noise_density,
             "accel_noise_density": self.accel_noise_density,
@@ -149,6 +185,9 @@ class LeadEKFConfig:
             "no_imu_accel_density": self.no_imu_accel_density,
             "no_imu_gyro_density": self.no_imu_gyro_density,
             "max_predict_step": self.max_predict_step,
+            "faulty_joint_std": self.faulty_joint_std,
+            "fk_reset_distance": self.fk_reset_distance,
+            "fk_reset_after": self.fk_reset_after,
             "gravity": self.gravity,
         }
         for key, value in positive.items():
@@ -158,143 +197,10 @@ class LeadEKFConfig:
             "joint_angle_std": self.joint_angle_std,
             "accel_model_density": self.accel_model_density,
             "max_measurement_lag": self.max_measurement_lag,
+            "base_accel_density": self.base_accel_density,
         }.items():
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigurationError(f"{key} must be non-negative and finite, got {value}")
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class WristKinematics:
-    """Forward kinematics of the lead at one joint vector.
-
-    Attributes:
-        transform: ``T_S^B`` (4, 4), handle frame in ``lead_base`` (2.7).
-        jacobian: geometric Jacobian (6, n) at the handle, rows linear then angular.
-        manipulability: ``√det(J_v J_vᵀ)`` (3.46), m³.
-    """
-
-    transform: FloatArray
-    jacobian: FloatArray
-    manipulability: float
-
-
-def wrist_kinematics(
-    chain: DHChain, joint_angles: FloatArray, revolute: NDArray[np.bool_] | None = None
-) -> WristKinematics:
-    """FK pose, geometric Jacobian and MOM from one :func:`joint_transforms` call.
-
-    Args:
-        chain: the chain.
-        joint_angles: joint values (n,), rad (m for prismatic joints).
-        revolute: which joints are revolute (n,), when the caller has it cached.
-    """
-    frames = joint_transforms(chain, joint_angles)
-    n = chain.n_joints
-    T = frames[n] @ chain.tool  # (2.7)
-    axes = frames[:n] if chain.convention is DHConvention.STANDARD else frames[1:]
-    z = axes[:, :3, 2]
-    d = T[:3, 3] - axes[:, :3, 3]
-    if revolute is None:
-        revolute = np.array([link.joint_type is JointType.REVOLUTE for link in chain.links])
-    J = np.empty((6, n))
-    # Column i: [z_i × (p − o_i); z_i] (revolute) or [z_i; 0] (prismatic).
-    zx, zy, zz = z[:, 0], z[:, 1], z[:, 2]
-    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
-    J[0] = zy * dz - zz * dy
-    J[1] = zz * dx - zx * dz
-    J[2] = zx * dy - zy * dx
-    J[3:] = z.T
-    if not revolute.all():
-        pris = ~revolute
-        J[:3, pris] = z[pris].T
-        J[3:, pris] = 0.0
-    Jv = J[:3]
-    (a, b, c), (e, f, g), (h, i, k) = (Jv @ Jv.T).tolist()
-    det = a * (f * k - g * i) - b * (e * k - g * h) + c * (e * i - f * h)
-    mom = math.sqrt(max(0.0, det))  # (3.46)
-    return WristKinematics(T, J, mom)
-
-
-def lead_dynamics(
-    x: FloatArray, omega: FloatArray, specific_force: FloatArray, g_n: FloatArray
-) -> FloatArray:
-    """Continuous model ``x' = f(x, u)`` of thesis (3.34), (3.38), (3.39).
-
-    Args:
-        x: state ``[p_n (m), v_b (m/s), q]`` (10,).
-        omega: body rate (3,), rad/s, ``lead_sensor``.
-        specific_force: accelerometer reading (3,), m/s², ``lead_sensor``.
-        g_n: gravity in ``lead_base`` (3,), m/s².
-
-    Returns:
-        ``x'`` (10,).
-    """
-    v, q = x[3:6], x[6:]
-    C_nb = _quat.dcm_nb(q)
-    out = np.empty(10)
-    out[:3] = C_nb.T @ v  # (3.34)
-    out[3:6] = specific_force + C_nb @ g_n - _quat.cross(omega, v)  # (3.38)
-    out[6:] = 0.5 * (_quat.xi(q) @ omega)  # (3.39)
-    return out
-
-
-def lead_jacobian(
-    x: FloatArray, omega: FloatArray, g_n: FloatArray, C_nb: FloatArray | None = None
-) -> FloatArray:
-    """Jacobian ``A = ∂f/∂x`` (10, 10) of :func:`lead_dynamics`, thesis (3.42)/(3.44).
-
-    ``A = [[0, C_b^n, ∂(C_b^n v)/∂q], [0, −S(ω), ∂(C_n^b g_n)/∂q], [0, 0, ½ Ω(ω)]]``.
-    ``C_nb`` (= ``C_n^b(q)``) may be passed when the caller has it.
-    """
-    v, q = x[3:6], x[6:]
-    A = np.zeros((10, 10))
-    A[:3, 3:6] = (_quat.dcm_nb(q) if C_nb is None else C_nb).T  # (3.42)
-    A[:3, 6:] = _quat.rotate_jacobian(q, v)  # (3.44)
-    A[3:6, 3:6] = -_quat.skew(omega)
-    A[3:6, 6:] = _quat.rotate_inverse_jacobian(q, g_n)  # (3.44)
-    w0, w1, w2 = omega.tolist()
-    A[6:, 6:] = 0.5 * _quat.right_matrix(np.array((0.0, w0, w1, w2)))  # ½ Ω(ω): q ⊗ [0, ω]
-    return A
-
-
-def _half_xi_dcm(q: FloatArray) -> FloatArray:
-    """``½ Ξ(q) C_n^b(q)`` (4, 3) in plain floats: maps a base-frame rotation error to q."""
-    q0, q1, q2, q3 = q.tolist()
-    c00 = 1 - 2 * (q2 * q2 + q3 * q3)  # C_n^b, (2.17)
-    c01 = 2 * (q0 * q3 + q1 * q2)
-    c02 = 2 * (q1 * q3 - q0 * q2)
-    c10 = 2 * (q1 * q2 - q0 * q3)
-    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
-    c12 = 2 * (q0 * q1 + q2 * q3)
-    c20 = 2 * (q0 * q2 + q1 * q3)
-    c21 = 2 * (q2 * q3 - q0 * q1)
-    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
-    h0, h1, h2, h3 = 0.5 * q0, 0.5 * q1, 0.5 * q2, 0.5 * q3
-    # rows of ½ Ξ(q): [−q1, −q2, −q3], [q0, −q3, q2], [q3, q0, −q1], [−q2, q1, q0]
-    return np.array(
-        (
-            (
-                -h1 * c00 - h2 * c10 - h3 * c20,
-                -h1 * c01 - h2 * c11 - h3 * c21,
-                -h1 * c02 - h2 * c12 - h3 * c22,
-            ),
-            (
-                h0 * c00 - h3 * c10 + h2 * c20,
-                h0 * c01 - h3 * c11 + h2 * c21,
-                h0 * c02 - h3 * c12 + h2 * c22,
-            ),
-            (
-                h3 * c00 + h0 * c10 - h1 * c20,
-                h3 * c01 + h0 * c11 - h1 * c21,
-                h3 * c02 + h0 * c12 - h1 * c22,
-            ),
-            (
-                -h2 * c00 + h1 * c10 + h0 * c20,
-                -h2 * c01 + h1 * c11 + h0 * c21,
-                -h2 * c02 + h1 * c12 + h0 * c22,
-            ),
-        )
-    )
 
 
 _COLS_P = slice(0, 3)
@@ -330,6 +236,12 @@ class LeadEKF:
         self._var_theta = sigma * sigma
         self._var_acc = cfg.accel_noise_density**2 + cfg.accel_model_density**2
         self._var_gyro = cfg.gyro_noise_density**2
+        self._base: BaseMotion | None = None
+        self._var_base = cfg.base_accel_density**2
+        self._faulty: int | None = None
+        self._disagree_since: float | None = None
+        self._resets = 0
+        self._detached = False
         self._revolute = np.array(
             [link.joint_type is JointType.REVOLUTE for link in cfg.chain.links]
         )
@@ -399,6 +311,52 @@ class LeadEKF:
     def stats(self) -> FilterStats:
         """Counters: predictions, accepted and rejected/dropped updates by name and reason."""
         return self._counter.snapshot()
+
+    @property
+    def base_motion(self) -> BaseMotion | None:
+        """The frame's motion last set (None: the thesis's inertial ``lead_base``)."""
+        return self._base
+
+    @property
+    def faulty_joint(self) -> int | None:
+        """Index of the joint whose encoder is marginalised as faulty, or None."""
+        return self._faulty
+
+    @property
+    def resets(self) -> int:
+        """How often the state was re-initialised from FK after a long disagreement."""
+        return self._resets
+
+    def fk_disagreement(self, t: float) -> float:
+        """Seconds the FK updates have disagreed with (or been rejected by) the filter."""
+        since = self._disagree_since
+        return 0.0 if since is None else max(0.0, float(t) - since)
+
+    @property
+    def detached(self) -> bool:
+        """True while the force index says the lead's base is detached (FK dropped)."""
+        return self._detached
+
+    def set_base_motion(self, motion: BaseMotion | None) -> None:
+        """Set the motion of the filter's frame (held until the next call).
+
+        From wheel odometry and a base gyro (``Ω``, ``Ω̇``, ``a_0`` in the filter's frame);
+        None or :meth:`BaseMotion.still` is the thesis's inertial frame.
+        """
+        self._base = None if motion is None or motion.is_still else motion
+
+    def update_attachment(self, t: float, force: float) -> bool:
+        """Read the force sensor at the lead's base (§3.4); returns whether it is attached.
+
+        Below the :attr:`LeadEKFConfig.attachment_policy` threshold the base counts as
+        detached and FK updates are dropped until a reading above it.
+
+        Raises:
+            InvalidInputError: non-finite time or force.
+        """
+        self._check_t(t)
+        self._detached = not self._cfg.attachment_policy.evaluate(force).use
+        return not self._detached
 
     def age(self, source: Source, t: float) -> float:
         """Seconds since ``source`` was last used, at time ``t`` (inf if never)."""
@@ -470,6 +428,11 @@ class LeadEKF:
         # Plain-float assembly of Φ, Q_d and f(x): the same model as lead_dynamics and
         # lead_jacobian, in a few numpy calls instead of a few dozen.
         p0, p1, p2, v0, v1, v2, q0, q1, q2, q3 = self._x.tolist()
+        base = self._base if with_imu else None
+        if base is not None:
+            assert omega is not None
+            assert f is not None
+            omega, f = compensate_imu(self._x, omega, f, base)
         if with_imu:
             assert omega is not None
             assert f is not None
@@ -541,9 +504,11 @@ class LeadEKF:
             -0.5 * q2, 0.5 * q1, 0.5 * q0,
         )).reshape(7, 3)
         # fmt: on
+        if base is not None:
+            phi[3:6, :6] += dt * base_motion_jacobian(self._x, base)
         P = phi @ self._P @ phi.T
         P[3:, 3:] += (var_g * dt) * (G @ G.T)
-        P[_V_DIAG] += var_a * dt
+        P[_V_DIAG] += (var_a + (self._var_base if base is not None else 0.0)) * dt
         # (3.38): v' = f + C_n^b g_n − ω × v
         a0 = f0 + (c00 * g0 + c01 * g1 + c02 * g2) - (w1 * v2 - w2 * v1)
         a1 = f1 + (c10 * g0 + c11 * g1 + c12 * g2) - (w2 * v0 - w0 * v2)
@@ -607,6 +572,8 @@ class LeadEKF:
         ):
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
         kin = wrist_kinematics(self._cfg.chain, theta, self._revolute)
+        if self._detached:
+            return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
         decision = self._cfg.manipulability_policy.evaluate(kin.manipulability)
         if not decision.use:
             return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
@@ -637,17 +604,83 @@ class LeadEKF:
             R = R_p
             e = T[:3, 3] - self._x[:3]
             cols = _COLS_P
-        report = self._apply(
-            e,
-            cols,
-            None,
-            R if decision.r_scale == 1.0 else R * decision.r_scale,
-            _NAME_FK,
-            self._cfg.fk_gate,
-            decision.r_scale,
-        )
+        if decision.r_scale != 1.0:
+            R = R * decision.r_scale
+        if self._cfg.isolate_faulty_joint and self._cfg.fk_gate is not None:
+            R = self._isolate(e, cols, R, J, q, self._cfg.fk_gate)
+        report = self._apply(e, cols, None, R, _NAME_FK, self._cfg.fk_gate, decision.r_scale)
+        self._watch_disagreement(tf, report, e, T, J, m)
         self._last[Source.ENCODERS] = tf
         return report
+
+    def _joint_columns(self, J: FloatArray, q: FloatArray, m: int) -> FloatArray:
+        """Each joint's effect on the measurement, (m, n): ``J_v`` and ``½ Ξ C J_ω``."""
+        if m == 3:
+            out: FloatArray = J[:3]
+            return out
+        return np.vstack((J[:3], half_xi_dcm(q) @ J[3:]))
+
+    def _isolate(
+        self,
+        e: FloatArray,
+        cols: slice | FloatArray,
+        R: FloatArray,
+        J: FloatArray,
+        q: FloatArray,
+        gate: Gate,
+    ) -> FloatArray:
+        """Marginalise the joint whose encoder explains a failed innovation (fault isolation).
+
+        With ``u_j`` the measurement column of joint j and ``σ_f`` ``faulty_joint_std``,
+        ``R_j = R + σ_f² u_j u_jᵀ``; by Sherman–Morrison
+        ``d²_j = d² − (u_jᵀ S⁻¹ e)² / (σ_f⁻² + u_jᵀ S⁻¹ u_j)``. The joint with the smallest
+        ``d²_j`` is marginalised when that passes the gate and the full innovation does not;
+        a marginalised joint is restored as soon as the full innovation passes.
+        """
+        S = self._P[cols][:, cols] + R
+        S_inv = np.linalg.inv(S)
+        thr = gate.threshold(e.size)
+        d2 = float(e @ S_inv @ e)
+        if d2 <= thr:
+            self._faulty = None
+            return R
+        U = self._joint_columns(J, q, e.size)
+        SiU = S_inv @ U
+        a = e @ SiU  # u_jᵀ S⁻¹ e
+        b = np.einsum("ij,ij->j", U, SiU)  # u_jᵀ S⁻¹ u_j
+        var_f = self._cfg.faulty_joint_std**2
+        d2_j = d2 - a * a / (1.0 / var_f + b)
+        j = int(np.argmin(d2_j)) if self._faulty is None else self._faulty
+        if float(d2_j[j]) > thr:
+            j = int(np.argmin(d2_j))
+            if float(d2_j[j]) > thr:
+                self._faulty = None
+                return R
+        self._faulty = j
+        u = U[:, j]
+        out: FloatArray = R + var_f * (u[:, None] * u[None, :])
+        return out
+
+    def _watch_disagreement(
+        self, t: float, report: UpdateReport, e: FloatArray, T: FloatArray, J: FloatArray, m: int
+    ) -> None:
+        """Report, then end, a long disagreement with the absolute encoders (module doc)."""
+        cfg = self._cfg
+        bad = (not report.accepted) or float(e[:3] @ e[:3]) > cfg.fk_reset_distance**2
+        if not bad or self._faulty is not None:
+            self._disagree_since = None
+            return
+        if self._disagree_since is None:
+            self._disagree_since = t
+            return
+        if t - self._disagree_since >= cfg.fk_reset_after:
+            floor_p = cfg.fk_position_floor**2
+            R_p = self._var_theta * (J[:3] @ J[:3].T) + floor_p * _EYE3
+            q_fk = _quat.dcm_to_quat(T[:3, :3].T)
+            self._initialized = False
+            self._initialise(t, T[:3, 3], q_fk, R_p, J, m)
+            self._resets += 1
+            self._disagree_since = None
 
     def update_wrist_position(
         self, t: float, position: ArrayLike, covariance: ArrayLike
@@ -684,7 +717,7 @@ class LeadEKF:
         """Covariance of the FK attitude quaternion: ``¼ Ξ C Σ_ω Cᵀ Ξᵀ`` (+ norm floor)."""
         Jw = J[3:]
         S_w = self._var_theta * (Jw @ Jw.T) + self._cfg.fk_orientation_floor**2 * _EYE3
-        G = _half_xi_dcm(q)
+        G = half_xi_dcm(q)
         Rq = G @ S_w @ G.T
         # The unit norm makes Rq singular along q; a tiny variance there keeps S invertible.
         Rq += 1e-10 * (q[:, None] * q[None, :])

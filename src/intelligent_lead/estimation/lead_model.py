@@ -1,0 +1,268 @@
+"""The lead EKF's models: forward kinematics, the (3.34)/(3.38)/(3.39) dynamics and the
+moving base (thesis §3.3, digest §7).
+
+The thesis treats ``lead_base`` as locally inertial. On a guide robot it is not: the
+robot drives, turns and shakes under the lead, and the handle IMU feels all of it. Here
+the filter's frame N (``lead_base``, or a gravity-aligned frame that follows the robot's
+heading) may move: :class:`BaseMotion` holds its angular velocity ``Ω``, angular
+acceleration ``Ω̇`` and the acceleration ``a_0`` of its origin (inertial, expressed in N,
+gravity excluded). In N the handle's relative motion obeys the rotating-frame law
+
+    ``r̈ = C_b^n f + g_n − a_0 − Ω̇ × r − Ω × (Ω × r) − 2 Ω × ṙ``,
+
+and its rate relative to N is ``ω − C_n^b Ω``. Substituting the *compensated* inputs
+(:func:`compensate_imu`)
+
+    ``f_c = f − C_n^b (a_0 + Ω̇ × r + Ω × (Ω × r) + 2 Ω × ṙ)``,   ``ω_c = ω − C_n^b Ω``
+
+into (3.38) and (3.39) gives exactly the relative-motion model, so (3.34)–(3.44) keep their
+form with ``f → f_c``, ``ω → ω_c``. :func:`base_motion_jacobian` is the extra part of A
+that the compensation adds through r and v (the q-dependence of the compensation is
+second order in Ω and is left to the process noise). A zero :class:`BaseMotion` is the
+thesis's inertial frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from intelligent_lead.errors import InvalidInputError
+from intelligent_lead.estimation import _quat
+from intelligent_lead.kinematics.dh import DHChain, DHConvention, JointType, joint_transforms
+
+__all__ = [
+    "BaseMotion",
+    "WristKinematics",
+    "base_motion_jacobian",
+    "compensate_imu",
+    "lead_dynamics",
+    "lead_jacobian",
+    "wrist_kinematics",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def _vec3(name: str, value: ArrayLike) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} must be a finite (3,) vector, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class BaseMotion:
+    """Motion of the filter's frame N relative to an inertial frame, expressed in N.
+
+    Attributes:
+        angular_velocity: ``Ω``, rad/s (a base gyro, or the odometry's yaw rate on z).
+        angular_acceleration: ``Ω̇``, rad/s².
+        linear_acceleration: ``a_0``, acceleration of N's origin, m/s², gravity excluded
+            (odometry: ``[0, v̇, 0]`` forward plus the centripetal ``Ω × v``).
+    """
+
+    angular_velocity: FloatArray
+    angular_acceleration: FloatArray
+    linear_acceleration: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "angular_velocity", _vec3("angular_velocity", self.angular_velocity))
+        object.__setattr__(
+            self, "angular_acceleration", _vec3("angular_acceleration", self.angular_acceleration)
+        )
+        object.__setattr__(
+            self, "linear_acceleration", _vec3("linear_acceleration", self.linear_acceleration)
+        )
+
+    @staticmethod
+    def still() -> BaseMotion:
+        """An inertial frame (the thesis's model)."""
+        return BaseMotion(np.zeros(3), np.zeros(3), np.zeros(3))
+
+    @property
+    def is_still(self) -> bool:
+        """True when every term is zero."""
+        return not (
+            self.angular_velocity.any()
+            or self.angular_acceleration.any()
+            or self.linear_acceleration.any()
+        )
+
+
+def compensate_imu(
+    x: FloatArray, omega: FloatArray, specific_force: FloatArray, motion: BaseMotion
+) -> tuple[FloatArray, FloatArray]:
+    """IMU inputs relative to the moving frame N (module docstring): ``(ω_c, f_c)``.
+
+    Args:
+        x: state ``[p_n (m), v_b (m/s), q]`` (10,).
+        omega: gyro reading (3,), rad/s, ``lead_sensor``.
+        specific_force: accelerometer reading (3,), m/s², ``lead_sensor``.
+        motion: the frame's motion.
+    """
+    r, v, q = x[:3], x[3:6], x[6:]
+    C_nb = _quat.dcm_nb(q)
+    W = motion.angular_velocity
+    v_n = C_nb.T @ v  # ṙ in N
+    a_frame = (
+        motion.linear_acceleration
+        + np.cross(motion.angular_acceleration, r)
+        + np.cross(W, np.cross(W, r))
+        + 2.0 * np.cross(W, v_n)
+    )
+    return omega - C_nb @ W, specific_force - C_nb @ a_frame
+
+
+def base_motion_jacobian(x: FloatArray, motion: BaseMotion) -> FloatArray:
+    """What the frame's motion adds to ``∂v'/∂[p, v]`` (3, 6) beyond :func:`lead_jacobian`.
+
+    With ``f_c`` and ``ω_c`` of :func:`compensate_imu` in (3.38) (and ``lead_jacobian``
+    evaluated at ``ω_c``): ``∂v'/∂p = −C_n^b (S(Ω̇) + S(Ω)²)`` and
+    ``∂v'/∂v = −2 C_n^b S(Ω) C_b^n = −2 S(C_n^b Ω)`` (the Coriolis term).
+    """
+    C_nb = _quat.dcm_nb(x[6:])
+    W = motion.angular_velocity
+    S_w = _quat.skew(W)
+    out = np.empty((3, 6))
+    out[:, :3] = -C_nb @ (_quat.skew(motion.angular_acceleration) + S_w @ S_w)
+    out[:, 3:] = -2.0 * _quat.skew(C_nb @ W)
+    return out
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class WristKinematics:
+    """Forward kinematics of the lead at one joint vector.
+
+    Attributes:
+        transform: ``T_S^B`` (4, 4), handle frame in ``lead_base`` (2.7).
+        jacobian: geometric Jacobian (6, n) at the handle, rows linear then angular.
+        manipulability: ``√det(J_v J_vᵀ)`` (3.46), m³.
+    """
+
+    transform: FloatArray
+    jacobian: FloatArray
+    manipulability: float
+
+
+def wrist_kinematics(
+    chain: DHChain, joint_angles: FloatArray, revolute: NDArray[np.bool_] | None = None
+) -> WristKinematics:
+    """FK pose, geometric Jacobian and MOM from one :func:`joint_transforms` call.
+
+    Args:
+        chain: the chain.
+        joint_angles: joint values (n,), rad (m for prismatic joints).
+        revolute: which joints are revolute (n,), when the caller has it cached.
+    """
+    frames = joint_transforms(chain, joint_angles)
+    n = chain.n_joints
+    T = frames[n] @ chain.tool  # (2.7)
+    axes = frames[:n] if chain.convention is DHConvention.STANDARD else frames[1:]
+    z = axes[:, :3, 2]
+    d = T[:3, 3] - axes[:, :3, 3]
+    if revolute is None:
+        revolute = np.array([link.joint_type is JointType.REVOLUTE for link in chain.links])
+    J = np.empty((6, n))
+    # Column i: [z_i × (p − o_i); z_i] (revolute) or [z_i; 0] (prismatic).
+    zx, zy, zz = z[:, 0], z[:, 1], z[:, 2]
+    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+    J[0] = zy * dz - zz * dy
+    J[1] = zz * dx - zx * dz
+    J[2] = zx * dy - zy * dx
+    J[3:] = z.T
+    if not revolute.all():
+        pris = ~revolute
+        J[:3, pris] = z[pris].T
+        J[3:, pris] = 0.0
+    Jv = J[:3]
+    (a, b, c), (e, f, g), (h, i, k) = (Jv @ Jv.T).tolist()
+    det = a * (f * k - g * i) - b * (e * k - g * h) + c * (e * i - f * h)
+    mom = math.sqrt(max(0.0, det))  # (3.46)
+    return WristKinematics(T, J, mom)
+
+
+def lead_dynamics(
+    x: FloatArray, omega: FloatArray, specific_force: FloatArray, g_n: FloatArray
+) -> FloatArray:
+    """Continuous model ``x' = f(x, u)`` of thesis (3.34), (3.38), (3.39).
+
+    Args:
+        x: state ``[p_n (m), v_b (m/s), q]`` (10,).
+        omega: body rate (3,), rad/s, ``lead_sensor``.
+        specific_force: accelerometer reading (3,), m/s², ``lead_sensor``.
+        g_n: gravity in ``lead_base`` (3,), m/s².
+
+    Returns:
+        ``x'`` (10,).
+    """
+    v, q = x[3:6], x[6:]
+    C_nb = _quat.dcm_nb(q)
+    out = np.empty(10)
+    out[:3] = C_nb.T @ v  # (3.34)
+    out[3:6] = specific_force + C_nb @ g_n - _quat.cross(omega, v)  # (3.38)
+    out[6:] = 0.5 * (_quat.xi(q) @ omega)  # (3.39)
+    return out
+
+
+def lead_jacobian(
+    x: FloatArray, omega: FloatArray, g_n: FloatArray, C_nb: FloatArray | None = None
+) -> FloatArray:
+    """Jacobian ``A = ∂f/∂x`` (10, 10) of :func:`lead_dynamics`, thesis (3.42)/(3.44).
+
+    ``A = [[0, C_b^n, ∂(C_b^n v)/∂q], [0, −S(ω), ∂(C_n^b g_n)/∂q], [0, 0, ½ Ω(ω)]]``.
+    ``C_nb`` (= ``C_n^b(q)``) may be passed when the caller has it.
+    """
+    v, q = x[3:6], x[6:]
+    A = np.zeros((10, 10))
+    A[:3, 3:6] = (_quat.dcm_nb(q) if C_nb is None else C_nb).T  # (3.42)
+    A[:3, 6:] = _quat.rotate_jacobian(q, v)  # (3.44)
+    A[3:6, 3:6] = -_quat.skew(omega)
+    A[3:6, 6:] = _quat.rotate_inverse_jacobian(q, g_n)  # (3.44)
+    w0, w1, w2 = omega.tolist()
+    A[6:, 6:] = 0.5 * _quat.right_matrix(np.array((0.0, w0, w1, w2)))  # ½ Ω(ω): q ⊗ [0, ω]
+    return A
+
+
+def half_xi_dcm(q: FloatArray) -> FloatArray:
+    """``½ Ξ(q) C_n^b(q)`` (4, 3) in plain floats: maps a base-frame rotation error to q."""
+    q0, q1, q2, q3 = q.tolist()
+    c00 = 1 - 2 * (q2 * q2 + q3 * q3)  # C_n^b, (2.17)
+    c01 = 2 * (q0 * q3 + q1 * q2)
+    c02 = 2 * (q1 * q3 - q0 * q2)
+    c10 = 2 * (q1 * q2 - q0 * q3)
+    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
+    c12 = 2 * (q0 * q1 + q2 * q3)
+    c20 = 2 * (q0 * q2 + q1 * q3)
+    c21 = 2 * (q2 * q3 - q0 * q1)
+    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
+    h0, h1, h2, h3 = 0.5 * q0, 0.5 * q1, 0.5 * q2, 0.5 * q3
+    # rows of ½ Ξ(q): [−q1, −q2, −q3], [q0, −q3, q2], [q3, q0, −q1], [−q2, q1, q0]
+    return np.array(
+        (
+            (
+                -h1 * c00 - h2 * c10 - h3 * c20,
+                -h1 * c01 - h2 * c11 - h3 * c21,
+                -h1 * c02 - h2 * c12 - h3 * c22,
+            ),
+            (
+                h0 * c00 - h3 * c10 + h2 * c20,
+                h0 * c01 - h3 * c11 + h2 * c21,
+                h0 * c02 - h3 * c12 + h2 * c22,
+            ),
+            (
+                h3 * c00 + h0 * c10 - h1 * c20,
+                h3 * c01 + h0 * c11 - h1 * c21,
+                h3 * c02 + h0 * c12 - h1 * c22,
+            ),
+            (
+                -h2 * c00 + h1 * c10 + h0 * c20,
+                -h2 * c01 + h1 * c11 + h0 * c21,
+                -h2 * c02 + h1 * c12 + h0 * c22,
+            ),
+        )
+    )
+
