@@ -1,0 +1,132 @@
+"""The robot base's motion for the lead EKF, from wheel odometry and a base gyro.
+
+The lead EKF's frame N is the lead base on a flat floor: it moves with the robot. A
+differential-drive robot's axle point has forward speed ``v`` and yaw rate ``ω``
+(odometry; a base gyro measures ``ω`` better). In N's axes (x right, y forward, z up):
+``Ω = [0, 0, ω]``, the axle's acceleration ``a_A = [−ω v, v̇, 0]`` (the centripetal
+``Ω × v`` points left, −x, when turning left) and N's origin, ``r_o`` from the axle,
+accelerates by ``a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o)`` (rigid body). ``v̇`` and ``ω̇`` are the
+least-squares slopes of the readings over the last ``window`` seconds (differentiating
+single noisy readings would inject their noise into the filter).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
+from intelligent_lead.estimation.lead_model import BaseMotion
+
+__all__ = ["BaseMotionConfig", "BaseMotionEstimator"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class BaseMotionConfig:
+    """Parameters of :class:`BaseMotionEstimator`.
+
+    Attributes:
+        lead_base_offset: N's origin from the axle point in N's axes, m.
+        window: slope window for ``v̇`` and ``ω̇``, s.
+        gyro_timeout: a base-gyro rate older than this (s) is ignored for the odometry's.
+    """
+
+    lead_base_offset: tuple[float, float, float] = (0.0, -0.35, 0.3)
+    window: float = 0.2
+    gyro_timeout: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not all(math.isfinite(v) for v in self.lead_base_offset):
+            raise ConfigurationError("lead_base_offset must be finite")
+        if not (self.window > 0 and self.gyro_timeout > 0):
+            raise ConfigurationError("window and gyro_timeout must be positive")
+
+
+class _Slope:
+    """Latest value and least-squares slope of a scalar stream over a time window."""
+
+    def __init__(self, window: float) -> None:
+        self._window = window
+        self._data: deque[tuple[float, float]] = deque()
+
+    def add(self, t: float, value: float) -> None:
+        if self._data and t < self._data[-1][0]:
+            raise TimestampError(f"base motion reading went back in time: {t}")
+        self._data.append((t, value))
+        while self._data and self._data[0][0] < t - self._window:
+            self._data.popleft()
+
+    @property
+    def empty(self) -> bool:
+        return not self._data
+
+    @property
+    def last(self) -> tuple[float, float]:
+        return self._data[-1]
+
+    def slope(self) -> float:
+        if len(self._data) < 3:
+            return 0.0
+        arr = np.asarray(self._data)
+        t = arr[:, 0] - arr[:, 0].mean()
+        den = float(t @ t)
+        return 0.0 if den <= 0 else float(t @ (arr[:, 1] - arr[:, 1].mean())) / den
+
+
+class BaseMotionEstimator:
+    """:class:`BaseMotion` of the lead EKF's frame from odometry and a base gyro."""
+
+    def __init__(self, config: BaseMotionConfig | None = None) -> None:
+        self._cfg = config if config is not None else BaseMotionConfig()
+        self._offset = np.asarray(self._cfg.lead_base_offset, dtype=np.float64)
+        self._speed = _Slope(self._cfg.window)
+        self._odo_rate = _Slope(self._cfg.window)
+        self._gyro = _Slope(self._cfg.window)
+
+    @staticmethod
+    def _check(t: float, *values: float) -> None:
+        if not all(math.isfinite(float(v)) for v in (t, *values)):
+            raise InvalidInputError("base motion readings must be finite")
+
+    def add_odometry(self, t: float, speed: float, yaw_rate: float) -> None:
+        """Axle forward speed (m/s) and yaw rate (rad/s) of the wheel odometry at ``t``."""
+        self._check(t, speed, yaw_rate)
+        self._speed.add(float(t), float(speed))
+        self._odo_rate.add(float(t), float(yaw_rate))
+
+    def add_wheels(self, t: float, left: float, right: float, track: float) -> None:
+        """Wheel rim speeds (m/s) of a differential drive with wheel ``track`` (m)."""
+        if not (math.isfinite(track) and track > 0):
+            raise InvalidInputError("track must be positive")
+        self.add_odometry(t, 0.5 * (left + right), (right - left) / track)
+
+    def add_gyro(self, t: float, yaw_rate: ArrayLike) -> None:
+        """Base gyro: yaw rate (rad/s), or a (3,) rate in N's axes (its z is used)."""
+        w = np.asarray(yaw_rate, dtype=np.float64).reshape(-1)
+        z = float(w[-1]) if w.size in (1, 3) else math.nan
+        self._check(t, z)
+        self._gyro.add(float(t), z)
+
+    def motion(self, t: float) -> BaseMotion:
+        """The frame's motion at ``t`` (still before any reading)."""
+        if self._speed.empty and self._gyro.empty:
+            return BaseMotion.still()
+        rate_src = self._odo_rate
+        if not self._gyro.empty and float(t) - self._gyro.last[0] <= self._cfg.gyro_timeout:
+            rate_src = self._gyro
+        w = rate_src.last[1] if not rate_src.empty else 0.0
+        wdot = rate_src.slope() if not rate_src.empty else 0.0
+        v = self._speed.last[1] if not self._speed.empty else 0.0
+        vdot = self._speed.slope() if not self._speed.empty else 0.0
+        omega = np.array([0.0, 0.0, w])
+        omega_dot = np.array([0.0, 0.0, wdot])
+        a_axle = np.array([-w * v, vdot, 0.0])
+        r = self._offset
+        a0 = a_axle + np.cross(omega_dot, r) + np.cross(omega, np.cross(omega, r))
+        return BaseMotion(omega, omega_dot, a0)
