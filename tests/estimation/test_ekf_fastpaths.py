@@ -9,7 +9,7 @@ import pytest
 from scipy.stats import chi2
 
 from intelligent_lead.estimation import _quat, ekf
-from intelligent_lead.estimation.lead_ekf import LeadEKF, lead_dynamics, lead_jacobian
+from intelligent_lead.estimation.lead_ekf import BaseMotion, LeadEKF, lead_dynamics, lead_jacobian
 from intelligent_lead.estimation.lead_model import half_xi_dcm as _half_xi_dcm
 from intelligent_lead.geometry.rotations import dcm_to_quat, quat_to_dcm
 from intelligent_lead.messages import Frame, ImuSample
@@ -38,6 +38,7 @@ def _imu(t: float, w: tuple[float, float, float], f: tuple[float, float, float])
 def test_propagate_matches_lead_jacobian_and_dynamics() -> None:
     """One IMU step equals Φ = I + A dt (q block R(δq)), Q_d = G Q_c Gᵀ dt, Euler f(x)."""
     ekf = LeadEKF()
+    ekf.set_base_motion(BaseMotion.still())  # the thesis's inertial lead base
     q0 = np.array([0.0, 0.2, 0.6, 0.3, 0.1, 0.5, 0.2, 0.4])
     ekf.update_joint_angles(0.0, q0)
     ekf.predict_imu(_imu(0.0, (0.3, -0.2, 0.5), (0.1, 0.2, 9.7)))

@@ -128,5 +128,8 @@ class BaseMotionEstimator:
         omega_dot = np.array([0.0, 0.0, wdot])
         a_axle = np.array([-w * v, vdot, 0.0])
         r = self._offset
-        a0 = a_axle + np.cross(omega_dot, r) + np.cross(omega, np.cross(omega, r))
+        # rigid body: a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o), with Ω = [0, 0, ω]
+        a0 = a_axle + np.array(
+            (-wdot * r[1] - w * w * r[0], wdot * r[0] - w * w * r[1], 0.0)
+        )
         return BaseMotion(omega, omega_dot, a0)

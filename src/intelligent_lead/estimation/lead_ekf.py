@@ -3,8 +3,13 @@
 State ``x = [p_n, v_b, q]`` (3.40), 10 values: the handle (wrist) position in ``lead_base``
 (m), its velocity in the handle-IMU frame ``lead_sensor`` (m/s) and the attitude ``q`` of
 ``lead_sensor`` in ``lead_base`` (``C_n^b(q)`` of (3.45) maps ``lead_base`` vectors into
-``lead_sensor``). ``lead_base`` is treated as locally inertial (§3.3: local frame, no
-Coriolis, constant gravity ``g_n = [0, 0, −9.80665]`` m/s², z up).
+``lead_sensor``). The thesis treats ``lead_base`` as locally inertial (§3.3: local frame,
+no Coriolis, constant gravity ``g_n = [0, 0, −9.80665]`` m/s², z up). On a robot that
+drives, turns and shakes it is not: :meth:`LeadEKF.set_base_motion` gives the frame's
+motion (from wheel odometry and a base gyro; :mod:`~intelligent_lead.estimation.
+lead_model` derives the compensated IMU inputs), :meth:`~LeadEKF.set_base_motion` with
+``BaseMotion.still()`` is the thesis's model, and by default (motion unknown) the frame is
+non-inertial with its own process noise.
 
 Time update at the IMU's rate: (3.34) ``p' = C_b^n v``, (3.38) ``v' = f + C_n^b g_n − ω × v``,
 (3.39) ``q' = ½ q ⊗ [0, ω]``; Jacobian A of (3.42/3.44). **Erratum followed** (digest §7):
@@ -127,11 +132,21 @@ class LeadEKFConfig:
         gravity: m/s².
         base_accel_density: process noise (m/s²/√Hz) for the base motion that
             :meth:`LeadEKF.set_base_motion` does not explain (floor shake, odometry error);
-            added only while a base motion is set.
+            added only while a moving base motion is set.
+        unknown_base_accel_density: process noise (m/s²/√Hz) of the frame's own
+            acceleration while its motion is unknown (no :meth:`LeadEKF.set_base_motion`
+            yet): a robot's braking, turning and centripetal terms are about 1 m/s².
+        unknown_base_rate_density: likewise for the frame's rotation rate (rad/s/√Hz): the
+            gyro feels the robot's yaw rate (up to ~1 rad/s) too.
         isolate_faulty_joint: when an FK innovation fails ``fk_gate``'s threshold, test
             whether one joint's encoder explains it (stuck, failed); if so that joint is
             marginalised (its angle taken as unknown) until its reading agrees again.
         faulty_joint_std: 1-σ (rad) given to a marginalised joint's angle.
+        stuck_after: a joint reading unchanged this long (s) ...
+        stuck_rotation: ... while the handle turned this much (rad, ∫|ω| dt) is taken as
+            a stuck encoder (a passive lead moved by a walking user hardly leaves one
+            joint still while the handle turns; a false alarm costs only that joint's
+            information, and it ends at the reading's next change).
         fk_reset_distance: an FK position innovation larger than this (m) counts as a
             disagreement with the absolute encoders.
         fk_reset_after: after this long (s) of continuous disagreement (or of every FK
@@ -162,10 +177,14 @@ class LeadEKFConfig:
     max_predict_step: float = 0.02
     gravity: float = STANDARD_GRAVITY
     base_accel_density: float = 0.1
+    unknown_base_accel_density: float = 1.0
+    unknown_base_rate_density: float = 0.3
     isolate_faulty_joint: bool = True
     faulty_joint_std: float = 1.0
-    fk_reset_distance: float = 0.05
-    fk_reset_after: float = 1.0
+    stuck_after: float = 0.5
+    stuck_rotation: float = 0.1
+    fk_reset_distance: float = 0.02
+    fk_reset_after: float = 0.25
     attachment_policy: QualityPolicy = field(
         default_factory=lambda: DEFAULT_POLICIES[QualityIndex.ATTACHMENT]
     )
@@ -187,6 +206,8 @@ class LeadEKFConfig:
             "max_predict_step": self.max_predict_step,
             "faulty_joint_std": self.faulty_joint_std,
             "fk_reset_distance": self.fk_reset_distance,
+            "stuck_after": self.stuck_after,
+            "stuck_rotation": self.stuck_rotation,
             "fk_reset_after": self.fk_reset_after,
             "gravity": self.gravity,
         }
@@ -198,6 +219,8 @@ class LeadEKFConfig:
             "accel_model_density": self.accel_model_density,
             "max_measurement_lag": self.max_measurement_lag,
             "base_accel_density": self.base_accel_density,
+            "unknown_base_accel_density": self.unknown_base_accel_density,
+            "unknown_base_rate_density": self.unknown_base_rate_density,
         }.items():
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigurationError(f"{key} must be non-negative and finite, got {value}")
@@ -237,8 +260,14 @@ class LeadEKF:
         self._var_acc = cfg.accel_noise_density**2 + cfg.accel_model_density**2
         self._var_gyro = cfg.gyro_noise_density**2
         self._base: BaseMotion | None = None
+        self._base_known = False
         self._var_base = cfg.base_accel_density**2
+        self._var_unknown_acc = cfg.unknown_base_accel_density**2
+        self._var_unknown_rate = cfg.unknown_base_rate_density**2
         self._faulty: int | None = None
+        self._last_theta: FloatArray | None = None
+        self._still_since = np.zeros(0)
+        self._turned = np.zeros(0)
         self._disagree_since: float | None = None
         self._resets = 0
         self._detached = False
@@ -258,6 +287,8 @@ class LeadEKF:
         other._P = self._P.copy()
         other._last = dict(self._last)
         other._counter = self._counter.copy()
+        other._still_since = self._still_since.copy()
+        other._turned = self._turned.copy()
         memo[id(self)] = other
         return other
 
@@ -314,8 +345,14 @@ class LeadEKF:
 
     @property
     def base_motion(self) -> BaseMotion | None:
-        """The frame's motion last set (None: the thesis's inertial ``lead_base``)."""
+        """The frame's motion last set (None: unknown, or known to be still)."""
         return self._base
+
+    @property
+    def base_motion_known(self) -> bool:
+        """False until :meth:`set_base_motion` gives one (the frame is then modelled as
+        moving unpredictably, with ``unknown_base_*`` process noise)."""
+        return self._base_known
 
     @property
     def faulty_joint(self) -> int | None:
@@ -341,8 +378,11 @@ class LeadEKF:
         """Set the motion of the filter's frame (held until the next call).
 
         From wheel odometry and a base gyro (``Ω``, ``Ω̇``, ``a_0`` in the filter's frame);
-        None or :meth:`BaseMotion.still` is the thesis's inertial frame.
+        :meth:`BaseMotion.still` is the thesis's inertial frame (§3.3). None makes the
+        motion unknown again: the frame is then non-inertial with its own process noise
+        (``unknown_base_accel_density``, ``unknown_base_rate_density``), the default.
         """
+        self._base_known = motion is not None
         self._base = None if motion is None or motion.is_still else motion
 
     def update_attachment(self, t: float, force: float) -> bool:
@@ -387,6 +427,9 @@ class LeadEKF:
                 else:
                     self._propagate_blind(dt)
                     self._propagate(sample.angular_velocity, sample.specific_force, 0.0, True)
+        if self._last_imu is not None and self._turned.size and t > self._last_imu.t:
+            w = sample.angular_velocity
+            self._turned += math.sqrt(float(w @ w)) * (t - self._last_imu.t)
         self._t = t
         self._last_imu = sample
         self._last[Source.IMU] = t
@@ -440,6 +483,9 @@ class LeadEKF:
             f0, f1, f2 = f.tolist()
             g0, g1, g2 = self._g_n.tolist()
             var_a, var_g = self._var_acc, self._var_gyro
+            if not self._base_known:
+                var_a += self._var_unknown_acc
+                var_g += self._var_unknown_rate
         else:
             w0 = w1 = w2 = f0 = f1 = f2 = g0 = g1 = g2 = 0.0
             var_a, var_g = cfg.no_imu_accel_density**2, cfg.no_imu_gyro_density**2
@@ -548,6 +594,13 @@ class LeadEKF:
     def update_joint_angles(self, t: float, joint_angles: ArrayLike) -> UpdateReport:
         """Update with the serial link's joint angles (measurement (a), thesis §3.3).
 
+        Faulty encoders: a joint whose reading has not changed for ``stuck_after`` s while
+        the handle turned by ``stuck_rotation`` rad, or whose reading alone explains an
+        innovation that fails ``fk_gate``, is flagged (:attr:`faulty_joint`) and, once the
+        base's motion is known (:meth:`set_base_motion`), marginalised: its angle is
+        re-estimated from the predicted pose (Gauss–Newton on the innovation) and given
+        ``faulty_joint_std``, so the other joints still update the filter.
+
         Args:
             t: time of the reading, s.
             joint_angles: joint angles (n,), rad (n = the chain's joints, 8 for the thesis).
@@ -560,106 +613,159 @@ class LeadEKF:
             InvalidInputError: non-finite time or angles, wrong shape (state untouched).
         """
         tf = self._check_t(t)
-        n = self._cfg.chain.n_joints
+        cfg = self._cfg
+        n = cfg.chain.n_joints
         theta = np.asarray(joint_angles, dtype=np.float64)
         if theta.shape != (n,) or not math.isfinite(float(theta.sum())):
             raise InvalidInputError(f"joint_angles must be a finite ({n},) vector, got {theta!r}")
-        m = 7 if self._cfg.use_fk_orientation else 3
-        if (
-            self._initialized
-            and self._t is not None
-            and tf < self._t - self._cfg.max_measurement_lag
-        ):
+        m = 7 if cfg.use_fk_orientation else 3
+        if self._initialized and self._t is not None and tf < self._t - cfg.max_measurement_lag:
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
-        kin = wrist_kinematics(self._cfg.chain, theta, self._revolute)
+        stuck = self._stuck_joints(tf, theta)
         if self._detached:
             return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
-        decision = self._cfg.manipulability_policy.evaluate(kin.manipulability)
+        kin = wrist_kinematics(cfg.chain, theta, self._revolute)
+        decision = cfg.manipulability_policy.evaluate(kin.manipulability)
         if not decision.use:
             return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
-        T = kin.transform
-        J = kin.jacobian
-        floor_p = self._cfg.fk_position_floor**2
-        R_p = self._var_theta * (J[:3] @ J[:3].T) + floor_p * _EYE3
         if not self._initialized:
+            T, J = kin.transform, kin.jacobian
+            R_p = self._var_theta * (J[:3] @ J[:3].T) + cfg.fk_position_floor**2 * _EYE3
             q_fk = _quat.dcm_to_quat(T[:3, :3].T)  # C_n^b = (T's rotation, S → B)ᵀ
             return self._initialise(tf, T[:3, 3], q_fk, R_p, J, m)
         if not self._advance(tf):
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
-        q = self._x[6:]
-        if self._cfg.use_fk_orientation:
-            q_fk = _quat.dcm_to_quat(T[:3, :3].T)
-            if float(q_fk @ q) < 0:
-                q_fk = -q_fk
-            R = np.zeros((7, 7))
-            R[:3, :3] = R_p
-            R[3:, 3:] = self._quat_cov(q, J)
-            e = np.empty(7)
-            e[:3] = T[:3, 3] - self._x[:3]
-            dq = q_fk - q
-            # Only the tangent part is information: the norm direction is second order.
-            e[3:] = dq - float(q @ dq) * q
-            cols: slice | FloatArray = _COLS_PQ
-        else:
-            R = R_p
-            e = T[:3, 3] - self._x[:3]
-            cols = _COLS_P
-        if decision.r_scale != 1.0:
-            R = R * decision.r_scale
-        if self._cfg.isolate_faulty_joint and self._cfg.fk_gate is not None:
-            R = self._isolate(e, cols, R, J, q, self._cfg.fk_gate)
-        report = self._apply(e, cols, None, R, _NAME_FK, self._cfg.fk_gate, decision.r_scale)
-        self._watch_disagreement(tf, report, e, T, J, m)
+        e, R, cols = self._fk_innovation(kin, decision.r_scale)
+        gate = cfg.fk_gate
+        if cfg.isolate_faulty_joint:
+            faulty = set(stuck)
+            if gate is not None:
+                j = self._isolate(theta, e, cols, R, kin.jacobian, gate, decision.r_scale)
+                if j is not None:
+                    faulty.add(j)
+            self._faulty = min(faulty) if faulty else None
+            # Marginalising needs a motion model that can carry the joint's direction: with
+            # the base's motion unknown the IMU cannot, and the reading is kept (flagged).
+            if faulty and self._base_known:
+                kin, e, R = self._marginalise(theta, sorted(faulty), decision.r_scale, cols)
+        report = self._apply(e, cols, None, R, _NAME_FK, gate, decision.r_scale)
+        self._watch_disagreement(tf, report, e, kin.transform, kin.jacobian, m)
         self._last[Source.ENCODERS] = tf
         return report
 
-    def _joint_columns(self, J: FloatArray, q: FloatArray, m: int) -> FloatArray:
+    def _fk_innovation(
+        self, kin: WristKinematics, r_scale: float
+    ) -> tuple[FloatArray, FloatArray, slice | FloatArray]:
+        """Innovation, R and state columns of the FK update at ``kin``."""
+        T, J = kin.transform, kin.jacobian
+        R_p = self._var_theta * (J[:3] @ J[:3].T) + self._cfg.fk_position_floor**2 * _EYE3
+        if not self._cfg.use_fk_orientation:
+            return T[:3, 3] - self._x[:3], R_p * r_scale, _COLS_P
+        q = self._x[6:]
+        q_fk = _quat.dcm_to_quat(T[:3, :3].T)
+        if float(q_fk @ q) < 0:
+            q_fk = -q_fk
+        R = np.zeros((7, 7))
+        R[:3, :3] = R_p
+        R[3:, 3:] = self._quat_cov(q, J)
+        e = np.empty(7)
+        e[:3] = T[:3, 3] - self._x[:3]
+        dq = q_fk - q
+        # Only the tangent part is information: the norm direction is second order.
+        e[3:] = dq - float(q @ dq) * q
+        return e, R * r_scale, _COLS_PQ
+
+    def _stuck_joints(self, t: float, theta: FloatArray) -> list[int]:
+        """Joints whose reading is frozen while the handle turns (module docstring)."""
+        last = self._last_theta
+        if last is None or last.shape != theta.shape:
+            self._last_theta = theta.copy()
+            self._still_since = np.full(theta.shape, t)
+            self._turned = np.zeros(theta.shape)
+            return []
+        moved = np.abs(theta - last) > 1e-12
+        self._still_since[moved] = t
+        self._turned[moved] = 0.0
+        self._last_theta = theta.copy()
+        cfg = self._cfg
+        frozen = ((t - self._still_since) >= cfg.stuck_after) & (self._turned >= cfg.stuck_rotation)
+        return [int(j) for j in np.flatnonzero(frozen)]
+
+    def _joint_columns(self, J: FloatArray, m: int) -> FloatArray:
         """Each joint's effect on the measurement, (m, n): ``J_v`` and ``½ Ξ C J_ω``."""
         if m == 3:
             out: FloatArray = J[:3]
             return out
-        return np.vstack((J[:3], half_xi_dcm(q) @ J[3:]))
+        return np.vstack((J[:3], half_xi_dcm(self._x[6:]) @ J[3:]))
 
     def _isolate(
         self,
+        theta: FloatArray,
         e: FloatArray,
         cols: slice | FloatArray,
         R: FloatArray,
         J: FloatArray,
-        q: FloatArray,
         gate: Gate,
-    ) -> FloatArray:
-        """Marginalise the joint whose encoder explains a failed innovation (fault isolation).
+        r_scale: float,
+    ) -> int | None:
+        """The joint whose encoder alone explains a failed innovation, or None.
 
         With ``u_j`` the measurement column of joint j and ``σ_f`` ``faulty_joint_std``,
         ``R_j = R + σ_f² u_j u_jᵀ``; by Sherman–Morrison
-        ``d²_j = d² − (u_jᵀ S⁻¹ e)² / (σ_f⁻² + u_jᵀ S⁻¹ u_j)``. The joint with the smallest
-        ``d²_j`` is marginalised when that passes the gate and the full innovation does not;
-        a marginalised joint is restored as soon as the full innovation passes.
+        ``d²_j = d² − (u_jᵀ S⁻¹ e)² / (σ_f⁻² + u_jᵀ S⁻¹ u_j)`` ranks the joints. The three
+        best are re-linearised at their re-estimated angle (:meth:`_marginalise`: a wrong
+        reading of tenths of a radian is far outside the linear range) and the one with the
+        smallest ``d²`` is returned when that passes the gate and the full innovation does
+        not.
         """
         S = self._P[cols][:, cols] + R
         S_inv = np.linalg.inv(S)
         thr = gate.threshold(e.size)
         d2 = float(e @ S_inv @ e)
         if d2 <= thr:
-            self._faulty = None
-            return R
-        U = self._joint_columns(J, q, e.size)
+            return None
+        U = self._joint_columns(J, e.size)
         SiU = S_inv @ U
         a = e @ SiU  # u_jᵀ S⁻¹ e
         b = np.einsum("ij,ij->j", U, SiU)  # u_jᵀ S⁻¹ u_j
-        var_f = self._cfg.faulty_joint_std**2
-        d2_j = d2 - a * a / (1.0 / var_f + b)
-        j = int(np.argmin(d2_j)) if self._faulty is None else self._faulty
-        if float(d2_j[j]) > thr:
-            j = int(np.argmin(d2_j))
-            if float(d2_j[j]) > thr:
-                self._faulty = None
-                return R
-        self._faulty = j
-        u = U[:, j]
-        out: FloatArray = R + var_f * (u[:, None] * u[None, :])
-        return out
+        d2_lin = d2 - a * a / (1.0 / self._cfg.faulty_joint_std**2 + b)
+        best, best_d2 = None, thr
+        for j in np.argsort(d2_lin)[:3].tolist():
+            _, e_j, R_j = self._marginalise(theta, [int(j)], r_scale, cols)
+            S_j = self._P[cols][:, cols] + R_j
+            d2_j = float(e_j @ np.linalg.solve(S_j, e_j))
+            if d2_j <= best_d2:
+                best, best_d2 = int(j), d2_j
+        return best
+
+    def _marginalise(
+        self, theta: FloatArray, joints: list[int], r_scale: float, cols: slice | FloatArray
+    ) -> tuple[WristKinematics, FloatArray, FloatArray]:
+        """Re-estimate the faulty joints' angles from the prediction, then widen R along them.
+
+        Gauss–Newton on ``e(θ_f)``: ``Δθ_f = (Uᵀ S⁻¹ U)⁻¹ Uᵀ S⁻¹ e`` (three iterations, steps
+        clipped to 0.5 rad), so
+        the FK is linearised near the true angle; then ``R += σ_f² U Uᵀ``.
+        """
+        th = theta.copy()
+        idx = np.asarray(joints)
+        cfg = self._cfg
+        kin = wrist_kinematics(cfg.chain, th, self._revolute)
+        e, R, _ = self._fk_innovation(kin, r_scale)
+        for _ in range(3):
+            U = self._joint_columns(kin.jacobian, e.size)[:, idx]
+            S = self._P[cols][:, cols] + R
+            SiU = np.linalg.solve(S, U)
+            N = U.T @ SiU
+            # a little damping keeps the step finite when two faulty joints' columns align
+            N[np.diag_indices_from(N)] += 1e-9 * (1.0 + float(np.trace(N)))
+            step = np.clip(np.linalg.solve(N, SiU.T @ e), -0.5, 0.5)
+            th[idx] -= step  # e = FK(θ) − prediction: move θ_f against it
+            kin = wrist_kinematics(cfg.chain, th, self._revolute)
+            e, R, _ = self._fk_innovation(kin, r_scale)
+        U = self._joint_columns(kin.jacobian, e.size)[:, idx]
+        R = R + cfg.faulty_joint_std**2 * (U @ U.T)
+        return kin, e, R
 
     def _watch_disagreement(
         self, t: float, report: UpdateReport, e: FloatArray, T: FloatArray, J: FloatArray, m: int
@@ -667,7 +773,7 @@ class LeadEKF:
         """Report, then end, a long disagreement with the absolute encoders (module doc)."""
         cfg = self._cfg
         bad = (not report.accepted) or float(e[:3] @ e[:3]) > cfg.fk_reset_distance**2
-        if not bad or self._faulty is not None:
+        if not bad:
             self._disagree_since = None
             return
         if self._disagree_since is None:

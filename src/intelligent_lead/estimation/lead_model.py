@@ -108,11 +108,12 @@ def compensate_imu(
     C_nb = _quat.dcm_nb(q)
     W = motion.angular_velocity
     v_n = C_nb.T @ v  # ṙ in N
+    cross = _quat.cross
     a_frame = (
         motion.linear_acceleration
-        + np.cross(motion.angular_acceleration, r)
-        + np.cross(W, np.cross(W, r))
-        + 2.0 * np.cross(W, v_n)
+        + cross(motion.angular_acceleration, r)
+        + cross(W, cross(W, r))
+        + 2.0 * cross(W, v_n)
     )
     return omega - C_nb @ W, specific_force - C_nb @ a_frame
 

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead.errors import InvalidInputError
-from intelligent_lead.estimation.lead_ekf import LeadEKF, LeadEKFConfig
+from intelligent_lead.estimation.lead_ekf import BaseMotion, LeadEKF, LeadEKFConfig
 from intelligent_lead.kinematics.dh import forward_kinematics
 from intelligent_lead.kinematics.encoder import angles_to_counts, counts_to_angles
 from intelligent_lead.messages import ImuSample
@@ -155,6 +155,7 @@ def simulate_lead_demo(
     fk = forward_kinematics(chain, theta_q)[:, :3, 3]
 
     ekf = LeadEKF(cfg)
+    ekf.set_base_motion(BaseMotion.still())  # the nominal base is still; only its shake is not
     fused = np.empty_like(truth)
     std = np.empty_like(truth)
     i = 0

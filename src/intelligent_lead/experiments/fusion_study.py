@@ -8,8 +8,8 @@
   defaults: handle IMU time update, FK update, and the base's motion from wheel
   odometry and the base yaw gyro (:class:`~intelligent_lead.estimation.base_motion.
   BaseMotionEstimator`);
-* ``fused_inertial_base`` — the same filter with the thesis's model (§3.3): the lead base
-  taken as an inertial frame (no base motion), for comparison;
+* ``fused_unknown_base`` — the same filter fed no base motion (the library default then:
+  the lead base is a non-inertial frame with its own process noise);
 * ``link_angle`` — the link-angle lead (§2.4): one AHRS per link and on the handle, the
   wrist from (2.16) (:class:`~intelligent_lead.estimation.link_angle_lead.LinkAngleLead`).
 
@@ -54,7 +54,7 @@ WARMUP = 1.0
 """Seconds not scored at the start of a ride, s."""
 DIVERGENCE_DISTANCE = 0.25
 """A wrist error above this (m) after the warm-up counts as divergence."""
-ESTIMATORS = ("fk_only", "fused", "fused_inertial_base", "link_angle")
+ESTIMATORS = ("fk_only", "fused", "fused_unknown_base", "link_angle")
 """Estimator names, in report order."""
 
 
@@ -218,7 +218,7 @@ def run_estimators(
     return {
         "fk_only": _fk_only(ride, cfg),
         "fused": _fused(ride, cfg, True, "fused", ec),
-        "fused_inertial_base": _fused(ride, cfg, False, "fused_inertial_base", ec),
+        "fused_unknown_base": _fused(ride, cfg, False, "fused_unknown_base", ec),
         "link_angle": _link_angle(ride),
     }
 

@@ -84,6 +84,15 @@ register(
         run_robustness_experiment,
     )
 )
+from intelligent_lead.experiments.fusion import run_fusion_experiment  # noqa: E402
+
+register(
+    ExperimentEntry(
+        "fusion",
+        "what each lead sensor adds: FK, fused EKF, link-angle lead on smooth/rough/faulty rides",
+        run_fusion_experiment,
+    )
+)
 # --- end of further experiments ---
 
 

@@ -315,3 +315,27 @@ def plot_series_panels(
     if title:
         fig.suptitle(title)
     return _save(fig, path)
+
+
+def plot_error_traces(
+    panels: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]],
+    path: Path,
+    ylabel: str = "wrist error (m)",
+    title: str = "",
+) -> Path:
+    """One panel per condition, one line per estimator: ``(t, error)`` over time (log y)."""
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(9.0, 2.6 * len(panels)), squeeze=False, sharex=True
+    )
+    for ax, (name, lines) in zip(axes[:, 0], panels.items(), strict=True):
+        for label, (t, y) in lines.items():
+            ax.plot(np.asarray(t), np.maximum(np.asarray(y), 1e-6), lw=0.8, label=label)
+        ax.set_yscale("log")
+        ax.set_title(name, fontsize=10)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=4)
+    axes[-1, 0].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)

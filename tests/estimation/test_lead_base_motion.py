@@ -1,0 +1,149 @@
+"""The lead EKF on a moving base: rotating-frame model, its Jacobian, and the filter."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from intelligent_lead.estimation import _quat
+from intelligent_lead.estimation.base_motion import BaseMotionConfig, BaseMotionEstimator
+from intelligent_lead.estimation.lead_ekf import LeadEKF
+from intelligent_lead.estimation.lead_model import (
+    BaseMotion,
+    base_motion_jacobian,
+    compensate_imu,
+    lead_dynamics,
+    lead_jacobian,
+)
+from intelligent_lead.kinematics.dh import forward_kinematics
+from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
+from intelligent_lead.messages import ImuSample
+
+G_N = np.array([0.0, 0.0, -9.80665])
+Q0 = np.array([0.0, 0.2, 0.6, 0.3, 0.1, 0.5, 0.2, 0.4])
+
+
+def _state(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    return np.concatenate([rng.normal(0, 0.5, 3), rng.normal(0, 0.3, 3), q / np.linalg.norm(q)])
+
+
+def _motion(rng: np.random.Generator) -> BaseMotion:
+    return BaseMotion(rng.normal(0, 0.7, 3), rng.normal(0, 0.5, 3), rng.normal(0, 1.0, 3))
+
+
+def _relative_dynamics(x: np.ndarray, w: np.ndarray, f: np.ndarray, m: BaseMotion) -> np.ndarray:
+    wc, fc = compensate_imu(x, w, f, m)
+    return lead_dynamics(x, wc, fc, G_N)
+
+
+def test_compensated_model_is_the_rotating_frame_law() -> None:
+    """ṙ, r̈ of the compensated model equal the rotating-frame kinematics in closed form.
+
+    Reference: r̈ = C_b^n f + g − a₀ − Ω̇ × r − Ω × (Ω × r) − 2 Ω × ṙ (e.g. Goldstein §4.10),
+    with ṙ = C_b^n v_b and v̇_b = C_n^b r̈ − (ω − C_n^b Ω) × v_b.
+    """
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        x, m = _state(rng), _motion(rng)
+        w, f = rng.normal(0, 1, 3), rng.normal(0, 5, 3)
+        C = _quat.dcm_nb(x[6:])
+        r, v_b = x[:3], x[3:6]
+        r_dot = C.T @ v_b
+        W = m.angular_velocity
+        r_ddot = (
+            C.T @ f
+            + G_N
+            - m.linear_acceleration
+            - np.cross(m.angular_acceleration, r)
+            - np.cross(W, np.cross(W, r))
+            - 2 * np.cross(W, r_dot)
+        )
+        v_dot = C @ r_ddot - np.cross(w - C @ W, v_b)
+        out = _relative_dynamics(x, w, f, m)
+        np.testing.assert_allclose(out[:3], r_dot, atol=1e-12)
+        np.testing.assert_allclose(out[3:6], v_dot, atol=1e-11)
+
+
+def test_base_motion_jacobian_matches_finite_differences() -> None:
+    """∂v'/∂[p, v] = lead_jacobian(ω_c) + base_motion_jacobian, by central differences."""
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        x, m = _state(rng), _motion(rng)
+        w, f = rng.normal(0, 1, 3), rng.normal(0, 5, 3)
+        wc, _ = compensate_imu(x, w, f, m)
+        A = lead_jacobian(x, wc, G_N)[3:6, :6] + base_motion_jacobian(x, m)
+        h = 1e-6
+        fd = np.empty((3, 6))
+        for k in range(6):
+            dx = np.zeros(10)
+            dx[k] = h
+            fd[:, k] = (
+                _relative_dynamics(x + dx, w, f, m)[3:6] - _relative_dynamics(x - dx, w, f, m)[3:6]
+            ) / (2 * h)
+        np.testing.assert_allclose(A, fd, atol=1e-7)
+
+
+def _fixed_handle_imu(t: float, T: np.ndarray, m: BaseMotion) -> ImuSample:
+    """IMU of a handle fixed in a frame turning at constant Ω with origin acceleration a₀.
+
+    Closed form (no relative motion): ω_b = C_n^b Ω, f_b = C_n^b (a₀ + Ω × (Ω × r) − g).
+    """
+    C = T[:3, :3].T
+    W, r = m.angular_velocity, T[:3, 3]
+    f = C @ (m.linear_acceleration + np.cross(W, np.cross(W, r)) - G_N)
+    return ImuSample(t=t, angular_velocity=C @ W, specific_force=f)
+
+
+@pytest.mark.parametrize("known", [True, False])
+def test_handle_fixed_in_a_turning_base_stays_put_only_with_the_base_motion(known: bool) -> None:
+    """Coasting 1 s on the IMU alone: with the base motion the handle stays where FK put it;
+    with the thesis's inertial model the robot's turn and acceleration drag it away."""
+    T = forward_kinematics(THESIS_LEAD, Q0)
+    m = BaseMotion(np.array([0.0, 0.0, 0.6]), np.zeros(3), np.array([-0.3, 0.2, 0.0]))
+    ekf = LeadEKF()
+    ekf.set_base_motion(m if known else BaseMotion.still())
+    ekf.update_joint_angles(0.0, Q0)
+    ekf.predict_imu(_fixed_handle_imu(0.0, T, m))
+    for k in range(1, 101):
+        ekf.predict_imu(_fixed_handle_imu(0.01 * k, T, m))
+    drift = float(np.linalg.norm(ekf.wrist_position - T[:3, 3]))
+    if known:
+        assert drift < 1e-3  # Euler integration error of a 10 ms step only
+    else:
+        assert drift > 0.05  # ½ a t² with a ≈ 0.4 m/s² plus the turn, far above 1 mm
+
+
+def test_base_motion_estimator_closed_form() -> None:
+    """Odometry v = 0.8 + 0.5 t, yaw rate 0.4 rad/s: a₀ from the rigid-body formula."""
+    r = (0.1, -0.35, 0.3)
+    est = BaseMotionEstimator(BaseMotionConfig(lead_base_offset=r, window=0.2))
+    for k in range(20):
+        t = 0.02 * k
+        est.add_odometry(t, 0.8 + 0.5 * t, 0.4)
+    t = 0.38
+    m = est.motion(t)
+    v, w = 0.8 + 0.5 * t, 0.4
+    a_axle = np.array([-w * v, 0.5, 0.0])
+    W = np.array([0.0, 0.0, w])
+    expected = a_axle + np.cross(W, np.cross(W, np.asarray(r)))
+    np.testing.assert_allclose(m.angular_velocity, W)
+    np.testing.assert_allclose(m.angular_acceleration, 0.0, atol=1e-9)
+    np.testing.assert_allclose(m.linear_acceleration, expected, atol=1e-9)
+
+
+def test_default_filter_does_not_diverge_when_the_base_motion_is_unknown() -> None:
+    """The library default (motion unknown) on the turning base: FK keeps it within mm."""
+    T = forward_kinematics(THESIS_LEAD, Q0)
+    m = BaseMotion(np.array([0.0, 0.0, 0.8]), np.zeros(3), np.array([-0.5, 0.3, 0.0]))
+    ekf = LeadEKF()
+    for k in range(0, 500):
+        t = 0.004 * k
+        if k % 2 == 0:
+            ekf.predict_imu(_fixed_handle_imu(t, T, m))
+        ekf.update_joint_angles(t, Q0)
+    assert float(np.linalg.norm(ekf.wrist_position - T[:3, 3])) < 2e-3
+    assert ekf.resets == 0
+    assert math.isfinite(float(ekf.wrist_covariance.sum()))
