@@ -223,6 +223,30 @@ def test_dop_gating_skips_and_counts() -> None:
     assert f.state.llh[0] > before[0]
 
 
+def test_dop_weights_the_fix_between_full_trust_and_the_extreme() -> None:
+    """Same fix, DOP 2 vs 8: both accepted; the DOP-8 fix pulls the state less, by the
+    scalar Kalman gain ratio of R × (8/2)² (closed form for the north position)."""
+    s0 = InsState(LLH0, np.zeros(3), euler_to_quat(0.0, 0.0, 0.0))
+    moves = {}
+    for dop in (2.0, 8.0):
+        f = GpsInsFilter(_config(), s0, 0.0)
+        gyro, accel = _static_imu(s0)
+        f.predict_imu(0.1, gyro, accel)
+        before = f.state.llh[0]
+        report = f.update_gps(GpsFix(0.1, LLH0[0] + 1e-6, LLH0[1], LLH0[2], dop=dop))
+        assert report.accepted
+        moves[dop] = f.state.llh[0] - before
+    cfg = _config()
+    p_n = cfg.initial_position_std[0] ** 2  # north variance (0.1 s of prediction adds ≪ 1 %)
+    r_n = cfg.position_std[0] ** 2
+    gain = {d: p_n / (p_n + r_n * max(1.0, (d / cfg.dop_full_trust) ** 2)) for d in (2.0, 8.0)}
+    assert moves[8.0] / moves[2.0] == pytest.approx(gain[8.0] / gain[2.0], rel=0.02)
+    dropped = GpsInsFilter(cfg, s0, 0.0).update_gps(
+        GpsFix(0.0, LLH0[0] + 1e-6, LLH0[1], LLH0[2], dop=cfg.max_dop + 1.0)
+    )
+    assert dropped.reason is UpdateReason.QUALITY
+
+
 def test_time_errors() -> None:
     s0 = InsState(LLH0, np.zeros(3), euler_to_quat(0.0, 0.0, 0.0))
     f = GpsInsFilter(_config(), s0, 1.0)

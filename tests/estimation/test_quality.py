@@ -27,7 +27,8 @@ def test_lower_is_better_dop() -> None:
     p = DEFAULT_POLICIES[QualityIndex.GPS_DOP]
     assert p.evaluate(1.5).r_scale == 1.0
     assert p.evaluate(4.0).r_scale == pytest.approx(4.0)  # (4/2)²
-    assert not p.evaluate(7.0).use
+    assert p.evaluate(7.0).r_scale == pytest.approx(12.25)  # weighted, not dropped
+    assert not p.evaluate(21.0).use  # the gate is only at the extreme
 
 
 def test_attachment_is_a_pure_gate() -> None:

@@ -53,6 +53,7 @@ from intelligent_lead.estimation.ekf import (
     predict,
     update,
 )
+from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
 from intelligent_lead.geometry.geodesy import (
     WGS84,
     Ellipsoid,
@@ -414,7 +415,11 @@ class GpsInsConfig:
         imu: IMU noise model.
         position_std: GPS position noise [north, east, up], m.
         velocity_std: GPS velocity noise per NED axis, m/s.
-        max_dop: a fix with DOP above this is skipped (thesis §3.2), dimensionless.
+        max_dop: a fix with DOP above this is skipped (thesis §3.2), dimensionless: the
+            gate at the extreme only.
+        dop_full_trust: up to this DOP the fix has its nominal noise; above it the position
+            and velocity variances are multiplied by ``(DOP / dop_full_trust)²`` (§3.4: the
+            index as a weight; a satellite geometry's DOP scales the error's σ linearly).
         gate: optional chi-square innovation gate.
         initial_position_std: [north, east, up], m.
         initial_velocity_std: m/s per axis.
@@ -426,7 +431,8 @@ class GpsInsConfig:
     imu: ImuNoise = ImuNoise()
     position_std: tuple[float, float, float] = (1.5, 1.5, 3.0)
     velocity_std: float = 0.1
-    max_dop: float = 6.0
+    max_dop: float = 20.0
+    dop_full_trust: float = 2.0
     gate: Gate | None = None
     initial_position_std: tuple[float, float, float] = (3.0, 3.0, 5.0)
     initial_velocity_std: float = 0.5
@@ -439,12 +445,21 @@ class GpsInsConfig:
             *self.position_std,
             self.velocity_std,
             self.max_dop,
+            self.dop_full_trust,
             *self.initial_position_std,
             self.initial_velocity_std,
             *self.initial_attitude_std,
         )
         if not all(math.isfinite(x) and x > 0 for x in values):
             raise InvalidInputError(f"GpsInsConfig standard deviations must be positive: {self}")
+        if self.dop_full_trust > self.max_dop:
+            raise InvalidInputError("dop_full_trust must not exceed max_dop")
+
+    def dop_policy(self) -> QualityPolicy:
+        """The DOP index as §3.4 uses it: weight from ``dop_full_trust``, drop above ``max_dop``."""
+        return QualityPolicy(
+            QualityIndex.GPS_DOP, Sense.LOWER_IS_BETTER, self.max_dop, self.dop_full_trust
+        )
 
     def initial_covariance(self, llh: ArrayLike) -> FloatArray:
         """P0 (15, 15) in the error-state units (rad, rad, m, m/s, rad, m/s², rad/s)."""
@@ -583,7 +598,8 @@ class GpsInsFilter:
 
         A fix older than the filter's time is dropped (``OUT_OF_ORDER``); one with DOP
         above ``max_dop`` is skipped (``QUALITY``). Both are counted, neither changes the
-        state. The GPS fix is applied at the filter's current time (call it after
+        state. Between ``dop_full_trust`` and ``max_dop`` the fix's R is multiplied by
+        ``(DOP / dop_full_trust)²`` (:meth:`GpsInsConfig.dop_policy`). The GPS fix is applied at the filter's current time (call it after
         predicting to the fix's time).
         """
         cfg = self._config
@@ -593,10 +609,14 @@ class GpsInsFilter:
             report = UpdateReport.dropped(UpdateReason.OUT_OF_ORDER, m, name)
             self._counter.record(report)
             return report
-        if fix.dop is not None and fix.dop > cfg.max_dop:
-            report = UpdateReport.dropped(UpdateReason.QUALITY, m, name)
-            self._counter.record(report)
-            return report
+        r_scale = 1.0
+        if fix.dop is not None:
+            decision = cfg.dop_policy().evaluate(fix.dop)
+            if not decision.use:
+                report = UpdateReport.dropped(UpdateReason.QUALITY, m, name)
+                self._counter.record(report)
+                return report
+            r_scale = decision.r_scale
         st = self._state
         scale = position_error_scale(st.llh, cfg.ellipsoid)
         dlon = math.remainder(st.llh[1] - fix.longitude, 2.0 * math.pi)
@@ -611,7 +631,7 @@ class GpsInsFilter:
             H[3:6, _V] = -np.eye(3)
             r_diag += [cfg.velocity_std**2] * 3
         new, report = update(
-            self._belief, z, np.zeros(m), H, np.diag(r_diag), gate=cfg.gate, name=name
+            self._belief, z, np.zeros(m), H, r_scale * np.diag(r_diag), gate=cfg.gate, name=name
         )
         self._counter.record(report)
         if report.accepted:

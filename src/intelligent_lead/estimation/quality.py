@@ -129,8 +129,9 @@ DEFAULT_POLICIES: dict[QualityIndex, QualityPolicy] = {
     QualityIndex.ATTACHMENT: QualityPolicy(
         QualityIndex.ATTACHMENT, Sense.HIGHER_IS_BETTER, 0.5, 0.5
     ),
-    # GPS: HDOP ≤ 2 full trust, above 6 drop, (DOP/2)² between (variance scales with DOP²).
-    QualityIndex.GPS_DOP: QualityPolicy(QualityIndex.GPS_DOP, Sense.LOWER_IS_BETTER, 6.0, 2.0),
+    # GPS: DOP ≤ 2 full trust, (DOP/2)² between (variance scales with DOP²); the gate only at
+    # the extreme, above 20 (the estimation.gps_ins default).
+    QualityIndex.GPS_DOP: QualityPolicy(QualityIndex.GPS_DOP, Sense.LOWER_IS_BETTER, 20.0, 2.0),
     QualityIndex.VO_FEATURES_EXTRACTED: QualityPolicy(
         QualityIndex.VO_FEATURES_EXTRACTED, Sense.HIGHER_IS_BETTER, 50.0, 200.0, 1.0
     ),
