@@ -472,6 +472,10 @@ class LeadPipeline:
                 self._apply_skeleton(core, msg)
             elif isinstance(msg, ForceReading):
                 core.attached = msg.attached
+                if isinstance(core.estimator, LeadEKF):
+                    # thesis §3.4: the force index says whether the lead's base is attached;
+                    # while it is not, the FK update is dropped
+                    core.estimator.update_attachment(msg.t, msg.force)
             else:
                 self._apply_trim(core, msg.t)
         except IntelligentLeadError:
