@@ -28,7 +28,8 @@ def test_attachment_index_drops_fk_while_the_base_is_detached() -> None:
     assert ekf.update_attachment(0.01, 0.1) is False  # 0.1 N < 0.5 N
     moved = Q0 + 0.05
     report = ekf.update_joint_angles(0.02, moved)
-    assert not report.accepted and report.reason is UpdateReason.QUALITY
+    assert not report.accepted
+    assert report.reason is UpdateReason.QUALITY
     T0 = forward_kinematics(THESIS_LEAD, Q0)
     np.testing.assert_allclose(ekf.wrist_position, T0[:3, 3], atol=1e-9)
     assert ekf.update_attachment(0.03, 5.0) is True
@@ -79,8 +80,9 @@ def _run_stuck(known: bool) -> tuple[float, float, int | None]:
         q_true = q_at(t)
         if k % 2 == 0:
             T0 = forward_kinematics(THESIS_LEAD, q_true)
-            Tp, Tm = forward_kinematics(THESIS_LEAD, q_at(t + h)), forward_kinematics(
-                THESIS_LEAD, q_at(t - h)
+            Tp, Tm = (
+                forward_kinematics(THESIS_LEAD, q_at(t + h)),
+                forward_kinematics(THESIS_LEAD, q_at(t - h)),
             )
             Om = T0[:3, :3].T @ (Tp[:3, :3] - Tm[:3, :3]) / (2 * h)
             w = 0.5 * np.array([Om[2, 1] - Om[1, 2], Om[0, 2] - Om[2, 0], Om[1, 0] - Om[0, 1]])

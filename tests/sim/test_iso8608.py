@@ -22,7 +22,7 @@ def test_profile_variance_is_the_closed_form() -> None:
     prof = FloorProfile(RoadClass.C)
     expected = 256e-6 * 0.01 * (1 / 0.1 - 1 / 3.0)
     assert prof.variance() == pytest.approx(expected)
-    n, amp, _ = prof.draw(np.random.default_rng(0))
+    _n, amp, _ = prof.draw(np.random.default_rng(0))
     assert float(np.sum(amp**2) / 2) == pytest.approx(expected, rel=1e-12)
     shake = BaseShake(prof, np.random.default_rng(1))
     s = np.linspace(0.0, 2000.0, 400_001)

@@ -129,7 +129,5 @@ class BaseMotionEstimator:
         a_axle = np.array([-w * v, vdot, 0.0])
         r = self._offset
         # rigid body: a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o), with Ω = [0, 0, ω]
-        a0 = a_axle + np.array(
-            (-wdot * r[1] - w * w * r[0], wdot * r[0] - w * w * r[1], 0.0)
-        )
+        a0 = a_axle + np.array((-wdot * r[1] - w * w * r[0], wdot * r[0] - w * w * r[1], 0.0))
         return BaseMotion(omega, omega_dot, a0)

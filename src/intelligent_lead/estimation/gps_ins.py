@@ -599,8 +599,8 @@ class GpsInsFilter:
         A fix older than the filter's time is dropped (``OUT_OF_ORDER``); one with DOP
         above ``max_dop`` is skipped (``QUALITY``). Both are counted, neither changes the
         state. Between ``dop_full_trust`` and ``max_dop`` the fix's R is multiplied by
-        ``(DOP / dop_full_trust)²`` (:meth:`GpsInsConfig.dop_policy`). The GPS fix is applied at the filter's current time (call it after
-        predicting to the fix's time).
+        ``(DOP / dop_full_trust)²`` (:meth:`GpsInsConfig.dop_policy`). The GPS fix is
+        applied at the filter's current time (call it after predicting to the fix's time).
         """
         cfg = self._config
         m = 6 if fix.velocity_ned is not None else 3

@@ -55,11 +55,6 @@ from intelligent_lead.estimation.ekf import (
     quick_check_covariance,
     small_inverse,
 )
-from intelligent_lead.estimation.quality import (
-    DEFAULT_POLICIES,
-    QualityIndex,
-    QualityPolicy,
-)
 from intelligent_lead.estimation.lead_model import (
     BaseMotion,
     WristKinematics,
@@ -69,6 +64,11 @@ from intelligent_lead.estimation.lead_model import (
     lead_dynamics,
     lead_jacobian,
     wrist_kinematics,
+)
+from intelligent_lead.estimation.quality import (
+    DEFAULT_POLICIES,
+    QualityIndex,
+    QualityPolicy,
 )
 from intelligent_lead.kinematics.dh import DHChain, JointType
 from intelligent_lead.kinematics.encoder import MAE2_A2, EncoderSpec, quantisation_std

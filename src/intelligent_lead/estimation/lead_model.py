@@ -70,7 +70,9 @@ class BaseMotion:
     linear_acceleration: FloatArray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "angular_velocity", _vec3("angular_velocity", self.angular_velocity))
+        object.__setattr__(
+            self, "angular_velocity", _vec3("angular_velocity", self.angular_velocity)
+        )
         object.__setattr__(
             self, "angular_acceleration", _vec3("angular_acceleration", self.angular_acceleration)
         )
@@ -266,4 +268,3 @@ def half_xi_dcm(q: FloatArray) -> FloatArray:
             ),
         )
     )
-

@@ -89,6 +89,10 @@ def _entry(track: EstimatorTrack) -> dict[str, object]:
     }
 
 
+def _num(value: object) -> float:
+    return value if isinstance(value, float) else float("nan")
+
+
 def _ratio(doc: dict[str, dict[str, dict[str, object]]], cond: str) -> float:
     fused = doc[cond]["fused"]["wrist_world_rms"]
     fk = doc[cond]["fk_only"]["wrist_world_rms"]
@@ -115,7 +119,8 @@ def _explain(doc: dict[str, dict[str, dict[str, object]]], ratios: dict[str, flo
         f" ({mm('encoder_dropout', 'fused')}, ratio {ratios['encoder_dropout']:.2f}).",
         f"- **fused_unknown_base** is the default filter fed no base motion: the lead base is"
         f" then a non-inertial frame with its own process noise, so the IMU adds little and"
-        f" a faulty joint is only flagged, not bridged ({mm('encoder_dropout', 'fused_unknown_base')}"
+        f" a faulty joint is only flagged, not bridged"
+        f" ({mm('encoder_dropout', 'fused_unknown_base')}"
         f" with the faults, {mm('smooth', 'fused_unknown_base')} on the smooth floor). The"
         f" base motion from odometry and the base gyro is what makes the IMU useful.",
         f"- **link_angle** (§2.4, AHRS per link, (2.16)): no encoders, so it is immune to"
@@ -143,7 +148,7 @@ def run_fusion_experiment(request: ExperimentRequest) -> ExperimentResult:
     out = prepare_out_dir(request.out_dir)
     duration = RIDE_DURATION
     if request.max_duration is not None:
-        duration = max(2.0 * WARMUP + 1.0, min(duration, request.max_duration))
+        duration = max(2.5 * WARMUP, min(duration, request.max_duration))
     conditions: dict[str, dict[str, dict[str, object]]] = {}
     tracks: dict[str, dict[str, EstimatorTrack]] = {}
     for k, name in enumerate(CONDITIONS):
@@ -200,7 +205,7 @@ def run_fusion_experiment(request: ExperimentRequest) -> ExperimentResult:
                 "wrist position error (world)",
                 "RMS (m)",
                 {
-                    est: [float(conditions[c][est]["wrist_world_rms"] or np.nan) for c in CONDITIONS]  # type: ignore[arg-type]
+                    est: [_num(conditions[c][est]["wrist_world_rms"]) for c in CONDITIONS]
                     for est in ESTIMATORS
                 },
                 bars=True,
@@ -210,7 +215,7 @@ def run_fusion_experiment(request: ExperimentRequest) -> ExperimentResult:
                 "wrist velocity error (world)",
                 "RMS (m/s)",
                 {
-                    est: [float(conditions[c][est]["wrist_velocity_rms"] or np.nan) for c in CONDITIONS]  # type: ignore[arg-type]
+                    est: [_num(conditions[c][est]["wrist_velocity_rms"]) for c in CONDITIONS]
                     for est in ESTIMATORS
                 },
                 bars=True,
@@ -257,9 +262,8 @@ def run_fusion_experiment(request: ExperimentRequest) -> ExperimentResult:
         ]
     )
     (out / "report.md").write_text(text, encoding="utf-8")
-    summary = tuple(
-        (f"{c}: fused / fk_only", f"{ratios[c]:.3f}") for c in CONDITIONS
-    ) + (("rule", verdict),)
+    rows_summary = [(f"{c}: fused / fk_only", f"{ratios[c]:.3f}") for c in CONDITIONS]
+    summary = (*rows_summary, ("rule", verdict))
     return ExperimentResult(
         name="fusion",
         out_dir=out,

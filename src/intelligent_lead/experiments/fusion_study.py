@@ -135,7 +135,9 @@ def _fused(
     i = j = 0
     for k, tk in enumerate(ride.t_enc.tolist()):
         while j < ride.t_odo.size and ride.t_odo[j] <= tk:
-            base.add_odometry(float(ride.t_odo[j]), float(ride.odo_speed[j]), float(ride.odo_yaw_rate[j]))
+            base.add_odometry(
+                float(ride.t_odo[j]), float(ride.odo_speed[j]), float(ride.odo_yaw_rate[j])
+            )
             j += 1
         while i < ride.t_imu.size and ride.t_imu[i] <= tk:
             ti = float(ride.t_imu[i])
@@ -143,7 +145,9 @@ def _fused(
             if with_base_motion:
                 ekf.set_base_motion(base.motion(ti))
             ekf.predict_imu(
-                ImuSample(t=ti, angular_velocity=ride.handle_gyro[i], specific_force=ride.handle_accel[i])
+                ImuSample(
+                    t=ti, angular_velocity=ride.handle_gyro[i], specific_force=ride.handle_accel[i]
+                )
             )
             i += 1
         ekf.update_joint_angles(tk, angles[k])
@@ -186,7 +190,7 @@ def _link_angle(ride: RideData) -> EstimatorTrack:
         accel = np.vstack([ride.link_accel[i], ride.handle_accel[i]])
         mag = np.vstack([ride.link_mag[i], ride.handle_mag[i]])
         lead.update(ti, gyro, accel, mag)
-        k = int(round(ti / enc_dt))
+        k = round(ti / enc_dt)
         if k < ride.t_enc.size and abs(ride.t_enc[k] - ti) < 1e-9 and lead.aligned:
             R = ride.nominal_rotation[k]
             origin = ride.nominal_origin[k] + R @ ride.link_origin_nominal
@@ -205,22 +209,30 @@ def _link_angle(ride: RideData) -> EstimatorTrack:
 
 
 def run_estimators(
-    ride: RideData, cfg: RideConfig, ekf_config: LeadEKFConfig | None = None
+    ride: RideData,
+    cfg: RideConfig,
+    ekf_config: LeadEKFConfig | None = None,
+    names: tuple[str, ...] = ESTIMATORS,
 ) -> dict[str, EstimatorTrack]:
-    """Every estimator of :data:`ESTIMATORS` on ``ride`` (module docstring).
+    """The estimators ``names`` (of :data:`ESTIMATORS`) on ``ride`` (module docstring).
 
     Args:
         ride: the ride's truth and sensors.
         cfg: the ride's configuration (chain, encoders).
         ekf_config: the fused filters' configuration (default: the library's).
+        names: which estimators to run.
+
+    Raises:
+        KeyError: an unknown estimator name.
     """
     ec = ekf_config if ekf_config is not None else LeadEKFConfig()
-    return {
-        "fk_only": _fk_only(ride, cfg),
-        "fused": _fused(ride, cfg, True, "fused", ec),
-        "fused_unknown_base": _fused(ride, cfg, False, "fused_unknown_base", ec),
-        "link_angle": _link_angle(ride),
+    runners = {
+        "fk_only": lambda: _fk_only(ride, cfg),
+        "fused": lambda: _fused(ride, cfg, True, "fused", ec),
+        "fused_unknown_base": lambda: _fused(ride, cfg, False, "fused_unknown_base", ec),
+        "link_angle": lambda: _link_angle(ride),
     }
+    return {name: runners[name]() for name in names}
 
 
 def rms(values: FloatArray) -> float:

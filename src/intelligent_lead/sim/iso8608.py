@@ -136,9 +136,7 @@ class BaseShake:
     @staticmethod
     def _height(spec: tuple[FloatArray, FloatArray, FloatArray], s: FloatArray) -> FloatArray:
         n, amp, phase = spec
-        out: FloatArray = np.sum(
-            amp * np.cos(2.0 * math.pi * n * s[..., None] + phase), axis=-1
-        )
+        out: FloatArray = np.sum(amp * np.cos(2.0 * math.pi * n * s[..., None] + phase), axis=-1)
         return out
 
     def height(self, s: ArrayLike, left: bool = True) -> FloatArray:

@@ -245,7 +245,9 @@ class _Motion:
 
     def speed(self, t: FloatArray) -> FloatArray:
         c = self.cfg
-        out: FloatArray = c.speed_mean + c.speed_amplitude * np.sin(2 * math.pi * t / c.speed_period)
+        out: FloatArray = c.speed_mean + c.speed_amplitude * np.sin(
+            2 * math.pi * t / c.speed_period
+        )
         return out
 
     def distance(self, t: FloatArray) -> FloatArray:
@@ -290,8 +292,10 @@ class _Motion:
     def axle_acceleration(self, t: FloatArray) -> FloatArray:
         c = self.cfg
         psi, v, w = self.yaw(t), self.speed(t), self.yaw_rate(t)
-        vdot = c.speed_amplitude * (2 * math.pi / c.speed_period) * np.cos(
-            2 * math.pi * t / c.speed_period
+        vdot = (
+            c.speed_amplitude
+            * (2 * math.pi / c.speed_period)
+            * np.cos(2 * math.pi * t / c.speed_period)
         )
         fwd = np.stack([-np.sin(psi), np.cos(psi), np.zeros_like(psi)], axis=-1)
         left = np.stack([-np.cos(psi), -np.sin(psi), np.zeros_like(psi)], axis=-1)
@@ -311,7 +315,11 @@ def _axle_position(motion: _Motion, t: FloatArray) -> FloatArray:
 def _vee_rates(r_minus: FloatArray, r0: FloatArray, r_plus: FloatArray) -> FloatArray:
     om = np.swapaxes(r0, -1, -2) @ ((r_plus - r_minus) / (2 * _H))
     return 0.5 * np.stack(
-        [om[..., 2, 1] - om[..., 1, 2], om[..., 0, 2] - om[..., 2, 0], om[..., 1, 0] - om[..., 0, 1]],
+        [
+            om[..., 2, 1] - om[..., 1, 2],
+            om[..., 0, 2] - om[..., 2, 0],
+            om[..., 1, 0] - om[..., 0, 1],
+        ],
         axis=-1,
     )
 
