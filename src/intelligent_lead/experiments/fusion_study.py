@@ -131,7 +131,7 @@ def _fused(
     m = ride.t_enc.size
     p_n = np.empty((m, 3))
     v_n = np.empty((m, 3))
-    isolated = 0
+    flagged = 0
     i = j = 0
     for k, tk in enumerate(ride.t_enc.tolist()):
         while j < ride.t_odo.size and ride.t_odo[j] <= tk:
@@ -152,7 +152,7 @@ def _fused(
             i += 1
         ekf.update_joint_angles(tk, angles[k])
         if ekf.faulty_joint is not None:
-            isolated += 1
+            flagged += 1
         p_n[k] = ekf.wrist_position
         v_n[k] = _quat.dcm_nb(ekf.attitude).T @ ekf.velocity
     world = _to_world(ride, p_n)
@@ -164,7 +164,7 @@ def _fused(
         + np.einsum("nij,nj->ni", ride.nominal_rotation, v_n)
     )
     keep = _scored(ride)
-    counters = {"resets": ekf.resets, "isolated_fk_updates": isolated}
+    counters = {"resets": ekf.resets, "faulty_joint_flagged_updates": flagged}
     for (update, reason), count in ekf.stats.rejected.items():
         counters[f"{update}_{reason.value}"] = count
     return EstimatorTrack(
