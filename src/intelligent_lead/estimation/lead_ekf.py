@@ -37,7 +37,6 @@ which source is stale. The state is initialised by the first accepted FK update.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -55,24 +54,19 @@ from intelligent_lead.estimation.ekf import (
     quick_check_covariance,
     small_inverse,
 )
+from intelligent_lead.estimation.lead_config import LeadEKFConfig
 from intelligent_lead.estimation.lead_model import (
     BaseMotion,
     WristKinematics,
-    base_motion_jacobian,
     compensate_imu,
     half_xi_dcm,
     lead_dynamics,
     lead_jacobian,
+    propagate_step,
     wrist_kinematics,
 )
-from intelligent_lead.estimation.quality import (
-    DEFAULT_POLICIES,
-    QualityIndex,
-    QualityPolicy,
-)
-from intelligent_lead.kinematics.dh import DHChain, JointType
-from intelligent_lead.kinematics.encoder import MAE2_A2, EncoderSpec, quantisation_std
-from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
+from intelligent_lead.kinematics.dh import JointType
+from intelligent_lead.kinematics.encoder import quantisation_std
 from intelligent_lead.messages import Frame, ImuSample, Source
 
 __all__ = [
@@ -87,150 +81,16 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-STANDARD_GRAVITY = 9.80665
 _NAME_FK = "encoders"
 _NAME_RANGE = "shoulder_range"
 _NAME_IMU = "imu"
 _NAME_WRIST = "wrist_position"
 
 
-def _default_manipulability_policy() -> QualityPolicy:
-    return DEFAULT_POLICIES[QualityIndex.MANIPULABILITY]
-
-
-@dataclass(frozen=True, slots=True)
-class LeadEKFConfig:
-    """Parameters of :class:`LeadEKF` (defaults: thesis hardware, §4.3).
-
-    Noise densities follow the Xsens MTi (legacy MTi/MTx product specification,
-    rev. 2008: rate-of-turn noise density 0.05 °/s/√Hz, acceleration noise density
-    0.002 m/s²/√Hz); an extra acceleration density covers what the 10-state model leaves
-    out (accelerometer bias instability, vibration, scale errors).
-
-    Attributes:
-        chain: the serial link (lengths in m), base frame ``lead_base``, tool ``lead_sensor``.
-        encoder: joint encoders (MAE2-A2: 4096 counts/rev); their quantisation σ enters Σ_θ.
-        joint_angle_std: extra joint-angle 1-σ (rad) on top of quantisation (backlash,
-            assembly).
-        gyro_noise_density: rad/s/√Hz.
-        accel_noise_density: m/s²/√Hz.
-        accel_model_density: unmodelled acceleration, m/s²/√Hz.
-        fk_position_floor: 1-σ (m) added to the FK position (link flex, tolerances).
-        fk_orientation_floor: 1-σ (rad) added to the FK attitude.
-        use_fk_orientation: also update the attitude from the FK (Euler row of (3.43)).
-        manipulability_policy: MOM gate/weight of the FK update (§3.4, (3.46)), m³.
-        fk_gate: chi-square gate of the FK update (None: no gate).
-        range_gate: chi-square gate of the shoulder range update.
-        initial_velocity_std: 1-σ of the initial velocity, m/s.
-        imu_timeout: an IMU sample older than this (s) is not held for prediction; the
-            filter then predicts without IMU.
-        no_imu_accel_density: process noise (m/s²/√Hz) of the no-IMU model.
-        no_imu_gyro_density: process noise (rad/s/√Hz) of the no-IMU model.
-        max_measurement_lag: measurements up to this many seconds older than the filter's
-            time are applied at the filter's time; older ones are dropped and counted.
-        max_predict_step: longest single prediction step, s (longer gaps are split).
-        gravity: m/s².
-        base_accel_density: process noise (m/s²/√Hz) for the base motion that
-            :meth:`LeadEKF.set_base_motion` does not explain (floor shake, odometry error);
-            added only while a moving base motion is set.
-        unknown_base_accel_density: process noise (m/s²/√Hz) of the frame's own
-            acceleration while its motion is unknown (no :meth:`LeadEKF.set_base_motion`
-            yet): a robot's braking, turning and centripetal terms are about 1 m/s².
-        unknown_base_rate_density: likewise for the frame's rotation rate (rad/s/√Hz): the
-            gyro feels the robot's yaw rate (up to ~1 rad/s) too.
-        isolate_faulty_joint: when an FK innovation fails ``fk_gate``'s threshold, test
-            whether one joint's encoder explains it (stuck, failed); if so that joint is
-            marginalised (its angle taken as unknown) until its reading agrees again.
-        faulty_joint_std: 1-σ (rad) given to a marginalised joint's angle.
-        stuck_after: a joint reading unchanged this long (s) ...
-        stuck_rotation: ... while the handle turned this much (rad, ∫|ω| dt) is taken as
-            a stuck encoder (a passive lead moved by a walking user hardly leaves one
-            joint still while the handle turns; a false alarm costs only that joint's
-            information, and it ends at the reading's next change).
-        fk_reset_distance: an FK position innovation larger than this (m) counts as a
-            disagreement with the absolute encoders.
-        fk_reset_after: after this long (s) of continuous disagreement (or of every FK
-            update rejected) the state is re-initialised from the FK and the reset counted
-            (:attr:`LeadEKF.resets`); the encoders are absolute, the IMU only integrates.
-        attachment_policy: the force sensor's index (§3.4, ``QualityIndex.ATTACHMENT``):
-            while the last force reading is below its threshold the lead's base is taken as
-            detached and the FK update is dropped (``QUALITY``).
-    """
-
-    chain: DHChain = THESIS_LEAD
-    encoder: EncoderSpec = MAE2_A2
-    joint_angle_std: float = 0.0
-    gyro_noise_density: float = math.radians(0.05)
-    accel_noise_density: float = 0.002
-    accel_model_density: float = 0.05
-    fk_position_floor: float = 0.002
-    fk_orientation_floor: float = 0.01
-    use_fk_orientation: bool = True
-    manipulability_policy: QualityPolicy = field(default_factory=_default_manipulability_policy)
-    fk_gate: Gate | None = field(default_factory=lambda: Gate(0.99999, GateAction.INFLATE))
-    range_gate: Gate | None = field(default_factory=lambda: Gate(0.999, GateAction.REJECT))
-    initial_velocity_std: float = 0.5
-    imu_timeout: float = 0.05
-    no_imu_accel_density: float = 3.0
-    no_imu_gyro_density: float = 1.0
-    max_measurement_lag: float = 0.02
-    max_predict_step: float = 0.02
-    gravity: float = STANDARD_GRAVITY
-    base_accel_density: float = 0.1
-    unknown_base_accel_density: float = 1.0
-    unknown_base_rate_density: float = 0.3
-    isolate_faulty_joint: bool = True
-    faulty_joint_std: float = 1.0
-    stuck_after: float = 0.5
-    stuck_rotation: float = 0.1
-    fk_reset_distance: float = 0.02
-    fk_reset_after: float = 0.25
-    attachment_policy: QualityPolicy = field(
-        default_factory=lambda: DEFAULT_POLICIES[QualityIndex.ATTACHMENT]
-    )
-
-    def __post_init__(self) -> None:
-        if self.manipulability_policy.index is not QualityIndex.MANIPULABILITY:
-            raise ConfigurationError("manipulability_policy must read QualityIndex.MANIPULABILITY")
-        if self.attachment_policy.index is not QualityIndex.ATTACHMENT:
-            raise ConfigurationError("attachment_policy must read QualityIndex.ATTACHMENT")
-        positive = {
-            "gyro_noise_density": self.gyro_noise_density,
-            "accel_noise_density": self.accel_noise_density,
-            "fk_position_floor": self.fk_position_floor,
-            "fk_orientation_floor": self.fk_orientation_floor,
-            "initial_velocity_std": self.initial_velocity_std,
-            "imu_timeout": self.imu_timeout,
-            "no_imu_accel_density": self.no_imu_accel_density,
-            "no_imu_gyro_density": self.no_imu_gyro_density,
-            "max_predict_step": self.max_predict_step,
-            "faulty_joint_std": self.faulty_joint_std,
-            "fk_reset_distance": self.fk_reset_distance,
-            "stuck_after": self.stuck_after,
-            "stuck_rotation": self.stuck_rotation,
-            "fk_reset_after": self.fk_reset_after,
-            "gravity": self.gravity,
-        }
-        for key, value in positive.items():
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigurationError(f"{key} must be positive and finite, got {value}")
-        for key, value in {
-            "joint_angle_std": self.joint_angle_std,
-            "accel_model_density": self.accel_model_density,
-            "max_measurement_lag": self.max_measurement_lag,
-            "base_accel_density": self.base_accel_density,
-            "unknown_base_accel_density": self.unknown_base_accel_density,
-            "unknown_base_rate_density": self.unknown_base_rate_density,
-        }.items():
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigurationError(f"{key} must be non-negative and finite, got {value}")
-
-
 _COLS_P = slice(0, 3)
 _COLS_PQ = np.array([0, 1, 2, 6, 7, 8, 9])
 _EYE10 = np.eye(10)
 _EYE4 = np.eye(4)
-_V_DIAG = (np.arange(3, 6), np.arange(3, 6))
 _EYE3 = np.eye(3)
 
 
@@ -470,7 +330,6 @@ class LeadEKF:
             return
         # Plain-float assembly of Φ, Q_d and f(x): the same model as lead_dynamics and
         # lead_jacobian, in a few numpy calls instead of a few dozen.
-        p0, p1, p2, v0, v1, v2, q0, q1, q2, q3 = self._x.tolist()
         base = self._base if with_imu else None
         if base is not None:
             assert omega is not None
@@ -489,98 +348,19 @@ class LeadEKF:
         else:
             w0 = w1 = w2 = f0 = f1 = f2 = g0 = g1 = g2 = 0.0
             var_a, var_g = cfg.no_imu_accel_density**2, cfg.no_imu_gyro_density**2
-        # C_n^b(q), (2.17) = (3.45)
-        c00 = 1 - 2 * (q2 * q2 + q3 * q3)
-        c01 = 2 * (q0 * q3 + q1 * q2)
-        c02 = 2 * (q1 * q3 - q0 * q2)
-        c10 = 2 * (q1 * q2 - q0 * q3)
-        c11 = 1 - 2 * (q1 * q1 + q3 * q3)
-        c12 = 2 * (q0 * q1 + q2 * q3)
-        c20 = 2 * (q0 * q2 + q1 * q3)
-        c21 = 2 * (q2 * q3 - q0 * q1)
-        c22 = 1 - 2 * (q1 * q1 + q2 * q2)
-        # exact rotation quaternion of the step (delta_quat)
-        wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-        half = 0.5 * wn * dt
-        if half < 1e-8:
-            d0, sh = 1.0, 0.5 * dt
-        else:
-            d0, sh = math.cos(half), math.sin(half) / wn
-        d1, d2, d3 = sh * w0, sh * w1, sh * w2
-        # ∂(C_b^n v)/∂q (3.44) = rotate_jacobian(q, v), times dt (t = 2 dt holds its 2)
-        t = 2.0 * dt
-        dv = q1 * v0 + q2 * v1 + q3 * v2
-        # ∂(C_n^b g)/∂q (3.44): rotate_jacobian(q*, g) with columns 1–3 negated, times dt
-        dg = -q1 * g0 - q2 * g1 - q3 * g2
-        # fmt: off
-        phi = np.array((
-            1.0, 0.0, 0.0, c00 * dt, c10 * dt, c20 * dt,  # (3.42)
-            t * (q0 * v0 + q2 * v2 - q3 * v1), t * dv,
-            t * (q1 * v1 - v0 * q2 + q0 * v2), t * (q1 * v2 - v0 * q3 - q0 * v1),
-            0.0, 1.0, 0.0, c01 * dt, c11 * dt, c21 * dt,
-            t * (q0 * v1 + q3 * v0 - q1 * v2), t * (q2 * v0 - v1 * q1 - q0 * v2),
-            t * dv, t * (q2 * v2 - v1 * q3 + q0 * v0),
-            0.0, 0.0, 1.0, c02 * dt, c12 * dt, c22 * dt,
-            t * (q0 * v2 + q1 * v1 - q2 * v0), t * (q3 * v0 - v2 * q1 + q0 * v1),
-            t * (q3 * v1 - v2 * q2 - q0 * v0), t * dv,
-            0.0, 0.0, 0.0, 1.0, w2 * dt, -w1 * dt,  # −S(ω)
-            t * (q0 * g0 - q2 * g2 + q3 * g1), -t * dg,
-            -t * (-q1 * g1 + g0 * q2 + q0 * g2), -t * (-q1 * g2 + g0 * q3 - q0 * g1),
-            0.0, 0.0, 0.0, -w2 * dt, 1.0, w0 * dt,
-            t * (q0 * g1 - q3 * g0 + q1 * g2), -t * (-q2 * g0 + g1 * q1 - q0 * g2),
-            -t * dg, -t * (-q2 * g2 + g1 * q3 + q0 * g0),
-            0.0, 0.0, 0.0, w1 * dt, -w0 * dt, 1.0,
-            t * (q0 * g2 - q1 * g1 + q2 * g0), -t * (-q3 * g0 + g2 * q1 + q0 * g1),
-            -t * (-q3 * g1 + g2 * q2 - q0 * g0), -t * dg,
-            # exact ∂(q ⊗ δq)/∂q = R(δq): the ½Ω(ω) block of (3.42) integrated over the step
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d0, -d1, -d2, -d3,
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d1, d0, d3, -d2,
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d2, -d3, d0, d1,
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d3, d2, -d1, d0,
-        )).reshape(10, 10)
-        # Process noise: accelerometer white noise on v'; gyro noise on v' (via −ω × v)
-        # and on q' (via ½ Ξ(q)): Q_d = G Q_c Gᵀ dt.
-        G = np.array((
-            0.0, -v2, v1,
-            v2, 0.0, -v0,
-            -v1, v0, 0.0,
-            -0.5 * q1, -0.5 * q2, -0.5 * q3,
-            0.5 * q0, -0.5 * q3, 0.5 * q2,
-            0.5 * q3, 0.5 * q0, -0.5 * q1,
-            -0.5 * q2, 0.5 * q1, 0.5 * q0,
-        )).reshape(7, 3)
-        # fmt: on
-        if base is not None:
-            phi[3:6, :6] += dt * base_motion_jacobian(self._x, base)
-        P = phi @ self._P @ phi.T
-        P[3:, 3:] += (var_g * dt) * (G @ G.T)
-        P[_V_DIAG] += (var_a + (self._var_base if base is not None else 0.0)) * dt
-        # (3.38): v' = f + C_n^b g_n − ω × v
-        a0 = f0 + (c00 * g0 + c01 * g1 + c02 * g2) - (w1 * v2 - w2 * v1)
-        a1 = f1 + (c10 * g0 + c11 * g1 + c12 * g2) - (w2 * v0 - w0 * v2)
-        a2 = f2 + (c20 * g0 + c21 * g1 + c22 * g2) - (w0 * v1 - w1 * v0)
-        # (3.39): q ⊗ δq = R(δq) q, renormalised
-        n0 = d0 * q0 - d1 * q1 - d2 * q2 - d3 * q3
-        n1 = d1 * q0 + d0 * q1 + d3 * q2 - d2 * q3
-        n2 = d2 * q0 - d3 * q1 + d0 * q2 + d1 * q3
-        n3 = d3 * q0 + d2 * q1 - d1 * q2 + d0 * q3
-        nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-        if n0 < 0:
-            nn = -nn
-        self._x = np.array(
-            (
-                p0 + (c00 * v0 + c10 * v1 + c20 * v2) * dt,  # (3.34): p' = C_b^n v
-                p1 + (c01 * v0 + c11 * v1 + c21 * v2) * dt,
-                p2 + (c02 * v0 + c12 * v1 + c22 * v2) * dt,
-                v0 + a0 * dt,
-                v1 + a1 * dt,
-                v2 + a2 * dt,
-                n0 / nn,
-                n1 / nn,
-                n2 / nn,
-                n3 / nn,
-            )
+        x_new, P = propagate_step(
+            self._x,
+            self._P,
+            (w0, w1, w2),
+            (f0, f1, f2),
+            (g0, g1, g2),
+            dt,
+            var_a,
+            var_g,
+            base,
+            self._var_base,
         )
+        self._x = x_new
         self._P = quick_check_covariance(0.5 * (P + P.T))
         self._counter.predictions += 1
 
