@@ -3,8 +3,13 @@
 State ``x = [p_n, v_b, q]`` (3.40), 10 values: the handle (wrist) position in ``lead_base``
 (m), its velocity in the handle-IMU frame ``lead_sensor`` (m/s) and the attitude ``q`` of
 ``lead_sensor`` in ``lead_base`` (``C_n^b(q)`` of (3.45) maps ``lead_base`` vectors into
-``lead_sensor``). ``lead_base`` is treated as locally inertial (§3.3: local frame, no
-Coriolis, constant gravity ``g_n = [0, 0, −9.80665]`` m/s², z up).
+``lead_sensor``). The thesis treats ``lead_base`` as locally inertial (§3.3: local frame,
+no Coriolis, constant gravity ``g_n = [0, 0, −9.80665]`` m/s², z up). On a robot that
+drives, turns and shakes it is not: :meth:`LeadEKF.set_base_motion` gives the frame's
+motion (from wheel odometry and a base gyro; :mod:`~intelligent_lead.estimation.
+lead_model` derives the compensated IMU inputs), :meth:`~LeadEKF.set_base_motion` with
+``BaseMotion.still()`` is the thesis's model, and by default (motion unknown) the frame is
+non-inertial with its own process noise.
 
 Time update at the IMU's rate: (3.34) ``p' = C_b^n v``, (3.38) ``v' = f + C_n^b g_n − ω × v``,
 (3.39) ``q' = ½ q ⊗ [0, ω]``; Jacobian A of (3.42/3.44). **Erratum followed** (digest §7):
@@ -32,7 +37,6 @@ which source is stale. The state is initialised by the first accepted FK update.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -50,17 +54,23 @@ from intelligent_lead.estimation.ekf import (
     quick_check_covariance,
     small_inverse,
 )
-from intelligent_lead.estimation.quality import (
-    DEFAULT_POLICIES,
-    QualityIndex,
-    QualityPolicy,
+from intelligent_lead.estimation.lead_config import LeadEKFConfig
+from intelligent_lead.estimation.lead_model import (
+    BaseMotion,
+    WristKinematics,
+    compensate_imu,
+    half_xi_dcm,
+    lead_dynamics,
+    lead_jacobian,
+    propagate_step,
+    wrist_kinematics,
 )
-from intelligent_lead.kinematics.dh import DHChain, DHConvention, JointType, joint_transforms
-from intelligent_lead.kinematics.encoder import MAE2_A2, EncoderSpec, quantisation_std
-from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
+from intelligent_lead.kinematics.dh import JointType
+from intelligent_lead.kinematics.encoder import quantisation_std
 from intelligent_lead.messages import Frame, ImuSample, Source
 
 __all__ = [
+    "BaseMotion",
     "LeadEKF",
     "LeadEKFConfig",
     "WristKinematics",
@@ -71,237 +81,16 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-STANDARD_GRAVITY = 9.80665
 _NAME_FK = "encoders"
 _NAME_RANGE = "shoulder_range"
 _NAME_IMU = "imu"
 _NAME_WRIST = "wrist_position"
 
 
-def _default_manipulability_policy() -> QualityPolicy:
-    return DEFAULT_POLICIES[QualityIndex.MANIPULABILITY]
-
-
-@dataclass(frozen=True, slots=True)
-class LeadEKFConfig:
-    """Parameters of :class:`LeadEKF` (defaults: thesis hardware, §4.3).
-
-    Noise densities follow the Xsens MTi (legacy MTi/MTx product specification,
-    rev. 2008: rate-of-turn noise density 0.05 °/s/√Hz, acceleration noise density
-    0.002 m/s²/√Hz); an extra acceleration density covers what the 10-state model leaves
-    out (accelerometer bias instability, vibration, scale errors).
-
-    Attributes:
-        chain: the serial link (lengths in m), base frame ``lead_base``, tool ``lead_sensor``.
-        encoder: joint encoders (MAE2-A2: 4096 counts/rev); their quantisation σ enters Σ_θ.
-        joint_angle_std: extra joint-angle 1-σ (rad) on top of quantisation (backlash,
-            assembly).
-        gyro_noise_density: rad/s/√Hz.
-        accel_noise_density: m/s²/√Hz.
-        accel_model_density: unmodelled acceleration, m/s²/√Hz.
-        fk_position_floor: 1-σ (m) added to the FK position (link flex, tolerances).
-        fk_orientation_floor: 1-σ (rad) added to the FK attitude.
-        use_fk_orientation: also update the attitude from the FK (Euler row of (3.43)).
-        manipulability_policy: MOM gate/weight of the FK update (§3.4, (3.46)), m³.
-        fk_gate: chi-square gate of the FK update (None: no gate).
-        range_gate: chi-square gate of the shoulder range update.
-        initial_velocity_std: 1-σ of the initial velocity, m/s.
-        imu_timeout: an IMU sample older than this (s) is not held for prediction; the
-            filter then predicts without IMU.
-        no_imu_accel_density: process noise (m/s²/√Hz) of the no-IMU model.
-        no_imu_gyro_density: process noise (rad/s/√Hz) of the no-IMU model.
-        max_measurement_lag: measurements up to this many seconds older than the filter's
-            time are applied at the filter's time; older ones are dropped and counted.
-        max_predict_step: longest single prediction step, s (longer gaps are split).
-        gravity: m/s².
-    """
-
-    chain: DHChain = THESIS_LEAD
-    encoder: EncoderSpec = MAE2_A2
-    joint_angle_std: float = 0.0
-    gyro_noise_density: float = math.radians(0.05)
-    accel_noise_density: float = 0.002
-    accel_model_density: float = 0.05
-    fk_position_floor: float = 0.002
-    fk_orientation_floor: float = 0.01
-    use_fk_orientation: bool = True
-    manipulability_policy: QualityPolicy = field(default_factory=_default_manipulability_policy)
-    fk_gate: Gate | None = field(default_factory=lambda: Gate(0.99999, GateAction.INFLATE))
-    range_gate: Gate | None = field(default_factory=lambda: Gate(0.999, GateAction.REJECT))
-    initial_velocity_std: float = 0.5
-    imu_timeout: float = 0.05
-    no_imu_accel_density: float = 3.0
-    no_imu_gyro_density: float = 1.0
-    max_measurement_lag: float = 0.02
-    max_predict_step: float = 0.02
-    gravity: float = STANDARD_GRAVITY
-
-    def __post_init__(self) -> None:
-        if self.manipulability_policy.index is not QualityIndex.MANIPULABILITY:
-            raise ConfigurationError("manipulability_policy must read QualityIndex.MANIPULABILITY")
-        positive = {
-            "gyro_noise_density": self.gyro_noise_density,
-            "accel_noise_density": self.accel_noise_density,
-            "fk_position_floor": self.fk_position_floor,
-            "fk_orientation_floor": self.fk_orientation_floor,
-            "initial_velocity_std": self.initial_velocity_std,
-            "imu_timeout": self.imu_timeout,
-            "no_imu_accel_density": self.no_imu_accel_density,
-            "no_imu_gyro_density": self.no_imu_gyro_density,
-            "max_predict_step": self.max_predict_step,
-            "gravity": self.gravity,
-        }
-        for key, value in positive.items():
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigurationError(f"{key} must be positive and finite, got {value}")
-        for key, value in {
-            "joint_angle_std": self.joint_angle_std,
-            "accel_model_density": self.accel_model_density,
-            "max_measurement_lag": self.max_measurement_lag,
-        }.items():
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigurationError(f"{key} must be non-negative and finite, got {value}")
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class WristKinematics:
-    """Forward kinematics of the lead at one joint vector.
-
-    Attributes:
-        transform: ``T_S^B`` (4, 4), handle frame in ``lead_base`` (2.7).
-        jacobian: geometric Jacobian (6, n) at the handle, rows linear then angular.
-        manipulability: ``√det(J_v J_vᵀ)`` (3.46), m³.
-    """
-
-    transform: FloatArray
-    jacobian: FloatArray
-    manipulability: float
-
-
-def wrist_kinematics(
-    chain: DHChain, joint_angles: FloatArray, revolute: NDArray[np.bool_] | None = None
-) -> WristKinematics:
-    """FK pose, geometric Jacobian and MOM from one :func:`joint_transforms` call.
-
-    Args:
-        chain: the chain.
-        joint_angles: joint values (n,), rad (m for prismatic joints).
-        revolute: which joints are revolute (n,), when the caller has it cached.
-    """
-    frames = joint_transforms(chain, joint_angles)
-    n = chain.n_joints
-    T = frames[n] @ chain.tool  # (2.7)
-    axes = frames[:n] if chain.convention is DHConvention.STANDARD else frames[1:]
-    z = axes[:, :3, 2]
-    d = T[:3, 3] - axes[:, :3, 3]
-    if revolute is None:
-        revolute = np.array([link.joint_type is JointType.REVOLUTE for link in chain.links])
-    J = np.empty((6, n))
-    # Column i: [z_i × (p − o_i); z_i] (revolute) or [z_i; 0] (prismatic).
-    zx, zy, zz = z[:, 0], z[:, 1], z[:, 2]
-    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
-    J[0] = zy * dz - zz * dy
-    J[1] = zz * dx - zx * dz
-    J[2] = zx * dy - zy * dx
-    J[3:] = z.T
-    if not revolute.all():
-        pris = ~revolute
-        J[:3, pris] = z[pris].T
-        J[3:, pris] = 0.0
-    Jv = J[:3]
-    (a, b, c), (e, f, g), (h, i, k) = (Jv @ Jv.T).tolist()
-    det = a * (f * k - g * i) - b * (e * k - g * h) + c * (e * i - f * h)
-    mom = math.sqrt(max(0.0, det))  # (3.46)
-    return WristKinematics(T, J, mom)
-
-
-def lead_dynamics(
-    x: FloatArray, omega: FloatArray, specific_force: FloatArray, g_n: FloatArray
-) -> FloatArray:
-    """Continuous model ``x' = f(x, u)`` of thesis (3.34), (3.38), (3.39).
-
-    Args:
-        x: state ``[p_n (m), v_b (m/s), q]`` (10,).
-        omega: body rate (3,), rad/s, ``lead_sensor``.
-        specific_force: accelerometer reading (3,), m/s², ``lead_sensor``.
-        g_n: gravity in ``lead_base`` (3,), m/s².
-
-    Returns:
-        ``x'`` (10,).
-    """
-    v, q = x[3:6], x[6:]
-    C_nb = _quat.dcm_nb(q)
-    out = np.empty(10)
-    out[:3] = C_nb.T @ v  # (3.34)
-    out[3:6] = specific_force + C_nb @ g_n - _quat.cross(omega, v)  # (3.38)
-    out[6:] = 0.5 * (_quat.xi(q) @ omega)  # (3.39)
-    return out
-
-
-def lead_jacobian(
-    x: FloatArray, omega: FloatArray, g_n: FloatArray, C_nb: FloatArray | None = None
-) -> FloatArray:
-    """Jacobian ``A = ∂f/∂x`` (10, 10) of :func:`lead_dynamics`, thesis (3.42)/(3.44).
-
-    ``A = [[0, C_b^n, ∂(C_b^n v)/∂q], [0, −S(ω), ∂(C_n^b g_n)/∂q], [0, 0, ½ Ω(ω)]]``.
-    ``C_nb`` (= ``C_n^b(q)``) may be passed when the caller has it.
-    """
-    v, q = x[3:6], x[6:]
-    A = np.zeros((10, 10))
-    A[:3, 3:6] = (_quat.dcm_nb(q) if C_nb is None else C_nb).T  # (3.42)
-    A[:3, 6:] = _quat.rotate_jacobian(q, v)  # (3.44)
-    A[3:6, 3:6] = -_quat.skew(omega)
-    A[3:6, 6:] = _quat.rotate_inverse_jacobian(q, g_n)  # (3.44)
-    w0, w1, w2 = omega.tolist()
-    A[6:, 6:] = 0.5 * _quat.right_matrix(np.array((0.0, w0, w1, w2)))  # ½ Ω(ω): q ⊗ [0, ω]
-    return A
-
-
-def _half_xi_dcm(q: FloatArray) -> FloatArray:
-    """``½ Ξ(q) C_n^b(q)`` (4, 3) in plain floats: maps a base-frame rotation error to q."""
-    q0, q1, q2, q3 = q.tolist()
-    c00 = 1 - 2 * (q2 * q2 + q3 * q3)  # C_n^b, (2.17)
-    c01 = 2 * (q0 * q3 + q1 * q2)
-    c02 = 2 * (q1 * q3 - q0 * q2)
-    c10 = 2 * (q1 * q2 - q0 * q3)
-    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
-    c12 = 2 * (q0 * q1 + q2 * q3)
-    c20 = 2 * (q0 * q2 + q1 * q3)
-    c21 = 2 * (q2 * q3 - q0 * q1)
-    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
-    h0, h1, h2, h3 = 0.5 * q0, 0.5 * q1, 0.5 * q2, 0.5 * q3
-    # rows of ½ Ξ(q): [−q1, −q2, −q3], [q0, −q3, q2], [q3, q0, −q1], [−q2, q1, q0]
-    return np.array(
-        (
-            (
-                -h1 * c00 - h2 * c10 - h3 * c20,
-                -h1 * c01 - h2 * c11 - h3 * c21,
-                -h1 * c02 - h2 * c12 - h3 * c22,
-            ),
-            (
-                h0 * c00 - h3 * c10 + h2 * c20,
-                h0 * c01 - h3 * c11 + h2 * c21,
-                h0 * c02 - h3 * c12 + h2 * c22,
-            ),
-            (
-                h3 * c00 + h0 * c10 - h1 * c20,
-                h3 * c01 + h0 * c11 - h1 * c21,
-                h3 * c02 + h0 * c12 - h1 * c22,
-            ),
-            (
-                -h2 * c00 + h1 * c10 + h0 * c20,
-                -h2 * c01 + h1 * c11 + h0 * c21,
-                -h2 * c02 + h1 * c12 + h0 * c22,
-            ),
-        )
-    )
-
-
 _COLS_P = slice(0, 3)
 _COLS_PQ = np.array([0, 1, 2, 6, 7, 8, 9])
 _EYE10 = np.eye(10)
 _EYE4 = np.eye(4)
-_V_DIAG = (np.arange(3, 6), np.arange(3, 6))
 _EYE3 = np.eye(3)
 
 
@@ -330,6 +119,18 @@ class LeadEKF:
         self._var_theta = sigma * sigma
         self._var_acc = cfg.accel_noise_density**2 + cfg.accel_model_density**2
         self._var_gyro = cfg.gyro_noise_density**2
+        self._base: BaseMotion | None = None
+        self._base_known = False
+        self._var_base = cfg.base_accel_density**2
+        self._var_unknown_acc = cfg.unknown_base_accel_density**2
+        self._var_unknown_rate = cfg.unknown_base_rate_density**2
+        self._faulty: int | None = None
+        self._last_theta: FloatArray | None = None
+        self._still_since = np.zeros(0)
+        self._turned = np.zeros(0)
+        self._disagree_since: float | None = None
+        self._resets = 0
+        self._detached = False
         self._revolute = np.array(
             [link.joint_type is JointType.REVOLUTE for link in cfg.chain.links]
         )
@@ -346,6 +147,8 @@ class LeadEKF:
         other._P = self._P.copy()
         other._last = dict(self._last)
         other._counter = self._counter.copy()
+        other._still_since = self._still_since.copy()
+        other._turned = self._turned.copy()
         memo[id(self)] = other
         return other
 
@@ -400,6 +203,61 @@ class LeadEKF:
         """Counters: predictions, accepted and rejected/dropped updates by name and reason."""
         return self._counter.snapshot()
 
+    @property
+    def base_motion(self) -> BaseMotion | None:
+        """The frame's motion last set (None: unknown, or known to be still)."""
+        return self._base
+
+    @property
+    def base_motion_known(self) -> bool:
+        """False until :meth:`set_base_motion` gives one (the frame is then modelled as
+        moving unpredictably, with ``unknown_base_*`` process noise)."""
+        return self._base_known
+
+    @property
+    def faulty_joint(self) -> int | None:
+        """Index of the joint whose encoder is marginalised as faulty, or None."""
+        return self._faulty
+
+    @property
+    def resets(self) -> int:
+        """How often the state was re-initialised from FK after a long disagreement."""
+        return self._resets
+
+    def fk_disagreement(self, t: float) -> float:
+        """Seconds the FK updates have disagreed with (or been rejected by) the filter."""
+        since = self._disagree_since
+        return 0.0 if since is None else max(0.0, float(t) - since)
+
+    @property
+    def detached(self) -> bool:
+        """True while the force index says the lead's base is detached (FK dropped)."""
+        return self._detached
+
+    def set_base_motion(self, motion: BaseMotion | None) -> None:
+        """Set the motion of the filter's frame (held until the next call).
+
+        From wheel odometry and a base gyro (``Ω``, ``Ω̇``, ``a_0`` in the filter's frame);
+        :meth:`BaseMotion.still` is the thesis's inertial frame (§3.3). None makes the
+        motion unknown again: the frame is then non-inertial with its own process noise
+        (``unknown_base_accel_density``, ``unknown_base_rate_density``), the default.
+        """
+        self._base_known = motion is not None
+        self._base = None if motion is None or motion.is_still else motion
+
+    def update_attachment(self, t: float, force: float) -> bool:
+        """Read the force sensor at the lead's base (§3.4); returns whether it is attached.
+
+        Below the :attr:`LeadEKFConfig.attachment_policy` threshold the base counts as
+        detached and FK updates are dropped until a reading above it.
+
+        Raises:
+            InvalidInputError: non-finite time or force.
+        """
+        self._check_t(t)
+        self._detached = not self._cfg.attachment_policy.evaluate(force).use
+        return not self._detached
+
     def age(self, source: Source, t: float) -> float:
         """Seconds since ``source`` was last used, at time ``t`` (inf if never)."""
         last = self._last.get(source)
@@ -429,6 +287,9 @@ class LeadEKF:
                 else:
                     self._propagate_blind(dt)
                     self._propagate(sample.angular_velocity, sample.specific_force, 0.0, True)
+        if self._last_imu is not None and self._turned.size and t > self._last_imu.t:
+            w = sample.angular_velocity
+            self._turned += math.sqrt(float(w @ w)) * (t - self._last_imu.t)
         self._t = t
         self._last_imu = sample
         self._last[Source.IMU] = t
@@ -469,7 +330,11 @@ class LeadEKF:
             return
         # Plain-float assembly of Φ, Q_d and f(x): the same model as lead_dynamics and
         # lead_jacobian, in a few numpy calls instead of a few dozen.
-        p0, p1, p2, v0, v1, v2, q0, q1, q2, q3 = self._x.tolist()
+        base = self._base if with_imu else None
+        if base is not None:
+            assert omega is not None
+            assert f is not None
+            omega, f = compensate_imu(self._x, omega, f, base)
         if with_imu:
             assert omega is not None
             assert f is not None
@@ -477,99 +342,25 @@ class LeadEKF:
             f0, f1, f2 = f.tolist()
             g0, g1, g2 = self._g_n.tolist()
             var_a, var_g = self._var_acc, self._var_gyro
+            if not self._base_known:
+                var_a += self._var_unknown_acc
+                var_g += self._var_unknown_rate
         else:
             w0 = w1 = w2 = f0 = f1 = f2 = g0 = g1 = g2 = 0.0
             var_a, var_g = cfg.no_imu_accel_density**2, cfg.no_imu_gyro_density**2
-        # C_n^b(q), (2.17) = (3.45)
-        c00 = 1 - 2 * (q2 * q2 + q3 * q3)
-        c01 = 2 * (q0 * q3 + q1 * q2)
-        c02 = 2 * (q1 * q3 - q0 * q2)
-        c10 = 2 * (q1 * q2 - q0 * q3)
-        c11 = 1 - 2 * (q1 * q1 + q3 * q3)
-        c12 = 2 * (q0 * q1 + q2 * q3)
-        c20 = 2 * (q0 * q2 + q1 * q3)
-        c21 = 2 * (q2 * q3 - q0 * q1)
-        c22 = 1 - 2 * (q1 * q1 + q2 * q2)
-        # exact rotation quaternion of the step (delta_quat)
-        wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-        half = 0.5 * wn * dt
-        if half < 1e-8:
-            d0, sh = 1.0, 0.5 * dt
-        else:
-            d0, sh = math.cos(half), math.sin(half) / wn
-        d1, d2, d3 = sh * w0, sh * w1, sh * w2
-        # ∂(C_b^n v)/∂q (3.44) = rotate_jacobian(q, v), times dt (t = 2 dt holds its 2)
-        t = 2.0 * dt
-        dv = q1 * v0 + q2 * v1 + q3 * v2
-        # ∂(C_n^b g)/∂q (3.44): rotate_jacobian(q*, g) with columns 1–3 negated, times dt
-        dg = -q1 * g0 - q2 * g1 - q3 * g2
-        # fmt: off
-        phi = np.array((
-            1.0, 0.0, 0.0, c00 * dt, c10 * dt, c20 * dt,  # (3.42)
-            t * (q0 * v0 + q2 * v2 - q3 * v1), t * dv,
-            t * (q1 * v1 - v0 * q2 + q0 * v2), t * (q1 * v2 - v0 * q3 - q0 * v1),
-            0.0, 1.0, 0.0, c01 * dt, c11 * dt, c21 * dt,
-            t * (q0 * v1 + q3 * v0 - q1 * v2), t * (q2 * v0 - v1 * q1 - q0 * v2),
-            t * dv, t * (q2 * v2 - v1 * q3 + q0 * v0),
-            0.0, 0.0, 1.0, c02 * dt, c12 * dt, c22 * dt,
-            t * (q0 * v2 + q1 * v1 - q2 * v0), t * (q3 * v0 - v2 * q1 + q0 * v1),
-            t * (q3 * v1 - v2 * q2 - q0 * v0), t * dv,
-            0.0, 0.0, 0.0, 1.0, w2 * dt, -w1 * dt,  # −S(ω)
-            t * (q0 * g0 - q2 * g2 + q3 * g1), -t * dg,
-            -t * (-q1 * g1 + g0 * q2 + q0 * g2), -t * (-q1 * g2 + g0 * q3 - q0 * g1),
-            0.0, 0.0, 0.0, -w2 * dt, 1.0, w0 * dt,
-            t * (q0 * g1 - q3 * g0 + q1 * g2), -t * (-q2 * g0 + g1 * q1 - q0 * g2),
-            -t * dg, -t * (-q2 * g2 + g1 * q3 + q0 * g0),
-            0.0, 0.0, 0.0, w1 * dt, -w0 * dt, 1.0,
-            t * (q0 * g2 - q1 * g1 + q2 * g0), -t * (-q3 * g0 + g2 * q1 + q0 * g1),
-            -t * (-q3 * g1 + g2 * q2 - q0 * g0), -t * dg,
-            # exact ∂(q ⊗ δq)/∂q = R(δq): the ½Ω(ω) block of (3.42) integrated over the step
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d0, -d1, -d2, -d3,
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d1, d0, d3, -d2,
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d2, -d3, d0, d1,
-            0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d3, d2, -d1, d0,
-        )).reshape(10, 10)
-        # Process noise: accelerometer white noise on v'; gyro noise on v' (via −ω × v)
-        # and on q' (via ½ Ξ(q)): Q_d = G Q_c Gᵀ dt.
-        G = np.array((
-            0.0, -v2, v1,
-            v2, 0.0, -v0,
-            -v1, v0, 0.0,
-            -0.5 * q1, -0.5 * q2, -0.5 * q3,
-            0.5 * q0, -0.5 * q3, 0.5 * q2,
-            0.5 * q3, 0.5 * q0, -0.5 * q1,
-            -0.5 * q2, 0.5 * q1, 0.5 * q0,
-        )).reshape(7, 3)
-        # fmt: on
-        P = phi @ self._P @ phi.T
-        P[3:, 3:] += (var_g * dt) * (G @ G.T)
-        P[_V_DIAG] += var_a * dt
-        # (3.38): v' = f + C_n^b g_n − ω × v
-        a0 = f0 + (c00 * g0 + c01 * g1 + c02 * g2) - (w1 * v2 - w2 * v1)
-        a1 = f1 + (c10 * g0 + c11 * g1 + c12 * g2) - (w2 * v0 - w0 * v2)
-        a2 = f2 + (c20 * g0 + c21 * g1 + c22 * g2) - (w0 * v1 - w1 * v0)
-        # (3.39): q ⊗ δq = R(δq) q, renormalised
-        n0 = d0 * q0 - d1 * q1 - d2 * q2 - d3 * q3
-        n1 = d1 * q0 + d0 * q1 + d3 * q2 - d2 * q3
-        n2 = d2 * q0 - d3 * q1 + d0 * q2 + d1 * q3
-        n3 = d3 * q0 + d2 * q1 - d1 * q2 + d0 * q3
-        nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-        if n0 < 0:
-            nn = -nn
-        self._x = np.array(
-            (
-                p0 + (c00 * v0 + c10 * v1 + c20 * v2) * dt,  # (3.34): p' = C_b^n v
-                p1 + (c01 * v0 + c11 * v1 + c21 * v2) * dt,
-                p2 + (c02 * v0 + c12 * v1 + c22 * v2) * dt,
-                v0 + a0 * dt,
-                v1 + a1 * dt,
-                v2 + a2 * dt,
-                n0 / nn,
-                n1 / nn,
-                n2 / nn,
-                n3 / nn,
-            )
+        x_new, P = propagate_step(
+            self._x,
+            self._P,
+            (w0, w1, w2),
+            (f0, f1, f2),
+            (g0, g1, g2),
+            dt,
+            var_a,
+            var_g,
+            base,
+            self._var_base,
         )
+        self._x = x_new
         self._P = quick_check_covariance(0.5 * (P + P.T))
         self._counter.predictions += 1
 
@@ -583,6 +374,13 @@ class LeadEKF:
     def update_joint_angles(self, t: float, joint_angles: ArrayLike) -> UpdateReport:
         """Update with the serial link's joint angles (measurement (a), thesis §3.3).
 
+        Faulty encoders: a joint whose reading has not changed for ``stuck_after`` s while
+        the handle turned by ``stuck_rotation`` rad, or whose reading alone explains an
+        innovation that fails ``fk_gate``, is flagged (:attr:`faulty_joint`) and, once the
+        base's motion is known (:meth:`set_base_motion`), marginalised: its angle is
+        re-estimated from the predicted pose (Gauss–Newton on the innovation) and given
+        ``faulty_joint_std``, so the other joints still update the filter.
+
         Args:
             t: time of the reading, s.
             joint_angles: joint angles (n,), rad (n = the chain's joints, 8 for the thesis).
@@ -595,59 +393,180 @@ class LeadEKF:
             InvalidInputError: non-finite time or angles, wrong shape (state untouched).
         """
         tf = self._check_t(t)
-        n = self._cfg.chain.n_joints
+        cfg = self._cfg
+        n = cfg.chain.n_joints
         theta = np.asarray(joint_angles, dtype=np.float64)
         if theta.shape != (n,) or not math.isfinite(float(theta.sum())):
             raise InvalidInputError(f"joint_angles must be a finite ({n},) vector, got {theta!r}")
-        m = 7 if self._cfg.use_fk_orientation else 3
-        if (
-            self._initialized
-            and self._t is not None
-            and tf < self._t - self._cfg.max_measurement_lag
-        ):
+        m = 7 if cfg.use_fk_orientation else 3
+        if self._initialized and self._t is not None and tf < self._t - cfg.max_measurement_lag:
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
-        kin = wrist_kinematics(self._cfg.chain, theta, self._revolute)
-        decision = self._cfg.manipulability_policy.evaluate(kin.manipulability)
+        stuck = self._stuck_joints(tf, theta)
+        if self._detached:
+            return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
+        kin = wrist_kinematics(cfg.chain, theta, self._revolute)
+        decision = cfg.manipulability_policy.evaluate(kin.manipulability)
         if not decision.use:
             return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
-        T = kin.transform
-        J = kin.jacobian
-        floor_p = self._cfg.fk_position_floor**2
-        R_p = self._var_theta * (J[:3] @ J[:3].T) + floor_p * _EYE3
         if not self._initialized:
+            T, J = kin.transform, kin.jacobian
+            R_p = self._var_theta * (J[:3] @ J[:3].T) + cfg.fk_position_floor**2 * _EYE3
             q_fk = _quat.dcm_to_quat(T[:3, :3].T)  # C_n^b = (T's rotation, S → B)ᵀ
             return self._initialise(tf, T[:3, 3], q_fk, R_p, J, m)
         if not self._advance(tf):
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
-        q = self._x[6:]
-        if self._cfg.use_fk_orientation:
-            q_fk = _quat.dcm_to_quat(T[:3, :3].T)
-            if float(q_fk @ q) < 0:
-                q_fk = -q_fk
-            R = np.zeros((7, 7))
-            R[:3, :3] = R_p
-            R[3:, 3:] = self._quat_cov(q, J)
-            e = np.empty(7)
-            e[:3] = T[:3, 3] - self._x[:3]
-            dq = q_fk - q
-            # Only the tangent part is information: the norm direction is second order.
-            e[3:] = dq - float(q @ dq) * q
-            cols: slice | FloatArray = _COLS_PQ
-        else:
-            R = R_p
-            e = T[:3, 3] - self._x[:3]
-            cols = _COLS_P
-        report = self._apply(
-            e,
-            cols,
-            None,
-            R if decision.r_scale == 1.0 else R * decision.r_scale,
-            _NAME_FK,
-            self._cfg.fk_gate,
-            decision.r_scale,
-        )
+        e, R, cols = self._fk_innovation(kin, decision.r_scale)
+        gate = cfg.fk_gate
+        if cfg.isolate_faulty_joint:
+            faulty = set(stuck)
+            if gate is not None:
+                j = self._isolate(theta, e, cols, R, kin.jacobian, gate, decision.r_scale)
+                if j is not None:
+                    faulty.add(j)
+            self._faulty = min(faulty) if faulty else None
+            # Marginalising needs a motion model that can carry the joint's direction: with
+            # the base's motion unknown the IMU cannot, and the reading is kept (flagged).
+            if faulty and self._base_known:
+                kin, e, R = self._marginalise(theta, sorted(faulty), decision.r_scale, cols)
+        report = self._apply(e, cols, None, R, _NAME_FK, gate, decision.r_scale)
+        self._watch_disagreement(tf, report, e, kin.transform, kin.jacobian, m)
         self._last[Source.ENCODERS] = tf
         return report
+
+    def _fk_innovation(
+        self, kin: WristKinematics, r_scale: float
+    ) -> tuple[FloatArray, FloatArray, slice | FloatArray]:
+        """Innovation, R and state columns of the FK update at ``kin``."""
+        T, J = kin.transform, kin.jacobian
+        R_p = self._var_theta * (J[:3] @ J[:3].T) + self._cfg.fk_position_floor**2 * _EYE3
+        if not self._cfg.use_fk_orientation:
+            return T[:3, 3] - self._x[:3], R_p * r_scale, _COLS_P
+        q = self._x[6:]
+        q_fk = _quat.dcm_to_quat(T[:3, :3].T)
+        if float(q_fk @ q) < 0:
+            q_fk = -q_fk
+        R = np.zeros((7, 7))
+        R[:3, :3] = R_p
+        R[3:, 3:] = self._quat_cov(q, J)
+        e = np.empty(7)
+        e[:3] = T[:3, 3] - self._x[:3]
+        dq = q_fk - q
+        # Only the tangent part is information: the norm direction is second order.
+        e[3:] = dq - float(q @ dq) * q
+        return e, R * r_scale, _COLS_PQ
+
+    def _stuck_joints(self, t: float, theta: FloatArray) -> list[int]:
+        """Joints whose reading is frozen while the handle turns (module docstring)."""
+        last = self._last_theta
+        if last is None or last.shape != theta.shape:
+            self._last_theta = theta.copy()
+            self._still_since = np.full(theta.shape, t)
+            self._turned = np.zeros(theta.shape)
+            return []
+        moved = np.abs(theta - last) > 1e-12
+        self._still_since[moved] = t
+        self._turned[moved] = 0.0
+        self._last_theta = theta.copy()
+        cfg = self._cfg
+        frozen = ((t - self._still_since) >= cfg.stuck_after) & (self._turned >= cfg.stuck_rotation)
+        return [int(j) for j in np.flatnonzero(frozen)]
+
+    def _joint_columns(self, J: FloatArray, m: int) -> FloatArray:
+        """Each joint's effect on the measurement, (m, n): ``J_v`` and ``½ Ξ C J_ω``."""
+        if m == 3:
+            out: FloatArray = J[:3]
+            return out
+        return np.vstack((J[:3], half_xi_dcm(self._x[6:]) @ J[3:]))
+
+    def _isolate(
+        self,
+        theta: FloatArray,
+        e: FloatArray,
+        cols: slice | FloatArray,
+        R: FloatArray,
+        J: FloatArray,
+        gate: Gate,
+        r_scale: float,
+    ) -> int | None:
+        """The joint whose encoder alone explains a failed innovation, or None.
+
+        With ``u_j`` the measurement column of joint j and ``σ_f`` ``faulty_joint_std``,
+        ``R_j = R + σ_f² u_j u_jᵀ``; by Sherman–Morrison
+        ``d²_j = d² − (u_jᵀ S⁻¹ e)² / (σ_f⁻² + u_jᵀ S⁻¹ u_j)`` ranks the joints. The three
+        best are re-linearised at their re-estimated angle (:meth:`_marginalise`: a wrong
+        reading of tenths of a radian is far outside the linear range) and the one with the
+        smallest ``d²`` is returned when that passes the gate and the full innovation does
+        not.
+        """
+        S = self._P[cols][:, cols] + R
+        S_inv = np.linalg.inv(S)
+        thr = gate.threshold(e.size)
+        d2 = float(e @ S_inv @ e)
+        if d2 <= thr:
+            return None
+        U = self._joint_columns(J, e.size)
+        SiU = S_inv @ U
+        a = e @ SiU  # u_jᵀ S⁻¹ e
+        b = np.einsum("ij,ij->j", U, SiU)  # u_jᵀ S⁻¹ u_j
+        d2_lin = d2 - a * a / (1.0 / self._cfg.faulty_joint_std**2 + b)
+        best, best_d2 = None, thr
+        for j in np.argsort(d2_lin)[:3].tolist():
+            _, e_j, R_j = self._marginalise(theta, [int(j)], r_scale, cols)
+            S_j = self._P[cols][:, cols] + R_j
+            d2_j = float(e_j @ np.linalg.solve(S_j, e_j))
+            if d2_j <= best_d2:
+                best, best_d2 = int(j), d2_j
+        return best
+
+    def _marginalise(
+        self, theta: FloatArray, joints: list[int], r_scale: float, cols: slice | FloatArray
+    ) -> tuple[WristKinematics, FloatArray, FloatArray]:
+        """Re-estimate the faulty joints' angles from the prediction, then widen R along them.
+
+        Gauss–Newton on ``e(θ_f)``: ``Δθ_f = (Uᵀ S⁻¹ U)⁻¹ Uᵀ S⁻¹ e`` (three iterations, steps
+        clipped to 0.5 rad), so
+        the FK is linearised near the true angle; then ``R += σ_f² U Uᵀ``.
+        """
+        th = theta.copy()
+        idx = np.asarray(joints)
+        cfg = self._cfg
+        kin = wrist_kinematics(cfg.chain, th, self._revolute)
+        e, R, _ = self._fk_innovation(kin, r_scale)
+        for _ in range(3):
+            U = self._joint_columns(kin.jacobian, e.size)[:, idx]
+            S = self._P[cols][:, cols] + R
+            SiU = np.linalg.solve(S, U)
+            N = U.T @ SiU
+            # a little damping keeps the step finite when two faulty joints' columns align
+            N[np.diag_indices_from(N)] += 1e-9 * (1.0 + float(np.trace(N)))
+            step = np.clip(np.linalg.solve(N, SiU.T @ e), -0.5, 0.5)
+            th[idx] -= step  # e = FK(θ) − prediction: move θ_f against it
+            kin = wrist_kinematics(cfg.chain, th, self._revolute)
+            e, R, _ = self._fk_innovation(kin, r_scale)
+        U = self._joint_columns(kin.jacobian, e.size)[:, idx]
+        R = R + cfg.faulty_joint_std**2 * (U @ U.T)
+        return kin, e, R
+
+    def _watch_disagreement(
+        self, t: float, report: UpdateReport, e: FloatArray, T: FloatArray, J: FloatArray, m: int
+    ) -> None:
+        """Report, then end, a long disagreement with the absolute encoders (module doc)."""
+        cfg = self._cfg
+        bad = (not report.accepted) or float(e[:3] @ e[:3]) > cfg.fk_reset_distance**2
+        if not bad:
+            self._disagree_since = None
+            return
+        if self._disagree_since is None:
+            self._disagree_since = t
+            return
+        if t - self._disagree_since >= cfg.fk_reset_after:
+            floor_p = cfg.fk_position_floor**2
+            R_p = self._var_theta * (J[:3] @ J[:3].T) + floor_p * _EYE3
+            q_fk = _quat.dcm_to_quat(T[:3, :3].T)
+            self._initialized = False
+            self._initialise(t, T[:3, 3], q_fk, R_p, J, m)
+            self._resets += 1
+            self._disagree_since = None
 
     def update_wrist_position(
         self, t: float, position: ArrayLike, covariance: ArrayLike
@@ -684,7 +603,7 @@ class LeadEKF:
         """Covariance of the FK attitude quaternion: ``¼ Ξ C Σ_ω Cᵀ Ξᵀ`` (+ norm floor)."""
         Jw = J[3:]
         S_w = self._var_theta * (Jw @ Jw.T) + self._cfg.fk_orientation_floor**2 * _EYE3
-        G = _half_xi_dcm(q)
+        G = half_xi_dcm(q)
         Rq = G @ S_w @ G.T
         # The unit norm makes Rq singular along q; a tiny variance there keeps S invertible.
         Rq += 1e-10 * (q[:, None] * q[None, :])

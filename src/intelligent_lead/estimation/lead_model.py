@@ -1,0 +1,392 @@
+"""The lead EKF's models: forward kinematics, the (3.34)/(3.38)/(3.39) dynamics and the
+moving base (thesis §3.3, digest §7).
+
+The thesis treats ``lead_base`` as locally inertial. On a guide robot it is not: the
+robot drives, turns and shakes under the lead, and the handle IMU feels all of it. Here
+the filter's frame N (``lead_base``, or a gravity-aligned frame that follows the robot's
+heading) may move: :class:`BaseMotion` holds its angular velocity ``Ω``, angular
+acceleration ``Ω̇`` and the acceleration ``a_0`` of its origin (inertial, expressed in N,
+gravity excluded). In N the handle's relative motion obeys the rotating-frame law
+
+    ``r̈ = C_b^n f + g_n − a_0 − Ω̇ × r − Ω × (Ω × r) − 2 Ω × ṙ``,
+
+and its rate relative to N is ``ω − C_n^b Ω``. Substituting the *compensated* inputs
+(:func:`compensate_imu`)
+
+    ``f_c = f − C_n^b (a_0 + Ω̇ × r + Ω × (Ω × r) + 2 Ω × ṙ)``,   ``ω_c = ω − C_n^b Ω``
+
+into (3.38) and (3.39) gives exactly the relative-motion model, so (3.34)–(3.44) keep their
+form with ``f → f_c``, ``ω → ω_c``. :func:`base_motion_jacobian` is the extra part of A
+that the compensation adds through r and v (the q-dependence of the compensation is
+second order in Ω and is left to the process noise). A zero :class:`BaseMotion` is the
+thesis's inertial frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from intelligent_lead.errors import InvalidInputError
+from intelligent_lead.estimation import _quat
+from intelligent_lead.kinematics.dh import DHChain, DHConvention, JointType, joint_transforms
+
+__all__ = [
+    "BaseMotion",
+    "WristKinematics",
+    "base_motion_jacobian",
+    "compensate_imu",
+    "lead_dynamics",
+    "lead_jacobian",
+    "propagate_step",
+    "wrist_kinematics",
+]
+
+FloatArray = NDArray[np.float64]
+
+_V_DIAG = (np.arange(3, 6), np.arange(3, 6))
+
+
+def _vec3(name: str, value: ArrayLike) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} must be a finite (3,) vector, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class BaseMotion:
+    """Motion of the filter's frame N relative to an inertial frame, expressed in N.
+
+    Attributes:
+        angular_velocity: ``Ω``, rad/s (a base gyro, or the odometry's yaw rate on z).
+        angular_acceleration: ``Ω̇``, rad/s².
+        linear_acceleration: ``a_0``, acceleration of N's origin, m/s², gravity excluded
+            (odometry: ``[0, v̇, 0]`` forward plus the centripetal ``Ω × v``).
+    """
+
+    angular_velocity: FloatArray
+    angular_acceleration: FloatArray
+    linear_acceleration: FloatArray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "angular_velocity", _vec3("angular_velocity", self.angular_velocity)
+        )
+        object.__setattr__(
+            self, "angular_acceleration", _vec3("angular_acceleration", self.angular_acceleration)
+        )
+        object.__setattr__(
+            self, "linear_acceleration", _vec3("linear_acceleration", self.linear_acceleration)
+        )
+
+    @staticmethod
+    def still() -> BaseMotion:
+        """An inertial frame (the thesis's model)."""
+        return BaseMotion(np.zeros(3), np.zeros(3), np.zeros(3))
+
+    @property
+    def is_still(self) -> bool:
+        """True when every term is zero."""
+        return not (
+            self.angular_velocity.any()
+            or self.angular_acceleration.any()
+            or self.linear_acceleration.any()
+        )
+
+
+def compensate_imu(
+    x: FloatArray, omega: FloatArray, specific_force: FloatArray, motion: BaseMotion
+) -> tuple[FloatArray, FloatArray]:
+    """IMU inputs relative to the moving frame N (module docstring): ``(ω_c, f_c)``.
+
+    Args:
+        x: state ``[p_n (m), v_b (m/s), q]`` (10,).
+        omega: gyro reading (3,), rad/s, ``lead_sensor``.
+        specific_force: accelerometer reading (3,), m/s², ``lead_sensor``.
+        motion: the frame's motion.
+    """
+    r, v, q = x[:3], x[3:6], x[6:]
+    C_nb = _quat.dcm_nb(q)
+    W = motion.angular_velocity
+    v_n = C_nb.T @ v  # ṙ in N
+    cross = _quat.cross
+    a_frame = (
+        motion.linear_acceleration
+        + cross(motion.angular_acceleration, r)
+        + cross(W, cross(W, r))
+        + 2.0 * cross(W, v_n)
+    )
+    return omega - C_nb @ W, specific_force - C_nb @ a_frame
+
+
+def base_motion_jacobian(x: FloatArray, motion: BaseMotion) -> FloatArray:
+    """What the frame's motion adds to ``∂v'/∂[p, v]`` (3, 6) beyond :func:`lead_jacobian`.
+
+    With ``f_c`` and ``ω_c`` of :func:`compensate_imu` in (3.38) (and ``lead_jacobian``
+    evaluated at ``ω_c``): ``∂v'/∂p = −C_n^b (S(Ω̇) + S(Ω)²)`` and
+    ``∂v'/∂v = −2 C_n^b S(Ω) C_b^n = −2 S(C_n^b Ω)`` (the Coriolis term).
+    """
+    C_nb = _quat.dcm_nb(x[6:])
+    W = motion.angular_velocity
+    S_w = _quat.skew(W)
+    out = np.empty((3, 6))
+    out[:, :3] = -C_nb @ (_quat.skew(motion.angular_acceleration) + S_w @ S_w)
+    out[:, 3:] = -2.0 * _quat.skew(C_nb @ W)
+    return out
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class WristKinematics:
+    """Forward kinematics of the lead at one joint vector.
+
+    Attributes:
+        transform: ``T_S^B`` (4, 4), handle frame in ``lead_base`` (2.7).
+        jacobian: geometric Jacobian (6, n) at the handle, rows linear then angular.
+        manipulability: ``√det(J_v J_vᵀ)`` (3.46), m³.
+    """
+
+    transform: FloatArray
+    jacobian: FloatArray
+    manipulability: float
+
+
+def wrist_kinematics(
+    chain: DHChain, joint_angles: FloatArray, revolute: NDArray[np.bool_] | None = None
+) -> WristKinematics:
+    """FK pose, geometric Jacobian and MOM from one :func:`joint_transforms` call.
+
+    Args:
+        chain: the chain.
+        joint_angles: joint values (n,), rad (m for prismatic joints).
+        revolute: which joints are revolute (n,), when the caller has it cached.
+    """
+    frames = joint_transforms(chain, joint_angles)
+    n = chain.n_joints
+    T = frames[n] @ chain.tool  # (2.7)
+    axes = frames[:n] if chain.convention is DHConvention.STANDARD else frames[1:]
+    z = axes[:, :3, 2]
+    d = T[:3, 3] - axes[:, :3, 3]
+    if revolute is None:
+        revolute = np.array([link.joint_type is JointType.REVOLUTE for link in chain.links])
+    J = np.empty((6, n))
+    # Column i: [z_i × (p − o_i); z_i] (revolute) or [z_i; 0] (prismatic).
+    zx, zy, zz = z[:, 0], z[:, 1], z[:, 2]
+    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+    J[0] = zy * dz - zz * dy
+    J[1] = zz * dx - zx * dz
+    J[2] = zx * dy - zy * dx
+    J[3:] = z.T
+    if not revolute.all():
+        pris = ~revolute
+        J[:3, pris] = z[pris].T
+        J[3:, pris] = 0.0
+    Jv = J[:3]
+    (a, b, c), (e, f, g), (h, i, k) = (Jv @ Jv.T).tolist()
+    det = a * (f * k - g * i) - b * (e * k - g * h) + c * (e * i - f * h)
+    mom = math.sqrt(max(0.0, det))  # (3.46)
+    return WristKinematics(T, J, mom)
+
+
+def lead_dynamics(
+    x: FloatArray, omega: FloatArray, specific_force: FloatArray, g_n: FloatArray
+) -> FloatArray:
+    """Continuous model ``x' = f(x, u)`` of thesis (3.34), (3.38), (3.39).
+
+    Args:
+        x: state ``[p_n (m), v_b (m/s), q]`` (10,).
+        omega: body rate (3,), rad/s, ``lead_sensor``.
+        specific_force: accelerometer reading (3,), m/s², ``lead_sensor``.
+        g_n: gravity in ``lead_base`` (3,), m/s².
+
+    Returns:
+        ``x'`` (10,).
+    """
+    v, q = x[3:6], x[6:]
+    C_nb = _quat.dcm_nb(q)
+    out = np.empty(10)
+    out[:3] = C_nb.T @ v  # (3.34)
+    out[3:6] = specific_force + C_nb @ g_n - _quat.cross(omega, v)  # (3.38)
+    out[6:] = 0.5 * (_quat.xi(q) @ omega)  # (3.39)
+    return out
+
+
+def lead_jacobian(
+    x: FloatArray, omega: FloatArray, g_n: FloatArray, C_nb: FloatArray | None = None
+) -> FloatArray:
+    """Jacobian ``A = ∂f/∂x`` (10, 10) of :func:`lead_dynamics`, thesis (3.42)/(3.44).
+
+    ``A = [[0, C_b^n, ∂(C_b^n v)/∂q], [0, −S(ω), ∂(C_n^b g_n)/∂q], [0, 0, ½ Ω(ω)]]``.
+    ``C_nb`` (= ``C_n^b(q)``) may be passed when the caller has it.
+    """
+    v, q = x[3:6], x[6:]
+    A = np.zeros((10, 10))
+    A[:3, 3:6] = (_quat.dcm_nb(q) if C_nb is None else C_nb).T  # (3.42)
+    A[:3, 6:] = _quat.rotate_jacobian(q, v)  # (3.44)
+    A[3:6, 3:6] = -_quat.skew(omega)
+    A[3:6, 6:] = _quat.rotate_inverse_jacobian(q, g_n)  # (3.44)
+    w0, w1, w2 = omega.tolist()
+    A[6:, 6:] = 0.5 * _quat.right_matrix(np.array((0.0, w0, w1, w2)))  # ½ Ω(ω): q ⊗ [0, ω]
+    return A
+
+
+def half_xi_dcm(q: FloatArray) -> FloatArray:
+    """``½ Ξ(q) C_n^b(q)`` (4, 3) in plain floats: maps a base-frame rotation error to q."""
+    q0, q1, q2, q3 = q.tolist()
+    c00 = 1 - 2 * (q2 * q2 + q3 * q3)  # C_n^b, (2.17)
+    c01 = 2 * (q0 * q3 + q1 * q2)
+    c02 = 2 * (q1 * q3 - q0 * q2)
+    c10 = 2 * (q1 * q2 - q0 * q3)
+    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
+    c12 = 2 * (q0 * q1 + q2 * q3)
+    c20 = 2 * (q0 * q2 + q1 * q3)
+    c21 = 2 * (q2 * q3 - q0 * q1)
+    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
+    h0, h1, h2, h3 = 0.5 * q0, 0.5 * q1, 0.5 * q2, 0.5 * q3
+    # rows of ½ Ξ(q): [−q1, −q2, −q3], [q0, −q3, q2], [q3, q0, −q1], [−q2, q1, q0]
+    return np.array(
+        (
+            (
+                -h1 * c00 - h2 * c10 - h3 * c20,
+                -h1 * c01 - h2 * c11 - h3 * c21,
+                -h1 * c02 - h2 * c12 - h3 * c22,
+            ),
+            (
+                h0 * c00 - h3 * c10 + h2 * c20,
+                h0 * c01 - h3 * c11 + h2 * c21,
+                h0 * c02 - h3 * c12 + h2 * c22,
+            ),
+            (
+                h3 * c00 + h0 * c10 - h1 * c20,
+                h3 * c01 + h0 * c11 - h1 * c21,
+                h3 * c02 + h0 * c12 - h1 * c22,
+            ),
+            (
+                -h2 * c00 + h1 * c10 + h0 * c20,
+                -h2 * c01 + h1 * c11 + h0 * c21,
+                -h2 * c02 + h1 * c12 + h0 * c22,
+            ),
+        )
+    )
+
+
+def propagate_step(
+    x: FloatArray,
+    P_in: FloatArray,
+    omega: tuple[float, float, float],
+    f: tuple[float, float, float],
+    g_n: tuple[float, float, float],
+    dt: float,
+    var_a: float,
+    var_g: float,
+    base: BaseMotion | None,
+    var_base: float,
+) -> tuple[FloatArray, FloatArray]:
+    """One Euler step of (3.34), (3.38), (3.39) and ``P = Φ P Φᵀ + Q_d`` (digest §7 erratum).
+
+    Plain-float assembly of Φ, Q_d and f(x): the same model as :func:`lead_dynamics` and
+    :func:`lead_jacobian` (a test checks them against each other), in a few numpy calls
+    instead of a few dozen. ``omega`` and ``f`` are the (compensated) IMU inputs; with
+    ``base`` its :func:`base_motion_jacobian` is added to Φ and ``var_base`` to the
+    velocity noise. Returns the new state and the (unsymmetrised) covariance.
+    """
+    p0, p1, p2, v0, v1, v2, q0, q1, q2, q3 = x.tolist()
+    w0, w1, w2 = omega
+    f0, f1, f2 = f
+    g0, g1, g2 = g_n
+    # C_n^b(q), (2.17) = (3.45)
+    c00 = 1 - 2 * (q2 * q2 + q3 * q3)
+    c01 = 2 * (q0 * q3 + q1 * q2)
+    c02 = 2 * (q1 * q3 - q0 * q2)
+    c10 = 2 * (q1 * q2 - q0 * q3)
+    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
+    c12 = 2 * (q0 * q1 + q2 * q3)
+    c20 = 2 * (q0 * q2 + q1 * q3)
+    c21 = 2 * (q2 * q3 - q0 * q1)
+    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
+    # exact rotation quaternion of the step (delta_quat)
+    wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    half = 0.5 * wn * dt
+    if half < 1e-8:
+        d0, sh = 1.0, 0.5 * dt
+    else:
+        d0, sh = math.cos(half), math.sin(half) / wn
+    d1, d2, d3 = sh * w0, sh * w1, sh * w2
+    # ∂(C_b^n v)/∂q (3.44) = rotate_jacobian(q, v), times dt (t = 2 dt holds its 2)
+    t = 2.0 * dt
+    dv = q1 * v0 + q2 * v1 + q3 * v2
+    # ∂(C_n^b g)/∂q (3.44): rotate_jacobian(q*, g) with columns 1–3 negated, times dt
+    dg = -q1 * g0 - q2 * g1 - q3 * g2
+    # fmt: off
+    phi = np.array((
+        1.0, 0.0, 0.0, c00 * dt, c10 * dt, c20 * dt,  # (3.42)
+        t * (q0 * v0 + q2 * v2 - q3 * v1), t * dv,
+        t * (q1 * v1 - v0 * q2 + q0 * v2), t * (q1 * v2 - v0 * q3 - q0 * v1),
+        0.0, 1.0, 0.0, c01 * dt, c11 * dt, c21 * dt,
+        t * (q0 * v1 + q3 * v0 - q1 * v2), t * (q2 * v0 - v1 * q1 - q0 * v2),
+        t * dv, t * (q2 * v2 - v1 * q3 + q0 * v0),
+        0.0, 0.0, 1.0, c02 * dt, c12 * dt, c22 * dt,
+        t * (q0 * v2 + q1 * v1 - q2 * v0), t * (q3 * v0 - v2 * q1 + q0 * v1),
+        t * (q3 * v1 - v2 * q2 - q0 * v0), t * dv,
+        0.0, 0.0, 0.0, 1.0, w2 * dt, -w1 * dt,  # −S(ω)
+        t * (q0 * g0 - q2 * g2 + q3 * g1), -t * dg,
+        -t * (-q1 * g1 + g0 * q2 + q0 * g2), -t * (-q1 * g2 + g0 * q3 - q0 * g1),
+        0.0, 0.0, 0.0, -w2 * dt, 1.0, w0 * dt,
+        t * (q0 * g1 - q3 * g0 + q1 * g2), -t * (-q2 * g0 + g1 * q1 - q0 * g2),
+        -t * dg, -t * (-q2 * g2 + g1 * q3 + q0 * g0),
+        0.0, 0.0, 0.0, w1 * dt, -w0 * dt, 1.0,
+        t * (q0 * g2 - q1 * g1 + q2 * g0), -t * (-q3 * g0 + g2 * q1 + q0 * g1),
+        -t * (-q3 * g1 + g2 * q2 - q0 * g0), -t * dg,
+        # exact ∂(q ⊗ δq)/∂q = R(δq): the ½Ω(ω) block of (3.42) integrated over the step
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d0, -d1, -d2, -d3,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d1, d0, d3, -d2,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d2, -d3, d0, d1,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d3, d2, -d1, d0,
+    )).reshape(10, 10)
+    # Process noise: accelerometer white noise on v'; gyro noise on v' (via −ω × v)
+    # and on q' (via ½ Ξ(q)): Q_d = G Q_c Gᵀ dt.
+    G = np.array((
+        0.0, -v2, v1,
+        v2, 0.0, -v0,
+        -v1, v0, 0.0,
+        -0.5 * q1, -0.5 * q2, -0.5 * q3,
+        0.5 * q0, -0.5 * q3, 0.5 * q2,
+        0.5 * q3, 0.5 * q0, -0.5 * q1,
+        -0.5 * q2, 0.5 * q1, 0.5 * q0,
+    )).reshape(7, 3)
+    # fmt: on
+    if base is not None:
+        phi[3:6, :6] += dt * base_motion_jacobian(x, base)
+    P = phi @ P_in @ phi.T
+    P[3:, 3:] += (var_g * dt) * (G @ G.T)
+    P[_V_DIAG] += (var_a + (var_base if base is not None else 0.0)) * dt
+    # (3.38): v' = f + C_n^b g_n − ω × v
+    a0 = f0 + (c00 * g0 + c01 * g1 + c02 * g2) - (w1 * v2 - w2 * v1)
+    a1 = f1 + (c10 * g0 + c11 * g1 + c12 * g2) - (w2 * v0 - w0 * v2)
+    a2 = f2 + (c20 * g0 + c21 * g1 + c22 * g2) - (w0 * v1 - w1 * v0)
+    # (3.39): q ⊗ δq = R(δq) q, renormalised
+    n0 = d0 * q0 - d1 * q1 - d2 * q2 - d3 * q3
+    n1 = d1 * q0 + d0 * q1 + d3 * q2 - d2 * q3
+    n2 = d2 * q0 - d3 * q1 + d0 * q2 + d1 * q3
+    n3 = d3 * q0 + d2 * q1 - d1 * q2 + d0 * q3
+    nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+    if n0 < 0:
+        nn = -nn
+    x_new = np.array(
+        (
+            p0 + (c00 * v0 + c10 * v1 + c20 * v2) * dt,  # (3.34): p' = C_b^n v
+            p1 + (c01 * v0 + c11 * v1 + c21 * v2) * dt,
+            p2 + (c02 * v0 + c12 * v1 + c22 * v2) * dt,
+            v0 + a0 * dt,
+            v1 + a1 * dt,
+            v2 + a2 * dt,
+            n0 / nn,
+            n1 / nn,
+            n2 / nn,
+            n3 / nn,
+        )
+    )
+    return x_new, P
