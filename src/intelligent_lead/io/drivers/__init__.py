@@ -1,4 +1,4 @@
-"""Live device drivers: Hokuyo laser, StarGazer localiser, Xsens IMU, wheel servo.
+"""Live device drivers: Hokuyo laser, StarGazer localiser, Xsens IMU, wheel servo, lead board.
 
 Each driver speaks the device's real serial protocol through
 :class:`~intelligent_lead.io.serial_port.SerialPort`, resynchronises on corrupt or cut
@@ -22,6 +22,7 @@ from intelligent_lead.io.drivers._common import (
 )
 from intelligent_lead.io.drivers._device import Device, SerialDevice
 from intelligent_lead.io.drivers.hokuyo import HokuyoConfig, HokuyoDriver
+from intelligent_lead.io.drivers.leadboard import LeadBoardConfig, LeadBoardDriver
 from intelligent_lead.io.drivers.servo import ServoConfig, ServoDriver
 from intelligent_lead.io.drivers.stargazer import StarGazerConfig, StarGazerDriver
 from intelligent_lead.io.drivers.xsens import XsensConfig, XsensDriver
@@ -36,6 +37,8 @@ __all__ = [
     "DeviceSpec",
     "HokuyoConfig",
     "HokuyoDriver",
+    "LeadBoardConfig",
+    "LeadBoardDriver",
     "ManualClock",
     "MonotonicClock",
     "SerialDevice",
@@ -49,7 +52,7 @@ __all__ = [
     "parse_device_option",
 ]
 
-DeviceConfig = HokuyoConfig | StarGazerConfig | XsensConfig | ServoConfig
+DeviceConfig = HokuyoConfig | StarGazerConfig | XsensConfig | ServoConfig | LeadBoardConfig
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +102,12 @@ def _servo(port: SerialPort, config: object, clock: Clock | None) -> SerialDevic
     return ServoDriver(port, config, clock)
 
 
+def _lead(port: SerialPort, config: object, clock: Clock | None) -> SerialDevice:
+    _check(config, LeadBoardConfig, port)
+    assert isinstance(config, LeadBoardConfig)
+    return LeadBoardDriver(port, config, clock)
+
+
 DEVICES: dict[str, DeviceSpec] = {
     "hokuyo": DeviceSpec(HokuyoConfig, _hokuyo, "Hokuyo UTM-30LX (SCIP 2.0) → LaserScan"),
     "stargazer": DeviceSpec(
@@ -108,6 +117,9 @@ DEVICES: dict[str, DeviceSpec] = {
     ),
     "xsens": DeviceSpec(XsensConfig, _xsens, "Xsens MTi (MTData2) → ImuSample"),
     "servo": DeviceSpec(ServoConfig, _servo, "wheel servo controller → WheelOdometry"),
+    "lead": DeviceSpec(
+        LeadBoardConfig, _lead, "lead board (8 MAE2 encoders, force) → EncoderReading, ForceReading"
+    ),
 }
 """Device name → :class:`DeviceSpec`."""
 
