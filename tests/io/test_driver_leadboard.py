@@ -35,9 +35,11 @@ def test_frame_layout_matches_the_documented_bytes() -> None:
     assert wire[:3] == bytes.fromhex("A55A01")
     assert wire[3:5] == bytes.fromhex("0102")
     assert wire[5:9] == bytes.fromhex("03040506")
-    assert wire[9:11] == bytes.fromhex("0000") and wire[13:15] == bytes.fromhex("0FFF")
+    assert wire[9:11] == bytes.fromhex("0000")
+    assert wire[13:15] == bytes.fromhex("0FFF")
     assert wire[23:25] == bytes.fromhex("8ABC")
-    assert wire[25:27] == bytes.fromhex("FFFE") and wire[27] == 1
+    assert wire[25:27] == bytes.fromhex("FFFE")
+    assert wire[27] == 1
     assert wire == lead_frame(0x0102, 0x03040506, COUNTS, -2, 1)  # independent encoder
     assert LeadBoardDecoder().feed(wire) == [frame]
     with pytest.raises(DeviceError):
@@ -297,7 +299,8 @@ def test_live_board_counts_force_and_faults(board: LeadBoardEmulator) -> None:
     times = np.array([m.t for m in enc])
     assert np.all(np.diff(times) > 0)
     force = [m for m in msgs if isinstance(m, ForceReading)]
-    assert force and all(m.force == pytest.approx(8.0) and m.attached for m in force)
+    assert force
+    assert all(m.force == pytest.approx(8.0) and m.attached for m in force)
 
 
 def test_stalled_and_unplugged_board_raise(board: LeadBoardEmulator) -> None:

@@ -21,9 +21,7 @@ Pose = Callable[[float], Sequence[int]]
 
 def lead_frame(seq: int, time_us: int, counts: Sequence[int], force: int, flags: int) -> bytes:
     """One frame as docs/hardware.md lays it out."""
-    body = struct.pack(
-        ">BHI8HhB", 0x01, seq & 0xFFFF, time_us & 0xFFFFFFFF, *counts, force, flags
-    )
+    body = struct.pack(">BHI8HhB", 0x01, seq & 0xFFFF, time_us & 0xFFFFFFFF, *counts, force, flags)
     return b"\xa5\x5a" + body + struct.pack(">H", crc16(body))
 
 

@@ -5,6 +5,9 @@ Each driver speaks the device's real serial protocol through
 frames (counting them in :class:`DecoderStats`) and yields the same message types as
 the simulator. :func:`open_device` opens one by registry name, which is what a
 ``--device NAME=PORT`` option needs; :func:`parse_device_option` splits that option.
+The skeleton trackers are not serial devices: :func:`open_skeleton` opens one from a
+``--device skeleton=SOURCE`` value (``udp://HOST:PORT``, ``openni[://LIBDIR]``,
+``csv:PATH``), and :func:`open_source` opens either kind.
 """
 
 from __future__ import annotations
@@ -24,12 +27,15 @@ from intelligent_lead.io.drivers._device import Device, SerialDevice
 from intelligent_lead.io.drivers.hokuyo import HokuyoConfig, HokuyoDriver
 from intelligent_lead.io.drivers.leadboard import LeadBoardConfig, LeadBoardDriver
 from intelligent_lead.io.drivers.servo import ServoConfig, ServoDriver
+from intelligent_lead.io.drivers.skeleton import SkeletonSourceConfig, TrackerAxes
 from intelligent_lead.io.drivers.stargazer import StarGazerConfig, StarGazerDriver
 from intelligent_lead.io.drivers.xsens import XsensConfig, XsensDriver
 from intelligent_lead.io.serial_port import SerialPort, open_serial
 
 __all__ = [
     "DEVICES",
+    "SKELETON",
+    "SOURCE_NAMES",
     "Clock",
     "DecoderStats",
     "Device",
@@ -44,11 +50,15 @@ __all__ = [
     "SerialDevice",
     "ServoConfig",
     "ServoDriver",
+    "SkeletonSourceConfig",
     "StarGazerConfig",
     "StarGazerDriver",
+    "TrackerAxes",
     "XsensConfig",
     "XsensDriver",
     "open_device",
+    "open_skeleton",
+    "open_source",
     "parse_device_option",
 ]
 
@@ -158,6 +168,60 @@ def open_device(
     return spec.factory(opened, cfg, clock)
 
 
+SKELETON = "skeleton"
+"""The ``--device`` name of the skeleton tracker (any of the skeleton sources)."""
+
+SOURCE_NAMES = (*DEVICES, SKELETON)
+"""Every name a ``--device NAME=PORT`` option accepts."""
+
+
+def open_skeleton(
+    source: str, config: SkeletonSourceConfig | None = None, clock: Clock | None = None
+) -> Device:
+    """Open a skeleton tracker: ``udp://HOST:PORT``, ``openni`` / ``openni://LIBDIR``, ``csv:PATH``.
+
+    Raises:
+        ConfigurationError: an unknown form.
+        DeviceError: the tracker cannot be opened (port in use, no native libraries, ...).
+    """
+    from pathlib import Path
+
+    if source.startswith("udp://"):
+        from intelligent_lead.io.drivers.skeleton_net import UdpSkeletonSource, parse_udp_address
+
+        return UdpSkeletonSource(parse_udp_address(source), config, clock)
+    if source == "openni" or source.startswith("openni://"):
+        from intelligent_lead.io.drivers.openni import OpenNISkeletonSource
+
+        library = source.removeprefix("openni").removeprefix("://") or None
+        return OpenNISkeletonSource(config, clock, library_dir=library)
+    if source.startswith("csv:"):
+        from intelligent_lead.io.drivers.skeleton_replay import CsvSkeletonReplay
+
+        return CsvSkeletonReplay(Path(source[len("csv:") :]), config, clock)
+    raise ConfigurationError(
+        f"unknown skeleton source {source!r}; use udp://HOST:PORT, openni[://LIBDIR] or csv:PATH"
+    )
+
+
+def open_source(
+    name: str, port: str, config: object | None = None, clock: Clock | None = None
+) -> Device:
+    """Open any ``--device`` source: a serial driver of :data:`DEVICES` or the skeleton.
+
+    Raises:
+        ConfigurationError: unknown name or a config of the wrong type.
+        DeviceError: the device cannot be opened or does not answer.
+    """
+    if name == SKELETON:
+        if config is not None and not isinstance(config, SkeletonSourceConfig):
+            raise ConfigurationError(
+                f"the skeleton needs a SkeletonSourceConfig, got {type(config).__name__}"
+            )
+        return open_skeleton(port, config, clock)
+    return open_device(name, port, config, clock)  # type: ignore[arg-type]
+
+
 def parse_device_option(option: str) -> tuple[str, str]:
     """Split a ``NAME=PORT`` command-line value (e.g. ``hokuyo=/dev/ttyACM0``).
 
@@ -168,6 +232,7 @@ def parse_device_option(option: str) -> tuple[str, str]:
     name, port = name.strip(), port.strip()
     if not sep or not name or not port:
         raise ConfigurationError(f"--device expects NAME=PORT, got {option!r}")
-    if name not in DEVICES:
-        raise ConfigurationError(f"unknown device {name!r}; known: {', '.join(sorted(DEVICES))}")
+    if name not in SOURCE_NAMES:
+        known = ", ".join(sorted(SOURCE_NAMES))
+        raise ConfigurationError(f"unknown device {name!r}; known: {known}")
     return name, port

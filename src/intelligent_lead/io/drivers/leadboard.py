@@ -7,8 +7,8 @@ streams one fixed-length frame per 4 ms period (250 Hz) at 230400 bit/s, 8N1::
     0xA5 0x5A | type u8 (0x01) | seq u16 | time u32 (µs) | 8 × count u16 | force i16
               | flags u8 | CRC-16 (2 bytes)
 
-All integers big-endian; 30 bytes in all (75 kbit/s at 250 Hz). The CRC is CRC-16/CCITT-FALSE (the servo
-frame's) over the bytes from ``type`` to ``flags``. A count carries the 12-bit value in
+All integers big-endian; 30 bytes in all (75 kbit/s at 250 Hz). The CRC is
+CRC-16/CCITT-FALSE (the servo frame's) over the bytes from ``type`` to ``flags``. A count carries the 12-bit value in
 bits 0-11 and :data:`COUNT_INVALID` (bit 15) when the board saw no PWM period from that
 encoder in the last 8 ms (cable, dead encoder). ``force`` is the load cell in board units
 (``force_scale`` N per unit after subtracting ``force_offset``). ``flags`` bit 0: the trim
@@ -350,7 +350,8 @@ class LeadBoardDriver(SerialDevice):
         for frame, t in zip(frames, times, strict=True):
             counts = [c & COUNT_MASK for c in frame.counts]
             invalid = any(c & COUNT_INVALID for c in frame.counts)
-            stuck = () if self._stuck is None else self._stuck.update(self._board_time(frame), counts)
+            board_t = self._board_time(frame)
+            stuck = () if self._stuck is None else self._stuck.update(board_t, counts)
             self.stuck_joints = stuck
             if invalid:
                 self._invalid += 1
