@@ -8,11 +8,12 @@ streams one fixed-length frame per 4 ms period (250 Hz) at 230400 bit/s, 8N1::
               | flags u8 | CRC-16 (2 bytes)
 
 All integers big-endian; 30 bytes in all (75 kbit/s at 250 Hz). The CRC is
-CRC-16/CCITT-FALSE (the servo frame's) over the bytes from ``type`` to ``flags``. A
-count carries the 12-bit value in bits 0-11 and :data:`COUNT_INVALID` (bit 15) when the board saw no PWM period from that
-encoder in the last 8 ms (cable, dead encoder). ``force`` is the load cell in board units
-(``force_scale`` N per unit after subtracting ``force_offset``). ``flags`` bit 0: the trim
-button is down; bit 1: the first frame after a board reset.
+CRC-16/CCITT-FALSE (the servo frame's) over the bytes from ``type`` to ``flags``. A count
+carries the 12-bit value in bits 0-11 and :data:`COUNT_INVALID` (bit 15) when the board
+saw no PWM period from that encoder in the last 8 ms (cable, dead encoder). ``force`` is
+the load cell in board units (``force_scale`` N per unit after subtracting
+``force_offset``). ``flags`` bit 0: the trim button is down; bit 1: the first frame after
+a board reset.
 
 The driver (:class:`LeadBoardDriver`) checks every frame and turns it into an
 :class:`~intelligent_lead.messages.EncoderReading` and a
