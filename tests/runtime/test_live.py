@@ -208,7 +208,7 @@ def test_scans_are_rounded_to_what_the_log_keeps() -> None:
         (DriveMode.AUTONOMOUS, ["hokuyo", "stargazer"], "wheel servo"),
         (DriveMode.AUTONOMOUS, ["servo", "stargazer"], "laser (--device hokuyo=PORT)"),
         (DriveMode.AUTONOMOUS, ["servo", "hokuyo"], "landmark (--device stargazer=PORT)"),
-        (DriveMode.MOBILE_JOYSTICK, ["servo", "hokuyo"], "encoders (no driver produces it"),
+        (DriveMode.MOBILE_JOYSTICK, ["servo", "hokuyo"], "encoders (--device lead=PORT)"),
         (DriveMode.GUIDE_DOG, ["servo", "hokuyo", "stargazer", "xsens"], "skeleton"),
     ],
 )

@@ -39,7 +39,7 @@ def app() -> typer.Typer:
         ),
         (
             ["--device", "servo=/x", "--device", "hokuyo=/y", "--scenario", "guide_dog"],
-            "encoders (no driver produces it yet)",
+            "encoders (--device lead=PORT)",
         ),
         (
             ["--device", "servo=/nonexistent/port", "--mode", "mobile_joystick"],

@@ -34,7 +34,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from intelligent_lead.errors import ConfigurationError, DeviceError
-from intelligent_lead.messages import InputMessage, LaserScan, Source, WheelCommand
+from intelligent_lead.messages import (
+    EncoderReading,
+    InputMessage,
+    LaserScan,
+    Source,
+    WheelCommand,
+)
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import (
     MODE_INPUTS,
@@ -54,6 +60,7 @@ __all__ = [
     "check_devices",
     "device_configs",
     "required_sources",
+    "robot_device_configs",
     "run_live",
 ]
 
@@ -63,6 +70,8 @@ DEVICE_SOURCES: Mapping[str, frozenset[Source]] = types.MappingProxyType(
         "stargazer": frozenset({Source.LANDMARK}),
         "xsens": frozenset({Source.IMU}),
         "servo": frozenset({Source.ODOMETRY}),
+        "lead": frozenset({Source.ENCODERS, Source.FORCE, Source.TRIM}),
+        "skeleton": frozenset({Source.SKELETON}),
     }
 )
 """Registry name of a driver (``io.drivers.DEVICES``) → the input streams it produces."""
@@ -180,6 +189,9 @@ class LiveStats:
         overruns: ticks the loop reached after their delivery time (compute too slow).
         commands: wheel commands forwarded.
         max_lag: largest (host time at hand-over − tick) seen, s.
+        encoder_to_command: per wheel command, host time from the newest encoder
+            reading the system had been handed to the command leaving for the servo, s
+            (the lead's end-to-end latency; the last 100 000 commands).
     """
 
     received: dict[str, int] = field(default_factory=dict)
@@ -188,6 +200,7 @@ class LiveStats:
     overruns: int = 0
     commands: int = 0
     max_lag: float = 0.0
+    encoder_to_command: list[float] = field(default_factory=list)
 
 
 class _HostClock(Protocol):
@@ -233,6 +246,7 @@ class LivePlant:
         """Serialises the actuator's port between its thread and :meth:`apply`."""
         self._t0: float | None = None
         self._last_until = -math.inf
+        self._newest_encoder = -math.inf
         self.stats = LiveStats(received={name: 0 for name in self.devices})
 
     # ------------------------------------------------------------------ lifecycle
@@ -326,6 +340,9 @@ class LivePlant:
             self._pending.append(_as_logged(dataclasses.replace(msg, t=t)))
         out = [m for m in self._pending if m.t <= until]
         self._pending = [m for m in self._pending if m.t > until]
+        for m in out:
+            if isinstance(m, EncoderReading):
+                self._newest_encoder = max(self._newest_encoder, m.t)
         self.stats.late += sum(1 for m in out if m.t <= self._last_until)
         self._last_until = until
         return out
@@ -337,6 +354,11 @@ class LivePlant:
         with self._lock:
             self.actuator.command(command)
         self.stats.commands += 1
+        if self._newest_encoder > -math.inf:
+            latencies = self.stats.encoder_to_command
+            latencies.append(self.now() - self._newest_encoder)
+            if len(latencies) > 100_000:
+                del latencies[:50_000]
 
 
 def _as_logged(msg: InputMessage) -> InputMessage:
@@ -388,21 +410,40 @@ def device_configs(scenario: Any) -> dict[str, object]:
     """Driver configurations matching a scenario's robot and room.
 
     The StarGazer gets the scenario's landmark map (id → world pose) and the landmark
-    camera's mount; the servo the robot's wheel-speed limit. Other drivers keep their
-    defaults.
+    camera's mount; the servo the robot's wheel-speed limit; the skeleton tracker the
+    mounting transform of the skeleton camera relative to the lead base. Other drivers
+    keep their defaults.
 
     Args:
         scenario: a :class:`~intelligent_lead.sim.scenario.Scenario`.
     """
-    from intelligent_lead.io.drivers import ServoConfig, StarGazerConfig
+    from intelligent_lead.io.drivers import StarGazerConfig
     from intelligent_lead.io.drivers.stargazer import LandmarkPose
 
     robot = scenario.robot
     camera = robot.mounts["landmark_camera"]
     return {
+        **robot_device_configs(robot),
         "stargazer": StarGazerConfig(
             landmarks={lm.id: LandmarkPose(lm.x, lm.y, lm.yaw) for lm in scenario.landmarks},
             camera_mount=(camera.x, camera.y, camera.yaw),
         ),
+    }
+
+
+def robot_device_configs(robot: Any) -> dict[str, object]:
+    """Driver configurations that depend on the robot file alone (servo, skeleton mount).
+
+    Args:
+        robot: a :class:`~intelligent_lead.sim.robot.RobotConfig`.
+    """
+    from intelligent_lead.io.drivers import ServoConfig, SkeletonSourceConfig
+    from intelligent_lead.io.drivers.skeleton import camera_to_lead_base
+
+    mount = camera_to_lead_base(
+        robot.mounts["skeleton_camera"].matrix(), robot.mounts["lead_base"].matrix()
+    )
+    return {
         "servo": ServoConfig(max_wheel_speed=robot.max_wheel_speed),
+        "skeleton": SkeletonSourceConfig.for_mount(mount),
     }
