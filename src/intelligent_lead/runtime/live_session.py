@@ -177,7 +177,9 @@ def plan_live(request: LiveRequest, scenario_config: ScenarioConfig | None = Non
         configs = robot_device_configs(robot)
     check_devices(config, request.ports)
     if request.log is not None and (request.log / "log").exists():
-        raise ConfigurationError(f"{request.log / 'log'} exists already; a log is never overwritten")
+        raise ConfigurationError(
+            f"{request.log / 'log'} exists already; a log is never overwritten"
+        )
     clock = ControlClock(request.rate)
     return LivePlan(request, config, {n: configs.get(n) for n in request.ports}, clock)
 
@@ -205,6 +207,7 @@ def run_live_session(
     echo: Callable[[str], None] = lambda _line: None,
     taps: Sequence[Tap] = (),
     live: LiveConfig | None = None,
+    stop_when: Callable[[StepRecord], bool] | None = None,
 ) -> LiveResult:
     """Open the devices, run the loop, record the log; always stops the wheels.
 
@@ -214,6 +217,7 @@ def run_live_session(
         echo: progress lines (the CLI writes them to stderr).
         taps: receive every input and output message (live viewers).
         live: plant settings.
+        stop_when: asked after every tick; True ends the run early (as the duration).
 
     Raises:
         DeviceError: a device cannot be opened (nothing was run).
@@ -242,7 +246,7 @@ def run_live_session(
     failure = ""
     interrupted = False
     try:
-        hooks = LoopHooks(on_step=steps.append)
+        hooks = LoopHooks(on_step=steps.append, should_stop=stop_when)
         sinks: list[Tap] = list(taps)
         if request.log is not None:
             request.log.mkdir(parents=True, exist_ok=True)
@@ -314,4 +318,3 @@ def _tap_inputs(hooks: LoopHooks, taps: Sequence[Tap]) -> LoopHooks:
             tap(msg)
 
     return LoopHooks(on_message=on_message, on_step=hooks.on_step, should_stop=hooks.should_stop)
-

@@ -37,12 +37,18 @@ class LeadBoardEmulator(PtyEmulator):
         pose: counts as a function of time (default :func:`swinging_arm`).
         start_seq: first sequence number (near 65535 to test wrapping).
         start_us: board clock at start, µs (near 2^32 to test wrapping).
+        period: frame period, s (the board's is 4 ms).
     """
 
     def __init__(
-        self, pose: Pose = swinging_arm, start_seq: int = 0, start_us: int = 0, seed: int = 0
+        self,
+        pose: Pose = swinging_arm,
+        start_seq: int = 0,
+        start_us: int = 0,
+        seed: int = 0,
+        period: float = 0.004,
     ) -> None:
-        super().__init__(period=0.004, seed=seed)
+        super().__init__(period=period, seed=seed)
         self.streaming = True
         self.pose = pose
         self.seq = start_seq
