@@ -24,7 +24,9 @@ from intelligent_lead.io.ros_convert import (
 
 __all__ = ["FoxgloveBridge", "foxglove_topics"]
 
-_EXTRA = {HistogramRecord: ("/vfh", "intelligent_lead_msgs/msg/VfhHistogram")}
+_EXTRA: dict[type, tuple[str, str]] = {
+    HistogramRecord: ("/vfh", "intelligent_lead_msgs/msg/VfhHistogram")
+}
 
 
 def foxglove_topics() -> dict[type, tuple[str, str]]:
@@ -55,11 +57,13 @@ class FoxgloveBridge:
         self._fox = foxglove
         self._context = foxglove.Context()
         try:
-            self._server = foxglove.start_server(
+            self._server: Any = foxglove.start_server(
                 name=name, host=host, port=port, context=self._context
             )
         except Exception as exc:  # the SDK raises its own error types
-            raise ConfigurationError(f"cannot start the Foxglove server on {host}:{port}: {exc}")
+            raise ConfigurationError(
+                f"cannot start the Foxglove server on {host}:{port}: {exc}"
+            ) from None
         self._store = custom_typestore()
         self._conv = RosConverter(self._store)
         self._topics = foxglove_topics()
