@@ -403,3 +403,23 @@ def test_open_source_opens_the_udp_tracker() -> None:
     assert isinstance(source, UdpSkeletonSource)
     source.close()
     assert math.isfinite(float(source.config.timeout))
+
+
+def test_the_example_sender_speaks_the_documented_message() -> None:
+    import importlib.util
+
+    path = Path(__file__).parents[2] / "examples" / "skeleton_udp_sender.py"
+    spec = importlib.util.spec_from_file_location("skeleton_udp_sender", path)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    users = module.read_tracker(1.0)
+    doc = {"version": 1, "stamp": 1.0, "frame": module.FRAME, "users": users}
+    frame, _ = decode_skeleton_message(json.dumps(doc).encode())
+    conv = SkeletonConverter(SkeletonSourceConfig(), ManualClock(), map_clock=False)
+    msg = conv.convert(frame)
+    assert msg is not None
+    # optical (x right, y down, z forward) → camera frame: 1.4 m along the optical axis
+    assert msg.joints[Joint.TORSO][0] == pytest.approx(1.4)
+    assert module.read_tracker(9.0) == []  # the user leaves the view
