@@ -42,6 +42,9 @@ def run(
         None, "--max-duration", help="Cap on each run's simulated time, s (smoke runs)."
     ),
     no_log: bool = typer.Option(False, "--no-log", help="Do not write the MCAP logs."),
+    foxglove: int | None = typer.Option(
+        None, "--foxglove", help="Serve the runs' topics to Foxglove on this WebSocket port."
+    ),
 ) -> None:
     """Run a chapter-5 experiment of the thesis in simulation and write its report."""
     from rich.console import Console
@@ -77,7 +80,13 @@ def run(
                 tasks[key] = bar.add_task(key, total=total)
             bar.update(tasks[key], completed=t)  # type: ignore[arg-type]
 
+        bridge = None
         try:
+            if foxglove is not None:
+                from intelligent_lead.io.foxglove import FoxgloveBridge
+
+                bridge = FoxgloveBridge(port=foxglove)
+                console.print(f"foxglove: ws://localhost:{bridge.port}")
             result = run_experiment(
                 experiment,
                 out_dir,
@@ -87,9 +96,13 @@ def run(
                 progress=progress,
                 max_duration=max_duration,
                 write_log=not no_log,
+                tap=None if bridge is None else bridge.publish,
             )
         except IntelligentLeadError as exc:
             raise _fail(str(exc)) from None
+        finally:
+            if bridge is not None:
+                bridge.close()
     table = Table(title=f"ilead run {name}")
     table.add_column("")
     table.add_column("")

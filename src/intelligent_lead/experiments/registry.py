@@ -97,6 +97,7 @@ def run_experiment(
     *,
     max_duration: float | None = None,
     write_log: bool = True,
+    tap: Callable[[object], None] | None = None,
 ) -> ExperimentResult:
     """Run experiment ``name`` (or one of its ablations) into ``out_dir``.
 
@@ -109,6 +110,7 @@ def run_experiment(
         progress: called each control tick with (simulated s, planned s, label).
         max_duration: cap on each run's simulated time, s.
         write_log: write each run's MCAP log.
+        tap: receives every input and output message of each run (the Foxglove bridge).
 
     Raises:
         ConfigurationError: unknown experiment or ablation, or an ablation on an
@@ -125,6 +127,7 @@ def run_experiment(
         max_duration=max_duration,
         progress=progress,
         write_log=write_log,
+        tap=tap,
     )
     if ablation is None:
         return entry.run(request)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +24,7 @@ class ExperimentRequest:
         max_duration: cap on each run's simulated time, s (short smoke runs).
         progress: progress callback.
         write_log: write the MCAP log of each run.
+        tap: receives every input and output message of each run (a live viewer).
     """
 
     out_dir: Path
@@ -32,6 +34,7 @@ class ExperimentRequest:
     max_duration: float | None = None
     progress: ProgressFn | None = None
     write_log: bool = True
+    tap: Callable[[object], None] | None = None
 
 
 @dataclass(frozen=True, slots=True, eq=False)

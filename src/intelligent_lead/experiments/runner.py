@@ -113,6 +113,7 @@ class RunOptions:
         events: user events (let go, stumble, ...).
         on_message: extra observer of every input message.
         on_tick: extra observer of every control tick.
+        on_output: extra observer of every output message of the system (its sink).
     """
 
     seed: int = 0
@@ -128,6 +129,7 @@ class RunOptions:
     events: tuple[ScheduledEvent, ...] = ()
     on_message: Callable[[InputMessage], None] | None = None
     on_tick: TickHook | None = None
+    on_output: Callable[[object], None] | None = None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -391,6 +393,8 @@ def simulate(
             events += 1
         if writer is not None:
             writer.write(msg)
+        if options.on_output is not None:
+            options.on_output(msg)
 
     system = GuideRobotSystem(system_config, sink)
     recorder = _Recorder()

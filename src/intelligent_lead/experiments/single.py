@@ -165,6 +165,8 @@ def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> 
                 log_dir=out / f"log{_suffix(k)}" if request.write_log else None,
                 progress=request.progress,
                 label=label,
+                on_message=request.tap,
+                on_output=request.tap,
             ),
         )
         run.trace.save(out / f"trace{_suffix(k)}.npz")
