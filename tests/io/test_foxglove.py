@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import json
 import struct
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -110,3 +111,15 @@ def test_topics_are_the_logs_and_unknown_messages_are_skipped() -> None:
     finally:
         bridge.close()
         bridge.close()
+
+
+def test_ilead_run_hands_every_message_to_the_tap(tmp_path: Path) -> None:
+    # what ``ilead run --foxglove`` publishes: the runs' inputs and outputs, as logged
+    from intelligent_lead.experiments.registry import run_experiment
+    from intelligent_lead.messages import EncoderReading, LeadOutput
+
+    seen: list[object] = []
+    run_experiment("guide-dog", tmp_path / "run", max_duration=0.5, tap=seen.append)
+    kinds = {type(m) for m in seen}
+    assert {EncoderReading, LaserScan, LeadOutput, WheelCommand} <= kinds
+    assert kinds <= set(foxglove_topics())  # everything has a Foxglove channel
