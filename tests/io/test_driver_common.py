@@ -71,7 +71,7 @@ def test_decoder_stats_dropped() -> None:
 
 
 def test_registry_names() -> None:
-    assert set(DEVICES) == {"hokuyo", "stargazer", "xsens", "servo"}
+    assert set(DEVICES) == {"hokuyo", "stargazer", "xsens", "servo", "lead"}
     for spec in DEVICES.values():
         assert spec.description
 
