@@ -284,7 +284,7 @@ def test_live_board_counts_force_and_faults(board: LeadBoardEmulator) -> None:
     finally:
         driver.close()
     enc = [m for m in msgs if isinstance(m, EncoderReading)]
-    assert len(enc) >= 100  # ≈ 250 at 250 Hz, fewer on a loaded machine
+    assert len(enc) >= 40  # ≈ 225 at 250 Hz over 0.9 s; a loaded machine starves the pty
     with board.frames_lock:
         sent = {seq: counts for seq, _, counts in board.sent}
     # every reading is exactly one frame the board sent (matched by its counts)

@@ -144,7 +144,8 @@ class LeadBoardConfig:
 
     Attributes:
         baudrate: bit/s (a 30-byte frame every 4 ms needs 75 kbit/s: 230400 leaves room).
-        timeout: s without a valid frame before DeviceError.
+        timeout: s without a valid frame before DeviceError (the safety supervisor has
+            braked long before: the encoders are stale after 0.1 s).
         read_timeout: serial read timeout, s.
         force_scale: N per board unit.
         force_offset: board units read with no load.
@@ -159,7 +160,7 @@ class LeadBoardConfig:
     """
 
     baudrate: int = 230400
-    timeout: float = 0.2
+    timeout: float = 0.5
     read_timeout: float = 0.005
     force_scale: float = 0.01
     force_offset: float = 0.0
