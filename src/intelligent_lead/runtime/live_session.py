@@ -124,6 +124,7 @@ class LiveResult:
         log: the recorded log, if any.
         failure: the device error that ended the run ("" if none).
         interrupted: the run was ended by Ctrl-C.
+        device_stats: device name → its decoder counters at the end.
     """
 
     steps: tuple[StepRecord, ...]
