@@ -39,7 +39,9 @@ __all__ = [
     "Joint",
     "LandmarkFix",
     "LaserScan",
+    "LeadKind",
     "LeadOutput",
+    "LinkImuSample",
     "NamedValuesRecord",
     "Pose2D",
     "SafetyEvent",
@@ -117,6 +119,9 @@ class Frame(StrEnum):
     The stretched lead (q = 0) points along −y, i.e. backwards toward the user."""
     LEAD_SENSOR = "lead_sensor"
     """Frame S of Table 2.4 at the handle, where the handle IMU sits."""
+    LEAD_LINK = "lead_link"
+    """Body frame of one AHRS unit of the link-angle lead (:class:`LinkImuSample`); for a
+    link, x runs along it from the joint nearer the robot."""
     LASER = "laser"
     LANDMARK_CAMERA = "landmark_camera"
     SKELETON_CAMERA = "skeleton_camera"
@@ -153,6 +158,16 @@ class Source(StrEnum):
     LANDMARK = "landmark"
     ODOMETRY = "odometry"
     GPS = "gps"
+    LINK_IMU = "link_imu"
+
+
+class LeadKind(StrEnum):
+    """Which lead the robot carries (thesis §2.3, §2.4)."""
+
+    SERIAL_ENCODER = "serial_encoder"
+    """The 8-joint serial link with absolute encoders and the handle IMU (the lead EKF)."""
+    LINK_ANGLE = "link_angle"
+    """The first design: an AHRS unit on every link, the hand from (2.16)."""
 
 
 class UserState(StrEnum):
@@ -456,9 +471,40 @@ class GpsFix:
             raise InvalidInputError(f"dop must be positive and finite, got {self.dop}")
 
 
+@dataclass(frozen=True, slots=True, eq=False)
+class LinkImuSample:
+    """One sample of one AHRS unit of the link-angle lead, in that unit's body frame.
+
+    Attributes:
+        t: time, s.
+        link: which unit: 0 the reference unit on the lead base (body axes those of
+            ``lead_base``), 1…K the links from the robot outward, K + 1 the handle (body
+            axes those of ``lead_sensor``).
+        angular_velocity: gyro rates, rad/s.
+        specific_force: accelerometer reading, m/s².
+        magnetic_field: magnetometer vector, any consistent unit.
+        frame: :attr:`Frame.LEAD_LINK`.
+    """
+
+    t: float
+    link: int
+    angular_velocity: FloatArray
+    specific_force: FloatArray
+    magnetic_field: FloatArray
+    frame: Frame = Frame.LEAD_LINK
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", check_time(self.t))
+        if isinstance(self.link, bool) or not isinstance(self.link, int) or self.link < 0:
+            raise InvalidInputError(f"link must be a non-negative integer, got {self.link!r}")
+        for name in ("angular_velocity", "specific_force", "magnetic_field"):
+            object.__setattr__(self, name, check_vector(name, getattr(self, name), 3))
+
+
 InputMessage = (
     EncoderReading
     | ImuSample
+    | LinkImuSample
     | SkeletonFrame
     | ForceReading
     | TrimPressed

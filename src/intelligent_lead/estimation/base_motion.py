@@ -113,6 +113,11 @@ class BaseMotionEstimator:
         self._check(t, z)
         self._gyro.add(float(t), z)
 
+    @property
+    def ready(self) -> bool:
+        """True once an odometry or gyro reading has arrived."""
+        return not (self._speed.empty and self._gyro.empty)
+
     def motion(self, t: float) -> BaseMotion:
         """The frame's motion at ``t`` (still before any reading)."""
         if self._speed.empty and self._gyro.empty:

@@ -107,6 +107,18 @@ class LinkAngleLead:
         for k, unit in enumerate(self._units):
             unit.update(t, g[k], a[k], m[k])
 
+    def update_unit(
+        self, unit: int, t: float, gyro: ArrayLike, accel: ArrayLike, mag: ArrayLike
+    ) -> None:
+        """One sample of one unit (0 … K − 1 the links, K the handle), as it arrives.
+
+        Raises:
+            InvalidInputError: no such unit (or what the AHRS rejects).
+        """
+        if not 0 <= unit <= self.n_links:
+            raise InvalidInputError(f"unit must be in [0, {self.n_links}], got {unit}")
+        self._units[unit].update(t, gyro, accel, mag)
+
     def quaternions(self) -> FloatArray:
         """``Q_k`` of the links and the handle (K+1, 4), ``C_n^b`` of (2.17)."""
         return np.stack([u.estimate().q for u in self._units])

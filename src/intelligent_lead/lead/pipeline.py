@@ -53,9 +53,11 @@ from intelligent_lead.errors import (
     IntelligentLeadError,
     TimestampError,
 )
+from intelligent_lead.estimation.base_motion import BaseMotionConfig, BaseMotionEstimator
 from intelligent_lead.estimation.ekf import UpdateReport
 from intelligent_lead.estimation.lead_ekf import LeadEKF, LeadEKFConfig
 from intelligent_lead.kinematics.encoder import counts_to_angles
+from intelligent_lead.lead.link_angle_wrist import LinkAngleWrist, LinkAngleWristConfig
 from intelligent_lead.lead.outputs import (
     ArmLengths,
     BodyCovariances,
@@ -76,11 +78,14 @@ from intelligent_lead.messages import (
     ImuSample,
     InputMessage,
     Joint,
+    LeadKind,
     LeadOutput,
+    LinkImuSample,
     SkeletonFrame,
     Source,
     TrimPressed,
     UserState,
+    WheelOdometry,
     check_time,
 )
 
@@ -95,20 +100,32 @@ FloatArray = NDArray[np.float64]
 
 _BODY = (Joint.LEFT_SHOULDER, Joint.RIGHT_SHOULDER, Joint.TORSO)
 _PRIORITY: dict[type, int] = {
+    WheelOdometry: -1,  # the base's motion first: the IMU step at the same time uses it
     ImuSample: 0,
+    LinkImuSample: 0,
     EncoderReading: 1,
     SkeletonFrame: 2,
     ForceReading: 3,
     TrimPressed: 4,
 }
 _SOURCE: dict[type, Source] = {
+    WheelOdometry: Source.ODOMETRY,
     ImuSample: Source.IMU,
+    LinkImuSample: Source.LINK_IMU,
     EncoderReading: Source.ENCODERS,
     SkeletonFrame: Source.SKELETON,
     ForceReading: Source.FORCE,
     TrimPressed: Source.TRIM,
 }
-_LeadMessage = ImuSample | EncoderReading | SkeletonFrame | ForceReading | TrimPressed
+_LeadMessage = (
+    WheelOdometry
+    | ImuSample
+    | LinkImuSample
+    | EncoderReading
+    | SkeletonFrame
+    | ForceReading
+    | TrimPressed
+)
 _Key = tuple[float, float, float]
 """Canonical order of messages: (time, type priority, arrival number)."""
 _START: _Key = (-math.inf, -math.inf, -math.inf)
@@ -169,6 +186,13 @@ class LeadPipelineConfig:
         complete_missing_joint: when one of the shoulders and torso is not seen, move the
             last full body model rigidly with the two that are (instead of DEGRADED).
         range_std: 1-σ of D_SH predicted from the previous θ_E.
+        kind: which lead: the serial link's encoders and handle IMU in the lead EKF
+            (``ekf``), or the link-angle lead's AHRS units (``link_angle``).
+        link_angle: the link-angle lead's estimator (:class:`LinkAngleWrist`).
+        base_motion: the base's motion from :class:`WheelOdometry` (and a base gyro, an
+            :class:`ImuSample` in ``base_link``) for the lead EKF
+            (:meth:`LeadEKF.set_base_motion`); None ignores odometry (motion unknown).
+        wheel_base: the drive's wheel track for that odometry, m.
     """
 
     arms: ArmLengths = field(default_factory=ArmLengths)
@@ -187,9 +211,14 @@ class LeadPipelineConfig:
     shoulder_range_update: bool = True
     complete_missing_joint: bool = True
     range_std: float = 0.05
+    kind: LeadKind = LeadKind.SERIAL_ENCODER
+    link_angle: LinkAngleWristConfig = field(default_factory=LinkAngleWristConfig)
+    base_motion: BaseMotionConfig | None = None
+    wheel_base: float = 0.56
 
     def __post_init__(self) -> None:
         for name in (
+            "wheel_base",
             "encoder_stale",
             "imu_stale",
             "force_stale",
@@ -275,10 +304,13 @@ class _Core:
         self.range_rejected = 0
         self.trims_applied = 0
         self.trims_rejected = 0
+        self.base_motion: BaseMotionEstimator | None = None
 
     def clone(self, keep: dict[int, object]) -> _Core:
         other = copy.copy(self)
         other.estimator = copy.deepcopy(self.estimator, dict(keep))
+        if self.base_motion is not None:
+            other.base_motion = copy.deepcopy(self.base_motion, dict(keep))
         other.joints = dict(self.joints)
         other.last_t = dict(self.last_t)
         other.processed = Counter(self.processed)
@@ -303,7 +335,8 @@ class LeadPipeline:
 
     Args:
         config: the parameters.
-        estimator: the wrist filter; None builds ``LeadEKF(config.ekf)``.
+        estimator: the wrist filter; None builds ``LeadEKF(config.ekf)``, or
+            ``LinkAngleWrist(config.link_angle)`` for the link-angle lead.
     """
 
     def __init__(
@@ -311,9 +344,17 @@ class LeadPipeline:
     ) -> None:
         self._config = config if config is not None else LeadPipelineConfig()
         cfg = self._config
-        est: WristEstimator = estimator if estimator is not None else LeadEKF(cfg.ekf)
+        est: WristEstimator
+        if estimator is not None:
+            est = estimator
+        elif cfg.kind is LeadKind.LINK_ANGLE:
+            est = LinkAngleWrist(cfg.link_angle)
+        else:
+            est = LeadEKF(cfg.ekf)
         trims = cfg.trims if cfg.trims is not None else Trims.default(cfg.arms)
         self._core = _Core(est, trims)
+        if cfg.base_motion is not None and isinstance(est, LeadEKF):
+            self._core.base_motion = BaseMotionEstimator(cfg.base_motion)
         # objects a checkpoint copy may share instead of deep-copying (immutable config)
         self._keep: dict[int, object] = {id(cfg): cfg, id(cfg.ekf): cfg.ekf}
         # accepted messages in canonical order since the oldest checkpoint (keys alongside)
@@ -395,7 +436,7 @@ class LeadPipeline:
         are counted as late drops.
         """
         kind = type(msg)
-        if kind not in _PRIORITY:
+        if kind not in _PRIORITY or (kind is WheelOdometry and self._core.base_motion is None):
             self._ignored += 1
             return
         lead_msg: _LeadMessage = msg  # type: ignore[assignment]
@@ -456,9 +497,22 @@ class LeadPipeline:
         source = _SOURCE[type(msg)]
         try:
             if isinstance(msg, ImuSample):
-                if msg.frame is not Frame.LEAD_SENSOR:
-                    raise FrameError(f"IMU sample in {msg.frame}, expected lead_sensor")
-                core.estimator.predict_imu(msg)
+                if msg.frame is Frame.BASE and core.base_motion is not None:
+                    core.base_motion.add_gyro(msg.t, msg.angular_velocity)  # the base gyro
+                else:
+                    if msg.frame is not Frame.LEAD_SENSOR:
+                        raise FrameError(f"IMU sample in {msg.frame}, expected lead_sensor")
+                    self._set_base_motion(core, msg.t)
+                    core.estimator.predict_imu(msg)
+            elif isinstance(msg, WheelOdometry):
+                if msg.frame is not Frame.BASE or core.base_motion is None:
+                    raise FrameError(f"odometry in {msg.frame}, expected base_link")
+                core.base_motion.add_wheels(msg.t, msg.left, msg.right, self._config.wheel_base)
+            elif isinstance(msg, LinkImuSample):
+                if not isinstance(core.estimator, LinkAngleWrist):
+                    raise FrameError("link IMU sample, but the lead is not the link-angle lead")
+                if core.estimator.update_link_imu(msg):
+                    core.last_fk_t = msg.t  # the hand from (2.16) is current
             elif isinstance(msg, EncoderReading):
                 if msg.frame is not Frame.LEAD_BASE:
                     raise FrameError(f"encoder reading in {msg.frame}, expected lead_base")
@@ -485,6 +539,13 @@ class LeadPipeline:
         core.last_t[source] = msg.t
         if core.newest_t is None or msg.t > core.newest_t:
             core.newest_t = msg.t
+
+    @staticmethod
+    def _set_base_motion(core: _Core, t: float) -> None:
+        """Give the lead EKF the base's motion from odometry (unknown until it arrives)."""
+        bm = core.base_motion
+        if bm is not None and bm.ready and isinstance(core.estimator, LeadEKF):
+            core.estimator.set_base_motion(bm.motion(t))
 
     def _angles_of(self, counts: NDArray[np.int64]) -> FloatArray:
         """:func:`counts_to_angles` through a table of one revolution (same values)."""
@@ -572,6 +633,7 @@ class LeadPipeline:
         stale = {
             Source.ENCODERS: cfg.encoder_stale,
             Source.IMU: cfg.imu_stale,
+            Source.LINK_IMU: cfg.imu_stale,
             Source.SKELETON: cfg.skeleton_stale,
             Source.FORCE: cfg.force_stale,
         }

@@ -12,6 +12,8 @@ The parts that follow from the robot file are derived here and nowhere else:
 * :func:`robot_localisation` — the pose tracker's odometry wheel base;
 * :func:`robot_safety` — the stop-zone footprint and the lead base's offset;
 * :func:`robot_vfh` — VFH+ with the robot's radius;
+* :func:`robot_lead` — the lead the robot carries, and the base's motion from its wheel
+  odometry (lead-base mount, wheel base);
 * the laser's pose in base_link.
 
 Overrides are a mapping of field names of :class:`SystemConfig` (``"reach_radius"``) or
@@ -29,7 +31,9 @@ from collections.abc import Iterable, Mapping
 from typing import Any, TypeVar
 
 from intelligent_lead.errors import ConfigurationError
-from intelligent_lead.messages import DriveMode
+from intelligent_lead.estimation.base_motion import BaseMotionConfig
+from intelligent_lead.lead.pipeline import LeadPipelineConfig
+from intelligent_lead.messages import DriveMode, LeadKind, Source
 from intelligent_lead.navigation.control import ControllerConfig, DiffDriveKinematics
 from intelligent_lead.navigation.occupancy import OccupancyGrid
 from intelligent_lead.navigation.safety import SafetyConfig
@@ -54,6 +58,7 @@ __all__ = [
     "merge_overrides",
     "robot_controller",
     "robot_kinematics",
+    "robot_lead",
     "robot_localisation",
     "robot_safety",
     "robot_vfh",
@@ -171,9 +176,32 @@ def robot_localisation(robot: RobotConfig) -> LocalisationConfig:
 
 
 def robot_safety(robot: RobotConfig) -> SafetyConfig:
-    """The safety supervisor with the robot file's footprint and lead-base mount."""
+    """The safety supervisor with the robot file's footprint and lead-base mount; with the
+    link-angle lead its AHRS units, not encoders and handle IMU, must be fresh."""
     lead = robot.mounts["lead_base"]
-    return SafetyConfig(robot_radius=robot.footprint_radius, lead_base_offset=(lead.x, lead.y))
+    base = SafetyConfig(robot_radius=robot.footprint_radius, lead_base_offset=(lead.x, lead.y))
+    if robot.lead is not LeadKind.LINK_ANGLE:
+        return base
+    required: dict[DriveMode, dict[Source, float]] = {}
+    for mode, sources in base.required_sources.items():
+        limits = dict(sources)
+        serial = [limits.pop(s) for s in (Source.ENCODERS, Source.IMU) if s in limits]
+        if serial:
+            limits[Source.LINK_IMU] = max(serial)
+        required[mode] = limits
+    return dataclasses.replace(base, required_sources=required)
+
+
+def robot_lead(robot: RobotConfig) -> LeadPipelineConfig:
+    """The lead pipeline for the robot file: its lead, and the lead EKF's base motion from
+    the wheel odometry (:class:`~intelligent_lead.estimation.base_motion.
+    BaseMotionEstimator`), with the lead base's offset from the axle in ``lead_base`` axes
+    (x right = −y of base_link, y forward = x, z up) and the robot's wheel base."""
+    mount = robot.mounts["lead_base"]
+    motion = BaseMotionConfig(lead_base_offset=(-mount.y, mount.x, mount.z))
+    return dataclasses.replace(
+        default_lead_config(), kind=robot.lead, base_motion=motion, wheel_base=robot.wheel_base
+    )
 
 
 def robot_vfh(robot: RobotConfig) -> VFHConfig:
@@ -215,7 +243,7 @@ def build_system_config(
         mode=mode,
         waypoints=tuple(waypoints) if uses_pose else (),
         laps=laps,
-        lead=default_lead_config(),
+        lead=robot_lead(robot),
         vfh=robot_vfh(robot),
         controller=robot_controller(robot),
         safety=robot_safety(robot),

@@ -36,6 +36,7 @@ from intelligent_lead.messages import (
     LandmarkFix,
     LaserScan,
     LeadOutput,
+    LinkImuSample,
     Pose2D,
     SkeletonFrame,
     Source,
@@ -250,7 +251,9 @@ class GuideRobotSystem:
     # ------------------------------------------------------------------ input
     def handle(self, msg: InputMessage) -> None:
         """Route one sensor message to the parts that use it."""
-        if isinstance(msg, EncoderReading | ImuSample | SkeletonFrame | TrimPressed):
+        if isinstance(
+            msg, EncoderReading | ImuSample | LinkImuSample | SkeletonFrame | TrimPressed
+        ):
             self.lead.handle(msg)
             source = _SOURCE[type(msg)]
         elif isinstance(msg, ForceReading):
@@ -265,6 +268,7 @@ class GuideRobotSystem:
             source = Source.LANDMARK
         elif isinstance(msg, WheelOdometry):
             self.localiser.handle_odometry(msg)
+            self.lead.handle(msg)  # the base's motion for the lead EKF
             b = self.config.controller.kinematics.wheel_base
             self._velocity = (0.5 * (msg.left + msg.right), (msg.right - msg.left) / b)
             source = Source.ODOMETRY
@@ -349,7 +353,7 @@ class GuideRobotSystem:
             and lead.state is UserState.NO_USER
             and lead.reason is GateReason.NO_USER
             and self._attached is True
-            and Source.ENCODERS in lead.fresh
+            and (Source.ENCODERS in lead.fresh or Source.LINK_IMU in lead.fresh)
             and self.lead.estimator.initialized
         ):
             return control
@@ -410,6 +414,7 @@ class GuideRobotSystem:
 _SOURCE = {
     EncoderReading: Source.ENCODERS,
     ImuSample: Source.IMU,
+    LinkImuSample: Source.LINK_IMU,
     SkeletonFrame: Source.SKELETON,
     TrimPressed: Source.TRIM,
 }

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, ScenarioError
 from intelligent_lead.geometry.rotations import euler_to_dcm
-from intelligent_lead.messages import Pose2D, WheelCommand
+from intelligent_lead.messages import LeadKind, Pose2D, WheelCommand
 from intelligent_lead.sim.terrain import GroundRoughness, TerrainConfig
 
 __all__ = [
@@ -112,6 +112,8 @@ class RobotConfig:
         slip_std: σ of the multiplicative wheel slip per step (dimensionless).
         mounts: mount name → pose in base_link; must hold laser, landmark_camera,
             skeleton_camera and lead_base.
+        lead: which lead the robot carries: ``serial_encoder`` (the 8-joint link with
+            encoders and the handle IMU) or ``link_angle`` (an AHRS on every link).
     """
 
     name: str = "custom"
@@ -125,6 +127,7 @@ class RobotConfig:
     mounts: Mapping[str, MountPose] = field(
         default_factory=lambda: {name: MountPose() for name in _REQUIRED_MOUNTS}
     )
+    lead: LeadKind = LeadKind.SERIAL_ENCODER
 
     def __post_init__(self) -> None:
         positive = (
@@ -157,6 +160,7 @@ _ROBOT_KEYS = {
     "servo_time_constant",
     "slip_std",
     "mounts",
+    "lead",
 }
 _MOUNT_KEYS = {"x", "y", "z", "roll", "pitch", "yaw", "note"}
 
@@ -196,10 +200,23 @@ def load_robot_config(name_or_path: str | Path) -> RobotConfig:
         vals = {k: float(v) for k, v in mraw.items() if k != "note"}
         mounts[mname] = MountPose(**vals)
     kwargs = {
-        k: float(v) for k, v in raw.items() if k not in {"name", "description", "source", "mounts"}
+        k: float(v)
+        for k, v in raw.items()
+        if k not in {"name", "description", "source", "mounts", "lead"}
     }
     try:
-        return RobotConfig(name=str(raw.get("name", path.stem)), mounts=mounts, **kwargs)
+        lead = LeadKind(str(raw.get("lead", LeadKind.SERIAL_ENCODER.value)))
+    except ValueError:
+        raise ScenarioError(
+            f"{path}: lead must be one of {[k.value for k in LeadKind]}, got {raw['lead']!r}"
+        ) from None
+    try:
+        return RobotConfig(
+            name=str(raw.get("name", path.stem)),
+            mounts=mounts,
+            lead=lead,
+            **kwargs,
+        )
     except (ConfigurationError, TypeError) as exc:
         raise ScenarioError(f"{path}: {exc}") from exc
 

@@ -32,6 +32,7 @@ from intelligent_lead.messages import (
     InputMessage,
     Joint,
     LaserScan,
+    LeadKind,
     Pose2D,
     WheelCommand,
 )
@@ -49,6 +50,7 @@ from intelligent_lead.sim.sensors_force import ForceSensor, ForceSensorConfig
 from intelligent_lead.sim.sensors_imu import ImuConfig, ImuModel
 from intelligent_lead.sim.sensors_landmark import LandmarkConfig, LandmarkLocaliser
 from intelligent_lead.sim.sensors_laser import LaserConfig, LaserScanner
+from intelligent_lead.sim.sensors_link_imu import LinkImuChain, LinkImuConfig
 from intelligent_lead.sim.sensors_odometry import OdometryConfig, WheelOdometrySensor
 from intelligent_lead.sim.sensors_skeleton import SkeletonCamera, SkeletonCameraConfig
 from intelligent_lead.sim.terrain import GroundRoughness
@@ -88,6 +90,8 @@ class SensorSuite:
     encoders: EncoderModelConfig = field(default_factory=EncoderModelConfig)
     force: ForceSensorConfig = field(default_factory=ForceSensorConfig)
     odometry: OdometryConfig = field(default_factory=OdometryConfig)
+    link_imu: LinkImuConfig = field(default_factory=LinkImuConfig)
+    """The link-angle lead's AHRS units (robots whose ``lead`` is ``link_angle``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -206,9 +210,17 @@ class Simulation:
         self._clock = Scheduler()
         self._physics = self._clock.add("physics", config.physics_rate_hz)
         self._tasks: dict[str, Callable[[float], InputMessage | None]] = {}
-        if self.user is not None:
+        self.link_imu: LinkImuChain | None = None
+        if self.user is not None and scenario.robot.lead is LeadKind.LINK_ANGLE:
+            # the link-angle lead: AHRS units instead of the encoders and the handle IMU
+            assert self.arm is not None
+            self.link_imu = LinkImuChain(s.link_imu, self.arm.config.chain, rngs[10])
+            for unit in range(self.link_imu.n_units):
+                self._add(f"link_imu_{unit}", s.link_imu.rate_hz, self._link_imu_task(unit))
+        elif self.user is not None:
             self._add("encoders", s.encoders.spec.rate_hz, self._measure_encoders)
             self._add("imu", s.imu.rate_hz, self._measure_imu)
+        if self.user is not None:
             self._add("skeleton", s.skeleton.rate_hz, self._measure_skeleton)
             self._add("force", s.force.rate_hz, self._measure_force)
         self._add("laser", s.laser.rate_hz, self._measure_laser)
@@ -397,6 +409,15 @@ class Simulation:
         assert self.arm is not None
         pose = self.arm.handle_pose_world(self.robot.lead_base_pose_world())
         return self.imu.measure_pose(t, pose)
+
+    def _link_imu_task(self, unit: int) -> Callable[[float], InputMessage | None]:
+        def measure(t: float) -> InputMessage | None:
+            assert self.link_imu is not None and self.arm is not None
+            # the pose's own time (the physics state's), not the tick's: see sensors_link_imu
+            base = self.robot.lead_base_pose_world()
+            return self.link_imu.measure(unit, self.t, base, self.arm.q)
+
+        return measure
 
     def _measure_skeleton(self, t: float) -> InputMessage | None:
         assert self.user is not None
