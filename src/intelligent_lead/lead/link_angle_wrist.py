@@ -21,6 +21,7 @@ handle unit is one of the link samples). Its covariance is a configured 1-σ per
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -52,7 +53,7 @@ def link_angle_config_for(chain: DHChain) -> tuple[LinkAngleLeadConfig, tuple[fl
     """
     frames = joint_transforms(chain, np.zeros(chain.n_joints))
     pts = [frames[i][:3, 3] for i in _POINTS]
-    lengths = tuple(float(np.linalg.norm(b - a)) for a, b in zip(pts[:-1], pts[1:], strict=True))
+    lengths = tuple(float(np.linalg.norm(b - a)) for a, b in itertools.pairwise(pts))
     tool = frames[-1] @ chain.tool
     offset = tool[:3, :3].T @ (tool[:3, 3] - pts[-1])
     cfg = LinkAngleLeadConfig(

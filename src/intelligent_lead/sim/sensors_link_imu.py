@@ -149,10 +149,11 @@ class LinkImuChain:
                 continue
             rot = truth.rotation
             noise = self._rng.standard_normal((3, 3))
+            gyro = truth.angular_velocity_body + self._bias[k] + cfg.gyro_std * noise[0]
             self._pending[k] = LinkImuSample(
                 t=truth.t,
                 link=k,
-                angular_velocity=truth.angular_velocity_body + self._bias[k] + cfg.gyro_std * noise[0],
+                angular_velocity=gyro,
                 specific_force=truth.specific_force_body() + cfg.accel_std * noise[1],
                 magnetic_field=rot.T @ self._field + cfg.mag_std * noise[2],
                 frame=Frame.LEAD_LINK,

@@ -412,7 +412,8 @@ class Simulation:
 
     def _link_imu_task(self, unit: int) -> Callable[[float], InputMessage | None]:
         def measure(t: float) -> InputMessage | None:
-            assert self.link_imu is not None and self.arm is not None
+            assert self.link_imu is not None
+            assert self.arm is not None
             # the pose's own time (the physics state's), not the tick's: see sensors_link_imu
             base = self.robot.lead_base_pose_world()
             return self.link_imu.measure(unit, self.t, base, self.arm.q)
