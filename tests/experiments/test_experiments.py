@@ -89,8 +89,12 @@ def test_short_guide_dog_run_writes_every_file(tmp_path: Path) -> None:
         "waypoints",
         "duration",
         "wall_time",
+        "stop_time_fraction",
+        "route_fraction_covered",
+        "longest_stall",
     ):
         assert key in doc
+    assert 0.0 <= doc["route_fraction_covered"] < 0.5  # 1.5 s of a 7 m route
     assert doc["duration"] == pytest.approx(1.5)
     assert doc["stop_reason"] == "duration"
     assert len(doc["waypoints"]) == 3
@@ -110,6 +114,17 @@ def test_short_guide_dog_run_writes_every_file(tmp_path: Path) -> None:
     assert "What differs" in report
     with pytest.raises(ConfigurationError, match="not empty"):
         run_experiment("guide-dog", out, max_duration=0.5)
+
+
+def test_user_steered_runs_and_5_1_carry_the_thesis_figure_numbers(tmp_path: Path) -> None:
+    run_experiment("joystick", tmp_path / "j", max_duration=1.0, write_log=False)
+    names = {p.name for p in (tmp_path / "j").iterdir()}
+    assert {"fig_5_6_track.png", "fig_5_7_distance.png"} <= names
+    doc = json.loads((tmp_path / "j" / "metrics.json").read_text())
+    checks = {c["name"]: c for c in doc["targets"]}
+    assert not checks["finished"]["passed"]  # a 1 s cap is not the laps' natural end
+    run_experiment("sensor-outputs", tmp_path / "s", max_duration=1.5, write_log=False)
+    assert (tmp_path / "s" / "fig_5_1_joints_3d.png").is_file()
 
 
 def _scenario_with_obstacle_on_user(tmp_path: Path) -> Path:

@@ -351,3 +351,30 @@ def test_user_speed_window_closed_form() -> None:
             expected = 0.5 + 0.7 * min(max(t - 0.5, 0.0), 0.2) / 0.2
             assert s.user_speed == pytest.approx(expected, abs=1e-9), t
     assert StopReason.USER_TOO_FAST in out[-1].reasons
+
+
+@pytest.mark.parametrize(
+    ("point", "creeps"),
+    [
+        ((0.0, 0.45), True),  # beside: driving on moves away from it
+        ((-0.3, -0.3), True),  # behind
+        ((0.3, 0.0), False),  # ahead
+        ((0.2, 0.41), False),  # ahead and within the body's corridor (+ margin)
+    ],
+)
+def test_obstacle_stop_lets_the_robot_creep_away_only_when_nothing_is_ahead(
+    point: tuple[float, float], creeps: bool
+) -> None:
+    cfg = SafetyConfig(resume_delay=0.0, obstacle_creep_speed=0.1)
+    sup = SafetySupervisor(cfg)
+    out = _run(sup, 0.0, 1.0, measured_velocity=(0.0, 0.0), scan=lambda t: _scan(t, [point]))
+    assert out[-1].reasons == frozenset({StopReason.OBSTACLE_IN_STOP_ZONE})
+    assert out[-1].speed_limit == (pytest.approx(0.1) if creeps else 0.0)
+
+
+def test_no_creep_by_default_and_negative_creep_rejected() -> None:
+    sup = SafetySupervisor(SafetyConfig(resume_delay=0.0))
+    out = _run(sup, 0.0, 1.0, measured_velocity=(0.0, 0.0), scan=lambda t: _scan(t, [(0.0, 0.45)]))
+    assert out[-1].speed_limit == 0.0
+    with pytest.raises(ConfigurationError, match="obstacle_creep_speed"):
+        SafetyConfig(obstacle_creep_speed=-0.1)

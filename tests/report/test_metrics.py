@@ -14,8 +14,11 @@ from intelligent_lead.report.metrics import (
     command_effort,
     gate_check,
     gesture_checks,
+    longest_stall,
     path_metrics,
     resample_by_arc_length,
+    route_fraction_covered,
+    stop_time_fraction,
     summary_stats,
     time_fraction,
     to_jsonable,
@@ -186,3 +189,29 @@ def test_to_jsonable_maps_nan_and_dataclasses() -> None:
         "b": [1, 2.5],
         "c": [None, 1.0],
     }
+
+
+def test_longest_stall_is_the_longest_slow_stretch() -> None:
+    t = np.arange(0.0, 10.01, 0.1)
+    v = np.full_like(t, 0.5)
+    v[(t >= 2.0 - 1e-9) & (t < 3.0 - 1e-9)] = 0.0  # 1 s
+    v[(t >= 5.0 - 1e-9) & (t < 8.0 - 1e-9)] = 0.01  # 3 s, below the 0.02 m/s default
+    assert longest_stall(t, v) == pytest.approx(3.0)
+    assert longest_stall(t, np.full_like(t, 0.5)) == 0.0
+    assert longest_stall(t, np.zeros_like(t)) == pytest.approx(10.0)
+
+
+def test_stop_time_fraction_and_route_fraction_covered() -> None:
+    t = np.linspace(0.0, 10.0, 101)
+    stopped = t >= 7.5 - 1e-9
+    assert stop_time_fraction(t, stopped) == pytest.approx(0.25)
+    # an L-shaped route of 4 m; the track drives the first leg and half of the second
+    route = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)]
+    x = np.concatenate([np.linspace(0.0, 2.0, 50), np.full(25, 2.0)])
+    y = np.concatenate([np.zeros(50), np.linspace(0.0, 1.0, 25)])
+    frac = route_fraction_covered(x, y, route, corridor=0.1, spacing=0.01)
+    assert frac == pytest.approx((2.0 + 1.1) / 4.0, abs=0.01)  # + the corridor's reach
+    # going near the route's end out of order does not count
+    jump_x = np.concatenate([[2.0], x[:10]])
+    jump_y = np.concatenate([[2.0], y[:10]])
+    assert route_fraction_covered(jump_x, jump_y, route, corridor=0.1) < 0.25

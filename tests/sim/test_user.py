@@ -273,38 +273,6 @@ def test_gait_bobs_only_while_walking() -> None:
 
 
 # ---------------------------------------------------------------- leader
-def _leader_offset(waypoint: tuple[float, float], lap_time: float) -> np.ndarray:
-    route = LeaderRoute(waypoints=(waypoint,), lap_times=(lap_time,))
-    user = _user(UserBehaviour.LEADER, route=route, x=1.0, y=1.0)
-    for _ in range(50):  # past the 0.25 s reaction delay
-        user.step(user.t + DT, DT, user.wrist_world)
-    return user.gesture_offset
-
-
-def test_leader_pushes_forward_when_it_wants_to_go_faster() -> None:
-    offset = _leader_offset((6.0, 1.0), 10.0)
-    assert offset[0] > 0.0
-    assert abs(offset[1]) < 1e-9
-
-
-def test_leader_moves_the_wrist_left_to_turn_left_and_right_to_turn_right() -> None:
-    left = _leader_offset((3.0, 3.0), 60.0)
-    right = _leader_offset((3.0, -1.0), 60.0)
-    assert left[1] > 0.0
-    assert right[1] < 0.0
-
-
-def test_leader_gesture_shows_in_the_skeleton() -> None:
-    route = LeaderRoute(waypoints=((3.0, 3.0),), lap_times=(5.0,))
-    user = _user(UserBehaviour.LEADER, route=route)
-    neutral = _body_offset(user)
-    for _ in range(50):
-        user.step(user.t + DT, DT, user.wrist_world)
-    moved = _body_offset(user) - neutral
-    assert moved[0] > 0.0  # pushed forward: faster
-    assert moved[1] > 0.0  # to the left: turn left
-
-
 def test_leader_needs_a_route() -> None:
     with pytest.raises(ConfigurationError, match="route"):
         _user(UserBehaviour.LEADER)

@@ -36,7 +36,9 @@ def run(
         None, "--scenario", help="Scenario TOML replacing the experiment's shipped one."
     ),
     ablation: str | None = typer.Option(
-        None, "--ablation", help="roughness | dropout | manipulability (instead of the run)."
+        None,
+        "--ablation",
+        help="roughness | dropout | manipulability | camera-mount (instead of the run).",
     ),
     max_duration: float | None = typer.Option(
         None, "--max-duration", help="Cap on each run's simulated time, s (smoke runs)."

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.estimation.lead_ekf import LeadEKFConfig, wrist_kinematics
 from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
+from intelligent_lead.experiments.camera_ablation import run_camera_mount
 from intelligent_lead.experiments.definitions import ExperimentDefinition
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
 from intelligent_lead.experiments.runner import (
@@ -731,6 +732,11 @@ ABLATIONS: dict[str, AblationEntry] = {
         "manipulability",
         "FK updates weighted / gated / not by manipulability",
         run_manipulability,
+    ),
+    "camera-mount": AblationEntry(
+        "camera-mount",
+        "the skeleton camera fixed vs on a pan mount that keeps the user in view",
+        run_camera_mount,
     ),
 }
 """Ablation studies by name."""

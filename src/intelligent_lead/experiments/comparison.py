@@ -86,6 +86,9 @@ def run_all(request: ExperimentRequest) -> ExperimentResult:
                 dd.get("min"),
                 th.min if th is not None else None,
                 doc.get("goal_error"),
+                doc.get("finished"),
+                doc.get("stop_time_fraction"),
+                doc.get("route_fraction_covered"),
                 _effort(doc),
                 f"{_get_int(doc, 'robot')}/{_get_int(doc, 'user')}",
                 "yes" if doc.get("targets_passed") else "no",
@@ -101,6 +104,9 @@ def run_all(request: ExperimentRequest) -> ExperimentResult:
             "min m",
             "thesis",
             "goal error m",
+            "finished",
+            "stop fraction",
+            "route covered",
             "effort ∫|O_S|+∫|O_T|",
             "collisions r/u",
             "targets met",
@@ -184,6 +190,16 @@ def _effort_claim(by_name: dict[str, ExperimentResult]) -> str:
     """The thesis's §5.4 claim (collaboration needs less command effort than joystick),
     per second of run so that different durations compare."""
     rates = {}
+    unfinished = [
+        n for n in ("joystick", "collaboration") if not by_name[n].document.get("finished")
+    ]
+    if unfinished:
+        # a parked robot needs no commands: effort of a stalled run compares nothing
+        return (
+            "Command effort is not compared: "
+            + ", ".join(unfinished)
+            + " did not reach its natural end (see its report)."
+        )
     for name in ("joystick", "collaboration"):
         doc = by_name[name].document
         effort = _effort(doc)

@@ -1,4 +1,4 @@
-"""The thesis's chapter-5 experiments as data (digest §12, issue #8).
+"""The thesis's chapter-5 experiments as data (digest §12).
 
 Each :class:`ExperimentDefinition` says which shipped scenario it runs, in which drive mode,
 with which user behaviour, how it ends (:class:`StopRule`), how many seeded runs it makes
@@ -36,8 +36,17 @@ from intelligent_lead.runtime.configure import (
     scenario_system_config,
 )
 from intelligent_lead.runtime.system import SystemConfig
+from intelligent_lead.sim.camera_mount import PanMountConfig
 from intelligent_lead.sim.scenario import Scenario
-from intelligent_lead.sim.user import GestureSegment, UserBehaviour, experiment_5_1_script
+from intelligent_lead.sim.sensors_skeleton import SkeletonCameraConfig
+from intelligent_lead.sim.simulation import SensorSuite
+from intelligent_lead.sim.user import (
+    GestureSegment,
+    LeaderConfig,
+    UserBehaviour,
+    UserConfig,
+    experiment_5_1_script,
+)
 
 __all__ = [
     "DEFINITIONS",
@@ -86,6 +95,9 @@ class ExperimentDefinition:
             estimated pose; the metrics judge against the configuration's tolerance.
         settle: seconds run on after the stop rule fired (the robot comes to rest), s.
         max_duration: cap on the scenario's duration, s (None: the scenario's).
+        user: the simulated user (None: the defaults with the scenario's speed limit).
+        skeleton: the skeleton camera (None: the default fixed camera); the user-steered
+            experiments put it on a pan mount that keeps the user in view.
         notes: how this set-up differs from the thesis's (printed in the report).
     """
 
@@ -103,7 +115,15 @@ class ExperimentDefinition:
     overrides: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
     settle: float = 0.0
     max_duration: float | None = None
+    user: UserConfig | None = None
+    skeleton: SkeletonCameraConfig | None = None
     notes: tuple[str, ...] = ()
+
+    def sensor_suite(self) -> SensorSuite:
+        """The simulated sensors of this experiment (the skeleton camera may differ)."""
+        if self.skeleton is None:
+            return SensorSuite()
+        return SensorSuite(skeleton=self.skeleton)
 
     def script_end(self) -> float:
         """End of the gesture script, s (0 without one)."""
@@ -156,6 +176,16 @@ _GUIDE_OVERRIDES: Mapping[str, object] = MappingProxyType(
 lose the user → NO_USER → stop); accelerating at most 0.4 m/s² and not slowing in turns
 keeps the follower's distance within ±0.05 m of 0.8 m (the user has a reaction delay);
 a reach radius of 0.08 m brings the robot within the 0.15 m target on its estimated pose."""
+_PAN_CAMERA = SkeletonCameraConfig(mount=PanMountConfig())
+"""The user-steered experiments keep the user in view with a pan mount under the skeleton
+camera (the thesis's future work, §6.3); ``--ablation camera-mount`` compares it with the
+fixed camera."""
+_CREEP = MappingProxyType({"safety.obstacle_creep_speed": 0.1})
+"""Where the user steers, a robot stopped beside an obstacle may creep on at 0.1 m/s (the
+supervisor's ``obstacle_creep_speed``) while the user steers it away."""
+_COLLABORATING_USER = UserConfig(leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0))
+"""In collaboration the robot drives to each point itself: the person aims it at the point
+(no corner cutting) and moves on only once it is there."""
 _COMMON = (
     "Robot, user and sensors are simulated (sim.*): the user is a kinematic walker with a "
     "reaction delay holding the handle, not a person; the thesis's hardware numbers set "
@@ -218,11 +248,16 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.LAPS,
         settle=2.0,
+        skeleton=_PAN_CAMERA,
+        overrides=_CREEP,
         notes=(
             *_COMMON,
-            "The simulated user steers toward the route points with the Fig. 4.1 gestures in "
-            "proportion to its speed and heading errors (passing each point within 0.5 m); "
-            "the thesis's user steered by floor marks from behind the robot.",
+            "The simulated user walks behind the robot and steers it with the Fig. 4.1 "
+            "gestures: it watches the robot (0.35 s visuomotor delay), aims it 0.9 m ahead "
+            "along the route and around the cylinders, and pushes for the lap's pace; the "
+            "thesis's user steered by floor marks from behind the robot.",
+            "The skeleton camera sits on a pan mount that tracks the torso (thesis §6.3 "
+            "future work); the thesis's camera was fixed.",
         ),
     ),
     "collaboration": ExperimentDefinition(
@@ -233,11 +268,16 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.COLLABORATION,
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.GOAL,
-        overrides=_GUIDE_OVERRIDES,
+        overrides=MappingProxyType(merge_overrides(_GUIDE_OVERRIDES, _CREEP)),
+        user=_COLLABORATING_USER,
+        skeleton=_PAN_CAMERA,
         notes=(
             *_COMMON,
-            "The user walks the same route as the robot's waypoints (one lap, 120 s) and "
-            "gestures toward it; the thesis's user gave commands at will.",
+            "The user knows the robot's route (one lap, 120 s), watches the robot and "
+            "corrects it toward each point with the Fig. 4.1 gestures; the thesis's user "
+            "gave commands at will.",
+            "The skeleton camera sits on a pan mount that tracks the torso (thesis §6.3 "
+            "future work); the thesis's camera was fixed.",
         ),
     ),
     "guide-dog": ExperimentDefinition(

@@ -184,8 +184,8 @@ class _HeldPlant:
 
 
 class _LapCounter:
-    """Counts the LEADER's laps from its true position (same rule as ``sim.user``: a
-    route point is passed within the route's reach radius, in order)."""
+    """Counts the laps the LEADER steers the robot round, from the robot's true position
+    (a route point is passed within the route's reach radius, in order)."""
 
     def __init__(self, route: LeaderRoute) -> None:
         self._points = route.waypoints
@@ -332,6 +332,12 @@ def run_system_config(
     return experiment_system_config(definition, scenario, overrides=merge_overrides(extra))
 
 
+def _reach_tolerance(name: str) -> float:
+    """The radius within which this experiment's waypoints count as reached, m."""
+    ref = THESIS.get(name)
+    return REACH_TOLERANCE if ref is None else ref.reach_tolerance
+
+
 def simulate(
     definition: ExperimentDefinition, scenario: Scenario, options: RunOptions
 ) -> SimulatedRun:
@@ -361,7 +367,8 @@ def simulate(
         SimulationConfig(
             scenario=scenario,
             seed=options.seed,
-            sensors=options.sensors or SensorSuite(),
+            sensors=options.sensors or definition.sensor_suite(),
+            user=definition.user,
             behaviour=definition.behaviour,
             with_user=definition.with_user,
             gestures=definition.gestures,
@@ -425,7 +432,8 @@ def simulate(
         if writer is not None:
             writer.write_truth(record.t, truth_values(truth))
         if laps is not None:
-            laps.update(truth.user_position)
+            # the laps the user steers are the robot's: counted where the robot went
+            laps.update((truth.robot.x, truth.robot.y))
         if extra_tick is not None:
             extra_tick(record, truth, system)
         if progress is not None:
@@ -468,7 +476,7 @@ def simulate(
         seed=options.seed,
         waypoints=unrolled,
         uses_pose=uses_pose,
-        reach_radius=REACH_TOLERANCE,
+        reach_radius=_reach_tolerance(definition.name),
         desired_distance=system_config.controller.desired_distance,
         robot_collisions=st.robot_collisions,
         user_collisions=st.user_collisions,

@@ -13,8 +13,10 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
-from intelligent_lead.experiments.definitions import ExperimentDefinition
+from intelligent_lead.experiments.definitions import ExperimentDefinition, gesture_windows
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
 from intelligent_lead.experiments.runner import (
     RunOptions,
@@ -22,16 +24,22 @@ from intelligent_lead.experiments.runner import (
     load_definition_scenario,
     simulate,
 )
+from intelligent_lead.kinematics.dh import joint_transforms
+from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.report.markdown import experiment_markdown, fmt, markdown_table
 from intelligent_lead.report.metrics import TrackDifference, to_jsonable, track_difference
 from intelligent_lead.report.plots import (
     TrackSet,
     plot_distance,
+    plot_joint_snapshots,
     plot_sensor_outputs,
     plot_tracks,
 )
 from intelligent_lead.report.reference import THESIS
 from intelligent_lead.report.summary import run_document
+from intelligent_lead.report.trace import JointSnapshot
+from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord
+from intelligent_lead.sim.simulation import Truth
 
 __all__ = ["prepare_out_dir", "run_single", "summary_rows"]
 
@@ -73,6 +81,17 @@ def summary_rows(run: SimulatedRun) -> tuple[tuple[str, str], ...]:
     return tuple(rows)
 
 
+TRACK_FIGURES = {
+    "obstacle-avoidance": "5_4",
+    "joystick": "5_6",
+    "collaboration": "5_8",
+    "guide-dog": "5_11",
+}
+"""Thesis figure number of each experiment's track figure (file ``fig_<n>_track.png``)."""
+DISTANCE_FIGURES = {"joystick": "5_7", "collaboration": "5_9", "guide-dog": "5_12"}
+"""Thesis figure number of each experiment's user-distance figure."""
+
+
 def _figures(
     definition: ExperimentDefinition, runs: list[SimulatedRun], out: Path
 ) -> list[tuple[str, Path]]:
@@ -107,12 +126,7 @@ def _figures(
         if first.trace.has_user:
             tracks.append(TrackSet(tr.user_x, tr.user_y, "user (true)", ":"))
         tracks.append(TrackSet(tr.est_x, tr.est_y, "robot (estimated)", "--"))
-    fig_no = {
-        "obstacle-avoidance": "5_4",
-        "joystick": "5_8",
-        "collaboration": "5_10",
-        "guide-dog": "5_11",
-    }.get(name, "track")
+    fig_no = TRACK_FIGURES.get(name, "track")
     figs.append(
         (
             f"Fig. {fig_no.replace('_', '.')}: tracks over the room",
@@ -128,9 +142,7 @@ def _figures(
         )
     )
     if first.trace.has_user:
-        dist_no = {"joystick": "5_9", "collaboration": "5_10", "guide-dog": "5_12"}.get(
-            name, "distance"
-        )
+        dist_no = DISTANCE_FIGURES.get(name, "distance")
         thesis_mean = ref.distance.mean if ref is not None and ref.distance else None
         figs.append(
             (
@@ -148,12 +160,38 @@ def _figures(
     return figs
 
 
+class _SnapshotTaker:
+    """Takes the 3-D joint snapshots of Fig. 5.1: at 1 s (neutral) and in the middle of
+    each scripted gesture."""
+
+    def __init__(self, definition: ExperimentDefinition) -> None:
+        moments = [(1.0, "neutral")]
+        for label, start, end, _ in gesture_windows(definition.gestures or ()):
+            moments.append((0.5 * (start + end), label.replace("_", " ")))
+        self._moments = sorted(moments)
+        self.taken: list[JointSnapshot] = []
+
+    def take(self, record: StepRecord, truth: Truth, system: GuideRobotSystem) -> None:
+        if not self._moments or record.t < self._moments[0][0]:
+            return
+        _, label = self._moments.pop(0)
+        if truth.joint_angles is None:
+            return
+        frames = joint_transforms(THESIS_LEAD, truth.joint_angles)[:, :3, 3]
+        lead = frames if truth.wrist_lead is None else np.vstack([frames, truth.wrist_lead])
+        body = {
+            j.value: (float(p[0]), float(p[1]), float(p[2])) for j, p in truth.joints_lead.items()
+        }
+        self.taken.append(JointSnapshot(record.t, label, np.asarray(lead), body))
+
+
 def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> ExperimentResult:
     """Run ``definition`` (``definition.runs`` seeded runs) and write its files."""
     wall0 = time.perf_counter()
     out = prepare_out_dir(request.out_dir)
     scenario = load_definition_scenario(definition, request.scenario_override)
     runs: list[SimulatedRun] = []
+    snapshots = _SnapshotTaker(definition) if definition.gestures else None
     for k in range(definition.runs):
         label = definition.name if definition.runs == 1 else f"{definition.name} #{k + 1}"
         run = simulate(
@@ -167,11 +205,23 @@ def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> 
                 label=label,
                 on_message=request.tap,
                 on_output=request.tap,
+                on_tick=snapshots.take if snapshots is not None and k == 0 else None,
             ),
         )
         run.trace.save(out / f"trace{_suffix(k)}.npz")
         runs.append(run)
     figures = _figures(definition, runs, out)
+    if snapshots is not None and snapshots.taken:
+        figures.insert(
+            0,
+            (
+                "Fig. 5.1: the lead's joints and the user's skeleton in 3-D at the start and "
+                "in the middle of each gesture",
+                plot_joint_snapshots(
+                    snapshots.taken, out / "fig_5_1_joints_3d.png", definition.title
+                ),
+            ),
+        )
     ref = THESIS.get(definition.name)
     docs = [run_document(r.metrics, r.targets, title=definition.title) for r in runs]
     doc = dict(docs[0])

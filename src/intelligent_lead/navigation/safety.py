@@ -41,9 +41,14 @@ late.
 **Turning while stopped** (:attr:`SafetyStatus.turn_limit`). A stop held *only* by
 OBSTACLE_IN_STOP_ZONE bounds the linear speed but allows turning in place at
 ``obstacle_turn_rate`` rad/s: a round robot turning on the spot sweeps no new floor, and a
-robot facing an obstacle must be able to turn away from it. Every other stop (user lost or
-too fast, lead released, stale sensors, the user's path blocked, operator) brings the yaw
-rate down with the same profile as the speed: the robot stands still.
+robot facing an obstacle must be able to turn away from it. With
+``obstacle_creep_speed`` > 0 it may also *creep* forward at that speed while every point
+inside the stop zone lies behind the robot's centre or farther to the side than its
+radius (the obstacle is beside or behind it, so driving on moves away from it): a
+robot stopped next to a wall can be steered out instead of standing for ever. Every
+other stop (user lost or too fast, lead released, stale sensors, the user's path
+blocked, operator) brings the yaw rate down with the same profile as the speed: the
+robot stands still.
 
 **Slowing for a stale pose** (:attr:`SafetyConfig.slow_sources`). A source listed there
 (by default the landmark camera: 10 Hz, slow after 0.2 s = two missed fixes) that is
@@ -94,6 +99,8 @@ FloatArray = NDArray[np.float64]
 _USER_MODES = frozenset({DriveMode.MOBILE_JOYSTICK, DriveMode.COLLABORATION, DriveMode.GUIDE_DOG})
 
 
+_CREEP_SIDE_MARGIN = 0.02
+"""Points this much farther to the side than the robot's radius never block a creep, m."""
 STANDSTILL_EXEMPT = frozenset({StopReason.OBSTACLE_IN_STOP_ZONE})
 """Stop reasons that still allow turning in place (see the module docstring)."""
 
@@ -141,6 +148,8 @@ class SafetyConfig:
             within [range_min, range_max)) over all its beams is *blind*.
         laser_blind_timeout: blind scans for longer than this after a valid one → stale, s.
         obstacle_turn_rate: |ω| allowed while only an obstacle holds the stop, rad/s.
+        obstacle_creep_speed: forward speed allowed while only an obstacle holds the stop
+            and nothing of it lies ahead of the robot's body, m/s (0: none).
         angular_deceleration: fall of the yaw-rate bound during the other stops, rad/s².
         user_modes: modes that need a user (USER_LOST, LEAD_RELEASED, USER_PATH_BLOCKED).
         speed_check_modes: modes where USER_TOO_FAST applies.
@@ -176,6 +185,7 @@ class SafetyConfig:
     laser_min_valid_fraction: float = 0.1
     laser_blind_timeout: float = 0.05
     obstacle_turn_rate: float = 0.5
+    obstacle_creep_speed: float = 0.0
     angular_deceleration: float = 3.0
 
     def __post_init__(self) -> None:
@@ -199,6 +209,7 @@ class SafetyConfig:
             "stop_lead_time",
             "laser_blind_timeout",
             "obstacle_turn_rate",
+            "obstacle_creep_speed",
             "user_speed_window",
         ):
             v = float(getattr(self, name))
@@ -411,6 +422,7 @@ class SafetySupervisor:
         if stale:
             raw[StopReason.SENSOR_STALE] = "stale: " + ", ".join(sorted(stale))
 
+        creep_ok = True
         pts = (
             self._scan_points(inputs.scan, inputs.laser_pose_in_base)
             if inputs.scan is not None
@@ -427,6 +439,14 @@ class SafetySupervisor:
             )
             if np.any(circle | ahead):
                 raw[StopReason.OBSTACLE_IN_STOP_ZONE] = "obstacle in the stop zone"
+            # driving straight on sweeps the corridor |y| < robot_radius ahead of the centre
+            creep_ok = not bool(
+                np.any(
+                    (circle | ahead)
+                    & (pts[:, 0] > 0.0)
+                    & (np.abs(pts[:, 1]) < cfg.robot_radius + _CREEP_SIDE_MARGIN)
+                )
+            )
         if mode in cfg.user_modes and valid and lead is not None:
             corridor = self.user_corridor(lead.user_distance)
             hit = False
@@ -474,6 +494,8 @@ class SafetySupervisor:
             limit = max(0.0, v0 - fall)
             if self._held <= STANDSTILL_EXEMPT:
                 turn_limit = cfg.obstacle_turn_rate
+                if creep_ok and cfg.obstacle_creep_speed > 0.0:
+                    limit = max(limit, cfg.obstacle_creep_speed)
             else:
                 turn_limit = max(0.0, w0 - cfg.angular_deceleration * (t - t0))
         else:

@@ -1,5 +1,5 @@
 """``report.md``: the numbers of a run beside the thesis's, the targets, the figures and
-what differs (issue #8).
+what differs.
 
 Works on the JSON documents of :func:`intelligent_lead.report.summary.run_document` (so a
 report can be rewritten from ``metrics.json`` alone) plus figure paths and the
@@ -110,6 +110,10 @@ def _results_table(doc: Mapping[str, Any], reference: ThesisReference | None) ->
     rows.append(["mean |dω/dt|, rad/s²", _get(doc, "path", "mean_angular_acceleration"), None])
     rows.append(["goal error (last waypoint), m", doc.get("goal_error"), None])
     rows.append(["time under a safety stop, s", _get(doc, "safety", "stop_time"), None])
+    rows.append(["fraction of the run under a safety stop", doc.get("stop_time_fraction"), None])
+    rows.append(["route fraction covered", doc.get("route_fraction_covered"), None])
+    rows.append(["longest stall (robot still), s", doc.get("longest_stall"), None])
+    rows.append(["finished (natural end)", doc.get("finished"), None])
     rows.append(["localisation error RMS, m", _get(doc, "localisation_error", "rms"), None])
     return markdown_table(["quantity", "ours", "thesis"], rows)
 

@@ -5,7 +5,7 @@ Pure functions on arrays (no drawing, no simulator): each takes time series of a
 NaN samples (no user, no pose, no output) are left out of every statistic; a statistic of
 nothing is NaN, and :func:`to_jsonable` writes it as ``null``.
 
-What is measured (issue #8, digest §12):
+What is measured (digest §12):
 
 * user distance: mean/max/min/std of the true O_D (4.9), of the reported O_D and of the
   estimation error O_D − truth (thesis Figs. 5.7, 5.9, 5.12 report mean/max/min);
@@ -17,7 +17,12 @@ What is measured (issue #8, digest §12):
   claims the collaboration mode needs less than the joystick mode (§5.4);
 * gate correctness (§5.1): the fraction of gated samples whose O_S and O_T are exactly 0,
   and the fraction of samples with a valid O_D (it must be output throughout);
-* repeatability (§5.2): two tracks resampled at equal arc length, mean/max distance.
+* repeatability (§5.2): two tracks resampled at equal arc length, mean/max distance;
+* progress, for any experiment that drives a route: the fraction of the run under a safety
+  stop (:func:`stop_time_fraction`), the fraction of the route's length the robot covered
+  in order (:func:`route_fraction_covered`) and the longest stretch it stood still
+  (:func:`longest_stall`) — a robot parked by a stop makes the other statistics
+  meaningless, these say so.
 """
 
 from __future__ import annotations
@@ -43,8 +48,11 @@ __all__ = [
     "command_effort",
     "gate_check",
     "gesture_checks",
+    "longest_stall",
     "path_metrics",
     "resample_by_arc_length",
+    "route_fraction_covered",
+    "stop_time_fraction",
     "summary_stats",
     "time_fraction",
     "to_jsonable",
@@ -159,6 +167,94 @@ def time_fraction(t: ArrayLike, flags: ArrayLike) -> float:
     if ta.shape != fa.shape or ta.size < 2:
         return 0.0
     return float(np.sum(np.diff(ta)[fa[:-1]]))
+
+
+def stop_time_fraction(t: ArrayLike, flags: ArrayLike) -> float:
+    """Fraction (0–1) of the run's time during which ``flags`` holds (a safety stop);
+    NaN for a run shorter than two samples."""
+    ta = np.asarray(t, np.float64)
+    if ta.size < 2 or not ta[-1] > ta[0]:
+        return math.nan
+    return time_fraction(ta, flags) / float(ta[-1] - ta[0])
+
+
+def longest_stall(t: ArrayLike, speed: ArrayLike, threshold: float = 0.02) -> float:
+    """Longest continuous stretch with ``|speed| < threshold`` (m/s), s.
+
+    A stretch runs from its first slow sample to the first fast one after it (or the last
+    sample); NaN speeds count as standing still (nothing is known to move).
+
+    Args:
+        t: sample times, s, increasing.
+        speed: robot speed at each sample, m/s.
+        threshold: below this the robot stands still, m/s.
+    """
+    ta = np.asarray(t, np.float64)
+    va = np.asarray(speed, np.float64)
+    if ta.shape != va.shape or ta.ndim != 1:
+        raise InvalidInputError("t and speed must be 1-D arrays of one length")
+    if not (math.isfinite(threshold) and threshold > 0):
+        raise InvalidInputError(f"threshold must be positive, got {threshold}")
+    slow = ~(np.abs(va) >= threshold)
+    if ta.size < 2 or not np.any(slow):
+        return 0.0
+    edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1)  # index of the first fast sample (or n)
+    stop_times = ta[np.minimum(ends, ta.size - 1)]
+    return float(np.max(stop_times - ta[starts]))
+
+
+def route_fraction_covered(
+    x: ArrayLike,
+    y: ArrayLike,
+    route: Sequence[tuple[float, float]],
+    corridor: float = 0.5,
+    spacing: float = 0.05,
+) -> float:
+    """Fraction (0–1) of a route's length the track covered, in order.
+
+    The route is the polyline through ``route``; it is sampled every ``spacing`` m and
+    walked from its start: a sample counts as covered when the track comes within
+    ``corridor`` of it at or after the time it covered the sample before. The first
+    sample the track never reaches in order ends the count (a robot stopped halfway
+    covers half the route, even if it went near later parts of it out of order).
+
+    Args:
+        x, y: the track, world m (NaN samples ignored).
+        route: the polyline's points, world m (at least two).
+        corridor: how near the track must pass a route sample, m.
+        spacing: sample spacing along the route, m.
+    """
+    if len(route) < 2:
+        raise InvalidInputError("a route needs at least two points")
+    if not (corridor > 0 and spacing > 0):
+        raise InvalidInputError("corridor and spacing must be positive")
+    track = _xy(x, y)
+    pts = np.asarray(route, dtype=np.float64)
+    seg = np.diff(pts, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    total = float(np.sum(lengths))
+    if total <= 0.0:
+        raise InvalidInputError("the route has no length")
+    if track.shape[0] == 0:
+        return 0.0
+    samples = [pts[:1]]
+    for p0, d, length in zip(pts[:-1], seg, lengths, strict=True):
+        n = max(1, math.ceil(length / spacing))
+        frac = np.arange(1, n + 1) / n
+        samples.append(p0 + frac[:, None] * d)
+    along = np.vstack(samples)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(along, axis=0).T))])
+    k = 0
+    covered = 0.0
+    for i, point in enumerate(along):
+        near = np.flatnonzero(np.hypot(*(track[k:] - point).T) < corridor)
+        if near.size == 0:
+            break
+        k += int(near[0])
+        covered = float(arc[i])
+    return min(1.0, covered / total)
 
 
 @dataclass(frozen=True, slots=True)

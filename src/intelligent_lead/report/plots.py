@@ -3,6 +3,8 @@
 Each function draws from a :class:`~intelligent_lead.report.trace.RunTrace` (or plain
 numbers) and writes one PNG; nothing here computes a metric. Backend Agg (no display).
 
+* :func:`plot_joint_snapshots` — thesis Fig. 5.1: the lead's joints and the user's skeleton
+  in 3-D at moments of experiment 5.1 (the monitoring program's view, Fig. 4.11);
 * :func:`plot_sensor_outputs` — thesis Figs. 5.2–5.3: θ_V, θ_H, θ_E, D_SH and O_S, O_T, O_D
   over time, the gated stretches shaded;
 * :func:`plot_tracks` — Figs. 5.4–5.6, 5.8, 5.10, 5.11: robot (and user) tracks over the
@@ -31,7 +33,7 @@ from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
 
 from intelligent_lead.report.metrics import Stats
-from intelligent_lead.report.trace import RunTrace
+from intelligent_lead.report.trace import JointSnapshot, RunTrace
 from intelligent_lead.sim.world import World
 
 __all__ = [
@@ -338,4 +340,52 @@ def plot_error_traces(
     axes[-1, 0].set_xlabel("time (s)")
     if title:
         fig.suptitle(title)
+    return _save(fig, path)
+
+
+_BONES = (
+    ("head", "left_shoulder"),
+    ("head", "right_shoulder"),
+    ("left_shoulder", "right_shoulder"),
+    ("left_shoulder", "torso"),
+    ("right_shoulder", "torso"),
+    ("left_shoulder", "left_elbow"),
+    ("left_elbow", "left_wrist"),
+    ("right_shoulder", "right_elbow"),
+    ("right_elbow", "right_wrist"),
+)
+"""Skeleton segments drawn between OpenNI joints (names of ``messages.Joint`` values)."""
+
+
+def plot_joint_snapshots(snapshots: Sequence[JointSnapshot], path: Path, title: str = "") -> Path:
+    """Thesis Fig. 5.1: 3-D views of the lead (its link frames and the handle) and the
+    user's skeleton in ``lead_base`` at chosen moments of experiment 5.1, one panel each."""
+    n = max(1, len(snapshots))
+    cols = min(n, 4)
+    rows = math.ceil(n / cols)
+    fig = plt.figure(figsize=(3.6 * cols, 3.6 * rows))
+    for k, snap in enumerate(snapshots):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        lead = np.asarray(snap.lead, dtype=np.float64)
+        ax.plot(lead[:, 0], lead[:, 1], lead[:, 2], "-o", color="tab:blue", ms=3, label="lead")
+        for a, b in _BONES:
+            if a in snap.body and b in snap.body:
+                pa, pb = snap.body[a], snap.body[b]
+                ax.plot(*zip(pa, pb, strict=True), color="tab:orange")
+        if snap.body:
+            pts = np.array(list(snap.body.values()))
+            ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], color="tab:red", s=8, label="user")
+        everything = np.vstack([lead, *([np.array(list(snap.body.values()))] if snap.body else [])])
+        centre = 0.5 * (everything.max(axis=0) + everything.min(axis=0))
+        half = 0.5 * float(np.max(everything.max(axis=0) - everything.min(axis=0))) + 0.05
+        ax.set_xlim(centre[0] - half, centre[0] + half)
+        ax.set_ylim(centre[1] - half, centre[1] + half)
+        ax.set_zlim(centre[2] - half, centre[2] + half)
+        ax.set_xlabel("x m")
+        ax.set_ylabel("y m")
+        ax.set_zlabel("z m")
+        ax.set_title(f"{snap.label} (t = {snap.t:.1f} s)", fontsize=9)
+        if k == 0:
+            ax.legend(fontsize=7, loc="upper left")
+    fig.suptitle(title or "Lead joints and user skeleton in lead_base (thesis Fig. 5.1)")
     return _save(fig, path)

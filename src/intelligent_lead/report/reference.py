@@ -1,4 +1,4 @@
-"""The thesis's measured numbers and the project's targets (issue #8, digest §12).
+"""The thesis's measured numbers and the project's targets (digest §12).
 
 Values printed in Cho (2013), chapter 5: user distance mean/max/min of the guide-dog
 emulation (§5.5, Fig. 5.12), of the collaboration run (§5.4) and the mean of the joystick
@@ -19,6 +19,8 @@ __all__ = [
     "DESIRED_DISTANCE",
     "DISTANCE_MEAN_TOLERANCE",
     "REACH_TOLERANCE",
+    "ROUTE_CORRIDOR",
+    "STALL_SPEED",
     "THESIS",
     "ThesisDistance",
     "ThesisReference",
@@ -30,6 +32,16 @@ DISTANCE_MEAN_TOLERANCE = 0.02
 """Allowed |mean O_D − p_d|, m."""
 REACH_TOLERANCE = 0.15
 """A waypoint counts as reached within this distance, m."""
+ROUTE_CORRIDOR = 0.5
+"""A route sample counts as covered when the robot passes within this, m."""
+STALL_SPEED = 0.02
+"""The robot stands still (a stall) below this speed, m/s."""
+USER_STEERED_DISTANCE_TOLERANCE = 0.03
+"""Allowed |mean distance − p_d| where the user steers (joystick, collaboration), m."""
+MAX_STOP_FRACTION = 0.10
+"""Largest fraction of a user-steered run spent under a safety stop."""
+JOYSTICK_REACH = 0.5
+"""The joystick's user passes each route point within this, m (no pose in that mode)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,7 +68,11 @@ class ThesisReference:
         distance: printed user-distance statistics (None: not printed).
         claim: the qualitative result the thesis states.
         distance_target: check mean within tolerance of p_d and spread ≤ the thesis's.
-        waypoint_target: check every waypoint reached within REACH_TOLERANCE.
+        waypoint_target: check every waypoint reached within ``reach_tolerance``.
+        reach_tolerance: that radius, m.
+        distance_tolerance: allowed |mean distance − p_d|, m.
+        max_stop_fraction: largest fraction of the run under a safety stop (None: no check).
+        must_finish: the run must end by its own rule (route, laps), not the time cap.
     """
 
     section: str
@@ -65,6 +81,10 @@ class ThesisReference:
     claim: str
     distance_target: bool = False
     waypoint_target: bool = False
+    reach_tolerance: float = REACH_TOLERANCE
+    distance_tolerance: float = DISTANCE_MEAN_TOLERANCE
+    max_stop_fraction: float | None = None
+    must_finish: bool = False
 
 
 THESIS: dict[str, ThesisReference] = {
@@ -85,19 +105,28 @@ THESIS: dict[str, ThesisReference] = {
     ),
     "joystick": ThesisReference(
         "5.3",
-        ("5.7", "5.8", "5.9"),
+        ("5.6", "5.7"),
         ThesisDistance(0.8101),
         "The user steers with the lead (no pose); the robot keeps 0.8 m; goal errors are "
         "large (the user steers by floor marks from behind).",
+        distance_target=True,
+        waypoint_target=True,
+        reach_tolerance=JOYSTICK_REACH,
+        distance_tolerance=USER_STEERED_DISTANCE_TOLERANCE,
+        max_stop_fraction=MAX_STOP_FRACTION,
+        must_finish=True,
     ),
     "collaboration": ThesisReference(
         "5.4",
-        ("5.10",),
+        ("5.8", "5.9"),
         ThesisDistance(0.806677, 0.907718, 0.727042),
         "All inputs: goals reached more precisely than by joystick, the user's commands "
         "flatter (less effort); distance error grows in turns and shrinks on straights.",
         distance_target=True,
         waypoint_target=True,
+        distance_tolerance=USER_STEERED_DISTANCE_TOLERANCE,
+        max_stop_fraction=MAX_STOP_FRACTION,
+        must_finish=True,
     ),
     "guide-dog": ThesisReference(
         "5.5",

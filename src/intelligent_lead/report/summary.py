@@ -26,7 +26,10 @@ from intelligent_lead.report.metrics import (
     command_effort,
     gate_check,
     gesture_checks,
+    longest_stall,
     path_metrics,
+    route_fraction_covered,
+    stop_time_fraction,
     summary_stats,
     time_fraction,
     to_jsonable,
@@ -34,7 +37,8 @@ from intelligent_lead.report.metrics import (
 )
 from intelligent_lead.report.reference import (
     DESIRED_DISTANCE,
-    DISTANCE_MEAN_TOLERANCE,
+    ROUTE_CORRIDOR,
+    STALL_SPEED,
     ThesisReference,
 )
 from intelligent_lead.report.trace import RunTrace
@@ -113,6 +117,9 @@ class RunMetrics:
     gate: GateCheck | None
     gesture: list[GestureCheck]
     localisation_error: Stats | None
+    stop_time_fraction: float = math.nan
+    route_fraction: float | None = None
+    longest_stall: float = 0.0
 
 
 def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
@@ -126,6 +133,12 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
         else []
     )
     est_error = np.hypot(trace.est_x - trace.robot_x, trace.est_y - trace.robot_y)
+    route_fraction = None
+    if context.waypoints and len(t):
+        start = (float(trace.robot_x[0]), float(trace.robot_y[0]))
+        route_fraction = route_fraction_covered(
+            trace.robot_x, trace.robot_y, [start, *context.waypoints], corridor=ROUTE_CORRIDOR
+        )
     wrist_error = np.linalg.norm(trace.wrist_fused - trace.wrist_true, axis=1)
     return RunMetrics(
         context=context,
@@ -162,6 +175,9 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
             else []
         ),
         localisation_error=summary_stats(est_error) if np.any(np.isfinite(est_error)) else None,
+        stop_time_fraction=stop_time_fraction(t, trace.stopped),
+        route_fraction=route_fraction,
+        longest_stall=longest_stall(t, trace.robot_v, STALL_SPEED),
     )
 
 
@@ -200,26 +216,28 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
     d = metrics.user_distance
     if reference.distance_target and reference.distance is not None and d is not None:
         off = abs(d.mean - ctx.desired_distance)
+        tol = reference.distance_tolerance
         checks.append(
             TargetCheck(
                 "distance_mean",
-                f"|mean distance − {ctx.desired_distance:g}| ≤ {DISTANCE_MEAN_TOLERANCE} m",
+                f"|mean distance − {ctx.desired_distance:g}| ≤ {tol} m",
                 off,
-                DISTANCE_MEAN_TOLERANCE,
-                bool(off <= DISTANCE_MEAN_TOLERANCE),
+                tol,
+                bool(off <= tol),
             )
         )
-        spread = d.max - d.min
         limit = reference.distance.spread
-        checks.append(
-            TargetCheck(
-                "distance_spread",
-                f"max − min ≤ {limit:.4f} m (thesis)",
-                spread,
-                limit,
-                bool(spread <= limit + 1e-12),
+        if math.isfinite(limit):
+            spread = d.max - d.min
+            checks.append(
+                TargetCheck(
+                    "distance_spread",
+                    f"max − min ≤ {limit:.4f} m (thesis)",
+                    spread,
+                    limit,
+                    bool(spread <= limit + 1e-12),
+                )
             )
-        )
     if reference.waypoint_target and metrics.waypoints:
         worst = max(
             (w.error for w in metrics.waypoints if math.isfinite(w.error)), default=math.inf
@@ -231,6 +249,28 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
                 worst,
                 ctx.reach_radius,
                 bool(worst <= ctx.reach_radius),
+            )
+        )
+    if reference.max_stop_fraction is not None:
+        limit = reference.max_stop_fraction
+        frac = metrics.stop_time_fraction
+        checks.append(
+            TargetCheck(
+                "stop_time_fraction",
+                f"at most {limit:.0%} of the run under a safety stop",
+                frac,
+                limit,
+                bool(math.isfinite(frac) and frac <= limit),
+            )
+        )
+    if reference.must_finish:
+        checks.append(
+            TargetCheck(
+                "finished",
+                "the run reached its natural end (route or laps done), not the time cap",
+                float(ctx.finished),
+                1.0,
+                ctx.finished,
             )
         )
     if metrics.gate is not None and ctx.gestures:
@@ -304,6 +344,9 @@ def run_document(
             "turn_command": to_jsonable(metrics.turn_command_effort),
         },
         "safety": {"stop_time": metrics.stop_time, "events": ctx.safety_events},
+        "stop_time_fraction": to_jsonable(metrics.stop_time_fraction),
+        "route_fraction_covered": to_jsonable(metrics.route_fraction),
+        "longest_stall": metrics.longest_stall,
         "gate": None if metrics.gate is None else to_jsonable(metrics.gate),
         "gestures": [to_jsonable(g) for g in metrics.gesture],
         "messages": dict(ctx.messages),

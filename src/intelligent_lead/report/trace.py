@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.errors import InvalidInputError, LogFormatError
 
-__all__ = ["RunTrace"]
+__all__ = ["JointSnapshot", "RunTrace"]
 
 FloatArray = NDArray[np.float64]
 
@@ -126,3 +126,21 @@ class RunTrace:
         except (OSError, KeyError, ValueError) as exc:
             raise LogFormatError(f"{path}: not a RunTrace archive ({exc})") from exc
         return cls(**values)
+
+
+@dataclass(frozen=True, slots=True)
+class JointSnapshot:
+    """The lead's joints and the user's skeleton at one instant (thesis Fig. 5.1), in
+    ``lead_base`` (m).
+
+    Attributes:
+        t: time, s.
+        label: what the user is doing (e.g. the gesture).
+        lead: origins of the lead's link frames 0…n, shape (n+1, 3), and the handle last.
+        body: the user's joints by OpenNI name (head, shoulders, elbows, wrists, torso).
+    """
+
+    t: float
+    label: str
+    lead: NDArray[np.float64]
+    body: dict[str, tuple[float, float, float]]

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.messages import Frame, Joint, SkeletonFrame
+from intelligent_lead.sim.camera_mount import CameraMount, PanMountConfig
 
 __all__ = ["SkeletonCamera", "SkeletonCameraConfig", "SkeletonCameraStats", "TrackerState"]
 
@@ -70,6 +71,8 @@ class SkeletonCameraConfig:
         lost_after_frames: consecutive frames without the torso before the user is lost.
         reacquisition_time: continuous view needed to re-acquire a lost user, s.
         dropout_probability: chance that a whole frame is missing.
+        mount: a pan (and tilt) mount that keeps the torso in view
+            (:mod:`~intelligent_lead.sim.camera_mount`); None: the thesis's fixed camera.
     """
 
     rate_hz: float = 30.0
@@ -82,6 +85,7 @@ class SkeletonCameraConfig:
     lost_after_frames: int = 5
     reacquisition_time: float = 1.5
     dropout_probability: float = 0.01
+    mount: PanMountConfig | None = None
 
     def __post_init__(self) -> None:
         if not (self.rate_hz > 0 and math.isfinite(self.rate_hz)):
@@ -147,6 +151,7 @@ class SkeletonCamera:
         self._empty = 0
         self._losses = 0
         self._reacquisitions = 0
+        self._mount = CameraMount(config.mount) if config.mount is not None else None
 
     @property
     def rate_hz(self) -> float:
@@ -169,6 +174,11 @@ class SkeletonCamera:
             self._losses,
             self._reacquisitions,
         )
+
+    @property
+    def pan(self) -> float:
+        """The mount's pan angle, rad (0 for a fixed camera)."""
+        return 0.0 if self._mount is None else self._mount.pan
 
     def noise_std(self, depth: float | FloatArray) -> float | FloatArray:
         """Joint noise 1σ per axis at ``depth`` m: ``noise_floor + noise_quadratic·z²``."""
@@ -218,10 +228,16 @@ class SkeletonCamera:
         self._last_t = t
         self._frames += 1
         cfg = self.config
-        world_to_camera = _inverse(_check_pose("camera_pose_world", camera_pose_world))
-        camera_to_base = _inverse(
-            _check_pose("lead_base_pose_world", lead_base_pose_world)
-        ) @ _check_pose("camera_pose_world", camera_pose_world)
+        camera_pose_world = _check_pose("camera_pose_world", camera_pose_world)
+        mount = self._mount
+        if mount is not None:
+            # the servo moves between frames; the pan encoder gives the camera's pose
+            mount.advance(t, camera_pose_world)
+            camera_pose_world = mount.camera_pose(camera_pose_world)
+        world_to_camera = _inverse(camera_pose_world)
+        camera_to_base = (
+            _inverse(_check_pose("lead_base_pose_world", lead_base_pose_world)) @ camera_pose_world
+        )
         names = list(joints_world)
         if names:
             pts = np.array([np.asarray(joints_world[j], dtype=np.float64) for j in names])
@@ -245,6 +261,8 @@ class SkeletonCamera:
             return None
         sigma = np.asarray(self.noise_std(cam[:, 0]), dtype=np.float64)
         noisy = cam + sigma[:, None] * self._rng.standard_normal(cam.shape)
+        if mount is not None and torso_seen:
+            mount.sighted(t, noisy[names.index(Joint.TORSO)])
         in_base = noisy @ camera_to_base[:3, :3].T + camera_to_base[:3, 3]
         joints = {names[i]: in_base[i] for i in range(len(names)) if seen[i]}
         self._sent += 1

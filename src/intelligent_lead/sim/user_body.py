@@ -1,0 +1,129 @@
+"""Pieces of the user model: the reaction-delay line, the two-segment arm, planar helpers.
+
+The elbow follows the triangle of thesis (4.2); the delay line is the user's reaction time
+(see ``docs/simulator-user.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+from numpy.typing import NDArray
+
+from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
+from intelligent_lead.sim.user_config import ClearanceFn, SupportsClearance
+
+__all__ = ["DelayLine", "clearance_of", "planar_rotation", "solve_elbow", "wrap_angle"]
+
+FloatArray = NDArray[np.float64]
+
+
+class DelayLine:
+    """A pure transport delay on a time-stamped vector signal (the user's reaction time).
+
+    :meth:`read` returns the newest value pushed at or before ``t − delay``; before any
+    value is that old it returns the oldest one (the user has not reacted yet).
+    """
+
+    def __init__(self, delay: float) -> None:
+        """Create the line.
+
+        Args:
+            delay: transport delay, s, ≥ 0.
+        """
+        if not (math.isfinite(delay) and delay >= 0):
+            raise ConfigurationError(f"delay must be non-negative, got {delay}")
+        self._delay = delay
+        self._buffer: deque[tuple[float, FloatArray]] = deque()
+
+    def push(self, t: float, value: FloatArray) -> None:
+        """Append ``value`` observed at ``t`` (s); times must not go backwards."""
+        if self._buffer and t < self._buffer[-1][0]:
+            raise TimestampError(f"delay line time went backwards: {t} < {self._buffer[-1][0]}")
+        self._buffer.append((t, np.array(value, dtype=np.float64)))
+
+    def read(self, t: float) -> FloatArray | None:
+        """The value seen ``delay`` seconds before ``t``; None if nothing was pushed."""
+        if not self._buffer:
+            return None
+        cutoff = t - self._delay
+        while len(self._buffer) > 1 and self._buffer[1][0] <= cutoff + 1e-12:
+            self._buffer.popleft()
+        return self._buffer[0][1].copy()
+
+    def clear(self) -> None:
+        """Forget everything (e.g. when the signal disappears)."""
+        self._buffer.clear()
+
+
+def solve_elbow(
+    shoulder: FloatArray,
+    wrist: FloatArray,
+    upper_arm: float,
+    forearm: float,
+    preferred: FloatArray,
+) -> FloatArray:
+    """Elbow position of a two-segment arm with both ends given (world frame, m).
+
+    The elbow lies on the circle of points at ``upper_arm`` from the shoulder and
+    ``forearm`` from the wrist; the point chosen is the one toward ``preferred`` (e.g.
+    down and outward). Law of cosines on the shoulder–elbow–wrist triangle of thesis
+    (4.2): along the shoulder→wrist axis at ``a = (L_UA² − L_LA² + d²) / (2 d)``, off it
+    by ``√(L_UA² − a²)``.
+
+    Args:
+        shoulder: shoulder joint, (3,), m.
+        wrist: wrist joint, (3,), m.
+        upper_arm: L_UA, m.
+        forearm: L_LA, m.
+        preferred: direction (3,) the elbow should point toward.
+
+    Returns:
+        The elbow, (3,), m.
+
+    Raises:
+        InvalidInputError: the distance is outside ``[|L_UA − L_LA|, L_UA + L_LA]``.
+    """
+    r = wrist - shoulder
+    d = float(np.linalg.norm(r))
+    if not (abs(upper_arm - forearm) - 1e-12 <= d <= upper_arm + forearm + 1e-12) or d == 0.0:
+        raise InvalidInputError(
+            f"shoulder–wrist distance {d:.4f} m outside the arm's range "
+            f"[{abs(upper_arm - forearm):.4f}, {upper_arm + forearm:.4f}]"
+        )
+    axis = r / d
+    a = (upper_arm**2 - forearm**2 + d**2) / (2.0 * d)  # (4.2)'s triangle
+    h = math.sqrt(max(upper_arm**2 - a**2, 0.0))
+    perp = preferred - float(np.dot(preferred, axis)) * axis
+    if float(np.linalg.norm(perp)) < 1e-9:
+        # preferred along the arm: any perpendicular will do; pick one deterministically
+        trial = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        perp = trial - float(np.dot(trial, axis)) * axis
+    perp = perp / float(np.linalg.norm(perp))
+    result: FloatArray = shoulder + a * axis + h * perp
+    return result
+
+
+def clearance_of(world: SupportsClearance | ClearanceFn | None) -> ClearanceFn | None:
+    """The clearance function of a ``World`` (its ``clearance``), a callable, or None."""
+    if world is None:
+        return None
+    method = getattr(world, "clearance", None)
+    if callable(method):
+        return method  # type: ignore[no-any-return]
+    if callable(world):
+        return world
+    raise InvalidInputError(f"world must have .clearance or be callable, got {type(world)}")
+
+
+def planar_rotation(yaw: float) -> FloatArray:
+    """3×3 rotation about z by ``yaw`` (rad)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to (−π, π], rad."""
+    return math.atan2(math.sin(angle), math.cos(angle))

@@ -1,0 +1,306 @@
+"""The LEADER: a person who steers the robot from behind through the lead (thesis §5.3–5.4).
+
+In the mobile-joystick and collaboration experiments the user walks behind the robot,
+holding the lead, and steers the robot with the Fig. 4.1 gestures: wrist left = turn left,
+wrist forward = faster. A person doing this watches the *robot*, not their own feet:
+
+1. **Perception.** The robot's centre (the lead's anchor less its mounting offset
+   :attr:`LeaderConfig.anchor_in_robot`) and heading are seen through a visuomotor delay
+   (:attr:`LeaderConfig.reaction_delay`); the robot's speed is judged from that delayed
+   motion (first-order smoothed).
+2. **Route.** The person knows the route (the lap's points in order) and how long the lap
+   should take. A point counts as passed when the robot's centre comes within
+   :attr:`LeaderConfig.pass_radius` of it, goes past it, or came within the route's reach
+   radius and moves away again (the metrics judge how near it passed).
+3. **Steering.** The robot is aimed at a point :attr:`LeaderConfig.lookahead` ahead of
+   its projection on the route (round the coming corner, at most ``corner_cut`` past it;
+   0 stops the aim at the point), shifted sideways around furniture the person knows until the
+   way there is :attr:`LeaderConfig.robot_clearance` clear. The wrist moves sideways in
+   proportion to the bearing error, ``left = turn_gesture_gain · α``, and forward in
+   proportion to the speed error, ``forward = speed_gesture_gain · (v_desired − v)``,
+   both clipped to ``gesture_limit``. The pace asked for is the lap's remaining path over
+   its remaining time, slowed by ``cos α`` in a turn.
+4. **Noise.** A slow hand tremor (Ornstein–Uhlenbeck, :attr:`LeaderConfig.noise` 1σ,
+   :attr:`LeaderConfig.noise_time`) rides on both axes.
+5. **Recovery.** A robot that stands still for :attr:`LeaderConfig.stall_time` while it
+   should move (a safety stop, an obstacle in its stop zone) is steered out: no push but
+   :attr:`LeaderConfig.recovery_push`, the full turn toward the aim point (the supervisor
+   allows turning on the spot during an obstacle stop).
+
+Positions are world frame (m), angles rad counter-clockwise; gestures are the wrist offset
+from the neutral grip in the user's body frame (x forward, y left, z up), m.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from intelligent_lead.sim.user_body import DelayLine, wrap_angle
+from intelligent_lead.sim.user_config import ClearanceFn, LeaderRoute, UserConfig
+
+__all__ = ["LeaderSteering"]
+
+FloatArray = NDArray[np.float64]
+
+_DETOUR_STEP = 0.05
+"""Resolution of the sideways shift searched around obstacles, m."""
+_DETOUR_TIME = 0.7
+"""How fast the chosen detour is taken up (a person plans a steady arc), s."""
+_SPEED_TIME = 0.5
+"""Smoothing of the judged robot speed, s."""
+_SAMPLE_STEP = 0.15
+"""Spacing of the clearance checks along the way to the aim point, m."""
+_NEAR_SKIP = 0.3
+"""The first stretch ahead of the robot is not checked (the robot is already there), m."""
+_WENT_BY = 0.1
+"""A point the robot came near counts as passed once it is this much farther again, m."""
+_MIN_TIME_LEFT = 5.0
+"""Remaining lap time below which the leader stops hurrying, s."""
+
+
+class LeaderSteering:
+    """The LEADER's judgement and hand: from the robot it sees to the gesture it makes."""
+
+    def __init__(self, route: LeaderRoute, config: UserConfig, rng: np.random.Generator) -> None:
+        """Create the leader.
+
+        Args:
+            route: the lap's points, lap times and reach radius.
+            config: the user (gesture gains and limit, :attr:`UserConfig.leader`).
+            rng: the tremor's random source.
+        """
+        self._route = route
+        self._config = config
+        self._leader = config.leader
+        self._rng = rng
+        self._points = np.asarray(route.waypoints, dtype=np.float64)
+        self._seen = DelayLine(self._leader.reaction_delay)
+        self._index = 0
+        self._lap = 0
+        self._lap_start: float | None = None
+        self._previous: FloatArray | None = None
+        self._closest = math.inf
+        self._last: tuple[float, FloatArray] | None = None
+        self._speed = 0.0
+        self._detour = 0.0
+        self._stalled_for = 0.0
+        self._noise = np.zeros(2)
+        self._t: float | None = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def waypoint_index(self) -> int:
+        """Index of the route point the robot is being steered to."""
+        return self._index
+
+    @property
+    def laps_completed(self) -> int:
+        """Laps the robot has been steered round."""
+        return self._lap
+
+    @property
+    def done(self) -> bool:
+        """Every lap has been driven."""
+        return self._lap >= len(self._route.lap_times)
+
+    @property
+    def recovering(self) -> bool:
+        """The robot has stood still too long and is being steered out."""
+        return self._stalled_for >= self._leader.stall_time
+
+    # ------------------------------------------------------------------ perception
+    def observe(self, t: float, anchor: FloatArray) -> None:
+        """What the eyes see now: the lead's anchor and the robot's forward direction.
+
+        Args:
+            t: time, s.
+            anchor: (x, y, z, fx, fy, fz), world: the lead's anchor on the robot and the
+                robot's forward direction there.
+        """
+        forward = anchor[3:5]
+        norm = float(np.linalg.norm(forward))
+        if norm < 1e-9:
+            return
+        heading = math.atan2(float(forward[1]), float(forward[0]))
+        fx, fy = float(forward[0]) / norm, float(forward[1]) / norm
+        ax, ay = self._leader.anchor_in_robot
+        # the robot's centre: back from the anchor by its mounting offset (forward, left)
+        centre = anchor[:2] - np.array([ax * fx - ay * fy, ax * fy + ay * fx])
+        self._seen.push(t, np.array([centre[0], centre[1], heading]))
+
+    def _perceive(self, t: float, dt: float) -> FloatArray | None:
+        seen = self._seen.read(t)
+        if seen is None:
+            return None
+        last = self._last
+        if last is not None and t > last[0]:
+            step = float(np.linalg.norm(seen[:2] - last[1][:2]))
+            moved = step / dt if dt > 0 else 0.0
+            self._speed += (moved - self._speed) * (1.0 - math.exp(-dt / _SPEED_TIME))
+        self._last = (t, seen)
+        return seen
+
+    # ------------------------------------------------------------------ route
+    def _segment(self) -> tuple[FloatArray, FloatArray]:
+        prev = self._previous
+        target = self._points[self._index]
+        return (target if prev is None else prev), target
+
+    def _advance(self, t: float, centre: FloatArray) -> None:
+        """Count the current point as passed when the robot is at it or alongside it."""
+        lead = self._leader
+        radius = min(lead.pass_radius, self._route.reach_radius)
+        start, target = self._segment()
+        d = float(np.linalg.norm(target - centre))
+        seg = target - start
+        length = float(np.linalg.norm(seg))
+        beyond = length > 1e-9 and float(np.dot(centre - start, seg)) / length >= length
+        # alongside or past it counts too: a person does not turn the robot round for a
+        # point it went by (the metrics report how near it passed)
+        # ... or went by it: came within the reach radius and is moving away again
+        self._closest = min(self._closest, d)
+        went_by = self._closest < self._route.reach_radius and d > self._closest + _WENT_BY
+        if d < radius or beyond or went_by:
+            self._closest = math.inf
+            self._previous = target.copy()
+            self._index += 1
+            if self._index >= len(self._points):
+                self._index = 0
+                self._lap += 1
+                self._lap_start = t
+
+    def _remaining_path(self, centre: FloatArray) -> float:
+        """Path left in this lap from the robot's centre, m."""
+        pts = self._points
+        rest = float(np.linalg.norm(pts[self._index] - centre))
+        tail = pts[self._index :]
+        if len(tail) > 1:
+            rest += float(np.sum(np.linalg.norm(np.diff(tail, axis=0), axis=1)))
+        return rest
+
+    def _polyline_ahead(self, centre: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The aim point ``lookahead`` ahead of the robot's projection on the route, and
+        the unit direction of the route there."""
+        lead = self._leader
+        start, target = self._segment()
+        seg = target - start
+        length = float(np.linalg.norm(seg))
+        if length < 1e-9:
+            direction = target - centre
+            norm = float(np.linalg.norm(direction))
+            unit = direction / norm if norm > 1e-9 else np.array([1.0, 0.0])
+            return target.copy(), unit
+        unit = seg / length
+        s = min(max(float(np.dot(centre - start, unit)), 0.0), length)
+        ahead = s + lead.lookahead
+        if ahead <= length or lead.corner_cut <= 0.0 or self._is_last_point():
+            aim: FloatArray = start + unit * min(ahead, length)
+            return aim, unit
+        nxt = self._points[(self._index + 1) % len(self._points)]
+        seg2 = nxt - target
+        length2 = float(np.linalg.norm(seg2))
+        if length2 < 1e-9:
+            return target.copy(), unit
+        unit2 = seg2 / length2
+        # round the corner no wider than corner_cut past it, so the robot passes near it
+        out: FloatArray = target + unit2 * min(ahead - length, length2, lead.corner_cut)
+        return out, unit2
+
+    def _is_last_point(self) -> bool:
+        return self._index == len(self._points) - 1 and self._lap == len(self._route.lap_times) - 1
+
+    def _detour_for(
+        self, centre: FloatArray, aim: FloatArray, unit: FloatArray, clearance: ClearanceFn | None
+    ) -> float:
+        """Sideways shift (m, + = left of the route) that keeps the way to the aim clear."""
+        lead = self._leader
+        if clearance is None:
+            return 0.0
+        normal = np.array([-unit[1], unit[0]])
+        steps = round(lead.max_detour / _DETOUR_STEP)
+        offsets = [0.0]
+        for k in range(1, steps + 1):
+            offsets += [k * _DETOUR_STEP, -k * _DETOUR_STEP]
+        best, best_clear = 0.0, -math.inf
+        candidates = []
+        for o in offsets:
+            end = aim + o * normal
+            way = end - centre
+            dist = float(np.linalg.norm(way))
+            n = max(1, int(dist / _SAMPLE_STEP))
+            frac = np.linspace(min(_NEAR_SKIP / max(dist, 1e-9), 1.0), 1.0, n)
+            candidates.append(centre + frac[:, None] * way)
+        sizes = [len(c) for c in candidates]
+        worst = np.asarray(clearance(np.vstack(candidates)), dtype=np.float64)
+        start = 0
+        for o, size in zip(offsets, sizes, strict=True):
+            low = float(np.min(worst[start : start + size]))
+            start += size
+            if low >= lead.robot_clearance:
+                return o
+            if low > best_clear:
+                best, best_clear = o, low
+        return best
+
+    # ------------------------------------------------------------------ the hand
+    def gesture(self, t: float, clearance: ClearanceFn | None) -> FloatArray:
+        """The wrist offset the leader makes at ``t`` (body frame, m, (3,))."""
+        cfg, lead = self._config, self._leader
+        dt = 0.0 if self._t is None else max(t - self._t, 0.0)
+        self._t = t
+        self._tremor(dt)
+        seen = self._perceive(t, dt)
+        if seen is None:
+            return np.array([self._noise[0], self._noise[1], 0.0])
+        centre, heading = seen[:2], float(seen[2])
+        if self._lap_start is None:
+            self._lap_start = t
+            self._previous = centre.copy()
+        if not self.done:
+            self._advance(t, centre)
+        if self.done:
+            forward = -cfg.speed_gesture_gain * self._speed
+            left = 0.0
+            self._stalled_for = 0.0
+        else:
+            aim, unit = self._polyline_ahead(centre)
+            shift = self._detour_for(centre, aim, unit, clearance)
+            self._detour += (shift - self._detour) * (1.0 - math.exp(-dt / _DETOUR_TIME))
+            aim = aim + self._detour * np.array([-unit[1], unit[0]])
+            delta = aim - centre
+            alpha = wrap_angle(math.atan2(float(delta[1]), float(delta[0])) - heading)
+            lap_start = self._lap_start
+            time_left = self._route.lap_times[self._lap] - (t - lap_start)
+            desired = min(
+                self._remaining_path(centre) / max(time_left, _MIN_TIME_LEFT), lead.cruise_limit
+            )
+            # stalled: standing although the lap's pace asks for motion (before slowing
+            # for the turn, which a robot facing the wrong way needs most)
+            if self._speed < lead.stall_speed and desired > lead.stall_speed:
+                self._stalled_for += dt
+            else:
+                self._stalled_for = 0.0
+            desired *= max(0.25, math.cos(min(abs(alpha), math.pi / 2)))
+            left = cfg.turn_gesture_gain * alpha
+            if self.recovering:
+                forward = lead.recovery_push
+                left = math.copysign(cfg.gesture_limit, alpha) if abs(alpha) > 0.1 else left
+            else:
+                forward = cfg.speed_gesture_gain * (desired - self._speed)
+        limit = cfg.gesture_limit
+        forward = float(np.clip(forward, -limit, limit)) + self._noise[0]
+        left = float(np.clip(left, -limit, limit)) + self._noise[1]
+        return np.array([forward, left, 0.0])
+
+    def _tremor(self, dt: float) -> None:
+        """Advance the hand's Ornstein–Uhlenbeck tremor by ``dt`` s."""
+        lead = self._leader
+        if dt <= 0.0 or lead.noise == 0.0:
+            return
+        a = math.exp(-dt / lead.noise_time)
+        self._noise = a * self._noise + lead.noise * math.sqrt(1.0 - a * a) * (
+            self._rng.standard_normal(2)
+        )

@@ -1,0 +1,95 @@
+"""Walking with the robot: the user feels the lead's anchor and walks in the robot's track.
+
+The passive lead's joint friction lets the hand feel where the robot's end of the lead
+goes. The user matches the anchor's velocity (feed-forward) and corrects its spacing to a
+target point: for a FOLLOWER (guide dog) the point ``follow_distance`` behind the anchor
+along the robot's forward direction, like a person behind a guide dog; for a LEADER the
+point of the anchor's own recent path ``distance`` away (its *breadcrumbs*), so a robot
+turning on the spot does not swing the user wide.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["TrackFollower"]
+
+FloatArray = NDArray[np.float64]
+
+_CRUMB_SPACING = 0.02
+"""Spacing of the remembered anchor path, m."""
+_CRUMBS_KEPT = 400
+"""Most path points remembered (8 m at the spacing above)."""
+
+
+class TrackFollower:
+    """Walking velocity that keeps the user at a point of the robot's track."""
+
+    def __init__(self, distance: float, gain: float, *, breadcrumbs: bool) -> None:
+        """Create the follower.
+
+        Args:
+            distance: spacing kept from the anchor (horizontal), m.
+            gain: how fast the spacing is corrected, 1/s.
+            breadcrumbs: walk to the anchor's own path (LEADER) rather than to the point
+                straight behind it (FOLLOWER).
+        """
+        self._distance = distance
+        self._gain = gain
+        self._breadcrumbs = breadcrumbs
+        self._prev: tuple[float, FloatArray] | None = None
+        self._crumbs: list[FloatArray] = []
+
+    def velocity(self, t: float, anchor: FloatArray, position: FloatArray) -> FloatArray:
+        """Planar walking velocity (world, m/s) toward the track point.
+
+        Args:
+            t: time the (delayed) anchor reading belongs to, s.
+            anchor: (x, y, z, fx, fy, fz): the anchor (world, m) and the robot's forward
+                direction there (zero when unknown).
+            position: the user's floor position (world, m), (2,).
+        """
+        velocity = np.zeros(2)
+        prev = self._prev
+        if prev is not None and t > prev[0]:
+            velocity = (anchor[:2] - prev[1][:2]) / (t - prev[0])
+        self._prev = (t, anchor.copy())
+        forward = anchor[3:5]
+        norm = float(np.linalg.norm(forward))
+        if norm > 1e-9:
+            if self._breadcrumbs:
+                target = self.breadcrumb(anchor[:2], position)
+            else:
+                target = anchor[:2] - self._distance * forward / norm
+            track: FloatArray = velocity + self._gain * (target - position)
+            return track
+        rel = anchor[:2] - position
+        dist = float(np.linalg.norm(rel))
+        if dist < 1e-9:
+            return velocity
+        out: FloatArray = velocity + self._gain * (dist - self._distance) * rel / dist
+        return out
+
+    def breadcrumb(self, anchor: FloatArray, position: FloatArray) -> FloatArray:
+        """The newest point of the anchor's recent path that lies ``distance`` (m, straight
+        line) from the anchor: where the user walks to follow the robot.
+
+        Straight-line, not along the path: when the robot turns on the spot its anchor
+        circles the robot, and a point measured along that circle would be inside it.
+        """
+        crumbs = self._crumbs
+        if not crumbs or float(np.linalg.norm(anchor - crumbs[-1])) > _CRUMB_SPACING:
+            crumbs.append(anchor.copy())
+            if len(crumbs) > _CRUMBS_KEPT:
+                del crumbs[: _CRUMBS_KEPT // 4]
+        for point in reversed(crumbs):
+            gap = float(np.linalg.norm(point - anchor))
+            if gap >= self._distance:
+                out: FloatArray = anchor + (point - anchor) * (self._distance / gap)
+                return out
+        # no track that far back yet: keep the distance along the line to the user
+        rel = position - anchor
+        norm = float(np.linalg.norm(rel))
+        back: FloatArray = anchor if norm < 1e-9 else anchor + rel / norm * self._distance
+        return back

@@ -1,0 +1,183 @@
+"""The LEADER steers the robot it walks behind: it judges the robot, not itself.
+
+References: the sign conventions of thesis Fig. 4.1 (wrist left = turn left, forward =
+faster), the route geometry (closed-form bearings and distances) and the configuration's
+stated delay and limits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from intelligent_lead.errors import ConfigurationError
+from intelligent_lead.sim.user import LeaderConfig, LeaderRoute, LeaderSteering, UserConfig
+from intelligent_lead.sim.world import Cylinder, World
+
+DT = 0.02
+QUIET = UserConfig(leader=LeaderConfig(noise=0.0))
+
+
+def _anchor(x: float, y: float, heading: float) -> np.ndarray:
+    """The lead's anchor of a robot centred at (x, y) facing ``heading`` (mounted at the
+    default ``anchor_in_robot``: forward, left of the centre)."""
+    fwd, left = QUIET.leader.anchor_in_robot
+    f = np.array([math.cos(heading), math.sin(heading), 0.0])
+    lft = np.array([-math.sin(heading), math.cos(heading), 0.0])
+    return np.concatenate([np.array([x, y, 1.0]) + fwd * f + left * lft, f])
+
+
+def _steer(
+    leader: LeaderSteering,
+    robot: tuple[float, float, float],
+    seconds: float,
+    world: World | None = None,
+    t0: float = 0.0,
+) -> np.ndarray:
+    """Show the leader a robot standing at ``robot`` for ``seconds``; the last gesture."""
+    gesture = np.zeros(3)
+    clearance = None if world is None else world.clearance
+    for k in range(round(seconds / DT)):
+        t = t0 + k * DT
+        leader.observe(t, _anchor(*robot))
+        gesture = leader.gesture(t, clearance)
+    return gesture
+
+
+def _leader(
+    points: tuple[tuple[float, float], ...], laps: tuple[float, ...] = (60.0,)
+) -> LeaderSteering:
+    return LeaderSteering(LeaderRoute(points, laps), QUIET, np.random.default_rng(0))
+
+
+def test_it_steers_the_robot_by_the_robot_s_heading_not_its_own() -> None:
+    # the robot faces +y; the next point is straight ahead of the robot: no turn, a push
+    leader = _leader(((1.0, 4.0),))
+    g = _steer(leader, (1.0, 1.0, math.pi / 2), 1.0)
+    assert abs(g[1]) < 1e-9
+    assert g[0] > 0.0
+
+
+def test_wrist_left_turns_a_robot_left_and_right_turns_it_right() -> None:
+    left = _steer(_leader(((0.0, 3.0),)), (1.0, 1.0, 0.0), 1.0)
+    right = _steer(_leader(((0.0, -1.0),)), (1.0, 1.0, 0.0), 1.0)
+    assert left[1] > 0.0
+    assert right[1] < 0.0
+    limit = QUIET.gesture_limit
+    assert abs(left[1]) <= limit + 1e-12
+    assert abs(right[1]) <= limit + 1e-12
+
+
+def test_the_answer_comes_after_the_reaction_delay() -> None:
+    leader = _leader(((1.0, 4.0),))
+    delay = QUIET.leader.reaction_delay
+    # a robot facing away from the point (east) for the first 2 s, then facing it (north)
+    for k in range(round(2.0 / DT)):
+        leader.observe(k * DT, _anchor(1.0, 1.0, 0.0))
+        leader.gesture(k * DT, None)
+    t = 2.0
+    leader.observe(t, _anchor(1.0, 1.0, math.pi / 2))
+    before = leader.gesture(t + delay - 2 * DT, None)
+    leader.observe(t + delay + DT, _anchor(1.0, 1.0, math.pi / 2))
+    after = leader.gesture(t + delay + DT, None)
+    assert before[1] > 0.0  # still sees the robot facing east: turn left toward north
+    assert abs(after[1]) < 1e-9
+
+
+def test_a_point_counts_as_passed_when_the_robot_not_the_user_is_there() -> None:
+    leader = _leader(((1.0, 4.0), (4.0, 4.0)))
+    _steer(leader, (1.0, 1.0, math.pi / 2), 1.0)
+    assert leader.waypoint_index == 0
+    _steer(leader, (1.0, 3.9, math.pi / 2), 1.0, t0=1.0)
+    assert leader.waypoint_index == 1
+
+
+def test_laps_are_counted_and_the_leader_stops_the_robot_at_the_end() -> None:
+    leader = _leader(((1.0, 2.0), (1.0, 1.0)), laps=(30.0,))
+    _steer(leader, (1.0, 2.0, math.pi / 2), 1.0)
+    g = _steer(leader, (1.0, 1.0, -math.pi / 2), 1.0, t0=1.0)
+    assert leader.done
+    assert leader.laps_completed == 1
+    assert g[0] <= 0.0  # pulls back
+    assert g[1] == 0.0  # no turn
+
+
+def test_pace_follows_the_lap_time() -> None:
+    # same place, same heading: a shorter lap time asks for more speed (a bigger push)
+    slow = _steer(_leader(((1.0, 9.0),), laps=(120.0,)), (1.0, 1.0, math.pi / 2), 1.0)
+    fast = _steer(_leader(((1.0, 9.0),), laps=(20.0,)), (1.0, 1.0, math.pi / 2), 1.0)
+    assert fast[0] > slow[0] > 0.0
+
+
+def test_it_steers_the_robot_around_a_cylinder_on_its_route() -> None:
+    world = World(walls=(), cylinders=(Cylinder(1.0, 2.0, 0.25),))
+    open_floor = _steer(_leader(((1.0, 5.0),)), (1.0, 1.0, math.pi / 2), 3.0)
+    around = _steer(_leader(((1.0, 5.0),)), (1.0, 1.0, math.pi / 2), 3.0, world)
+    assert abs(open_floor[1]) < 1e-9
+    assert abs(around[1]) > 0.01  # turns away from the straight line through the cylinder
+
+
+def test_a_stopped_robot_is_steered_out_with_a_turn_and_a_creep() -> None:
+    leader = _leader(((3.0, 1.0),))
+    cfg = QUIET.leader
+    # the robot faces north, the point is east; it does not move for longer than stall_time
+    g = _steer(leader, (1.0, 1.0, math.pi / 2), cfg.stall_time + 1.0)
+    assert leader.recovering
+    assert g[0] == pytest.approx(cfg.recovery_push)
+    assert g[1] == pytest.approx(-QUIET.gesture_limit)  # full turn right, toward the point
+
+
+def test_tremor_is_seeded_and_bounded_in_spread() -> None:
+    noisy = UserConfig(leader=LeaderConfig(noise=0.004))
+    runs = []
+    for _ in range(2):
+        leader = LeaderSteering(
+            LeaderRoute(((1.0, 4.0),), (60.0,)), noisy, np.random.default_rng(3)
+        )
+        runs.append([leader.gesture(k * DT, None)[1] for k in range(2000)])
+    assert runs[0] == runs[1]
+    assert 0.002 < float(np.std(runs[0])) < 0.006
+
+
+def test_config_rejects_non_positive_values() -> None:
+    with pytest.raises(ConfigurationError, match="lookahead"):
+        LeaderConfig(lookahead=0.0)
+    with pytest.raises(ConfigurationError, match="noise"):
+        LeaderConfig(noise=-1.0)
+
+
+def test_a_point_the_robot_went_past_is_not_driven_back_to() -> None:
+    # the robot cut the corner: 0.6 m from the point, but past it along the first leg
+    leader = _leader(((1.0, 4.0), (4.0, 4.0)))
+    _steer(leader, (1.0, 1.0, math.pi / 2), 1.0)
+    g = _steer(leader, (1.5, 4.3, 0.0), 1.0, t0=1.0)
+    assert leader.waypoint_index == 1
+    assert abs(g[1]) < 0.05  # facing the next point: no turn back toward the missed one
+
+
+def test_the_aim_rounds_a_corner_at_most_corner_cut_past_it() -> None:
+    # 0.5 m before a left corner (route east then north), facing it: the aim is 0.3 m up
+    # the next leg, at (4.0, 1.3), not the full lookahead past the corner
+    corner = _leader(((4.0, 1.0), (4.0, 4.0)))
+    g = _steer(corner, (3.5, 1.0, 0.0), 0.5)
+    expected = QUIET.turn_gesture_gain * math.atan2(0.3, 0.5)
+    assert g[1] == pytest.approx(min(expected, QUIET.gesture_limit), rel=1e-6)
+    # without corner cutting the aim is the point itself: straight ahead, no turn
+    no_cut = LeaderSteering(
+        LeaderRoute(((4.0, 1.0), (4.0, 4.0)), (60.0,)),
+        UserConfig(leader=LeaderConfig(noise=0.0, corner_cut=0.0)),
+        np.random.default_rng(0),
+    )
+    assert abs(_steer(no_cut, (3.5, 1.0, 0.0), 0.5)[1]) < 1e-9
+
+
+def test_a_point_the_robot_came_near_and_leaves_counts_as_passed() -> None:
+    # the robot turns away 0.3 m short of the point (within the 0.5 m reach radius)
+    leader = _leader(((1.0, 4.0), (4.0, 4.0)))
+    _steer(leader, (1.0, 1.0, math.pi / 2), 1.0)
+    _steer(leader, (1.0, 3.7, math.pi / 2), 1.0, t0=1.0)
+    assert leader.waypoint_index == 0
+    _steer(leader, (1.5, 3.6, 0.0), 1.0, t0=2.0)
+    assert leader.waypoint_index == 1
