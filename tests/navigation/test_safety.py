@@ -252,9 +252,11 @@ def test_no_user_state_stops_at_once() -> None:
     assert StopReason.USER_LOST in out[0].reasons
 
 
-def _room_scan(t: float, valid: bool) -> LaserScan:
-    """360 beams: all echoing at 2 m (a room), or none (a blind scanner)."""
-    r = np.full(360, 2.0 if valid else np.inf)
+def _room_scan(t: float, valid: bool, rng: np.random.Generator | None = None) -> LaserScan:
+    """360 beams: echoing at 2 m (a room, with 1 cm noise when ``rng``), or error
+    readings below range_min (a covered scanner)."""
+    noise = rng.normal(0.0, 0.01, 360) if rng is not None else 0.0
+    r = np.full(360, 2.0) + noise if valid else np.full(360, 0.01)
     return LaserScan(
         t=t,
         angle_min=0.0,
@@ -265,27 +267,74 @@ def _room_scan(t: float, valid: bool) -> LaserScan:
     )
 
 
-def test_blind_laser_after_seeing_a_room_is_stale() -> None:
+def _open_scan(t: float) -> LaserScan:
+    """No echo on any beam: an open field (free space out to the sensor's range)."""
+    return LaserScan(
+        t=t,
+        angle_min=0.0,
+        angle_increment=math.radians(1.0),
+        range_min=0.05,
+        range_max=30.0,
+        ranges=np.full(360, np.inf),
+    )
+
+
+def test_covered_laser_is_stale_within_its_timeout() -> None:
     cfg = SafetyConfig(resume_delay=0.0, laser_blind_timeout=0.05)
     sup = SafetySupervisor(cfg)
-    ok = _run(sup, 0.0, 0.5, dt=0.025, scan=lambda t: _room_scan(t, True))
+    rng = np.random.default_rng(0)
+    ok = _run(sup, 0.0, 0.5, dt=0.025, scan=lambda t: _room_scan(t, True, rng))
     assert not ok[-1].stop
-    # blind from t = 0.525; the last valid scan at 0.5: stale once 0.05 s have passed
+    # covered from t = 0.525; the last usable scan at 0.5: stale once 0.05 s have passed
     blind = _run(sup, 0.525, 0.7, dt=0.025, scan=lambda t: _room_scan(t, False))
     flags = [StopReason.SENSOR_STALE in s.reasons for s in blind]
     assert flags[:2] == [False, False]  # 0.525, 0.55: not yet longer than 0.05 s
     assert all(flags[3:])
     events = [e for s in blind for e in s.events if e.reason == StopReason.SENSOR_STALE]
-    assert "no echoes" in events[0].detail
-    again = _run(sup, 0.725, 0.8, dt=0.025, scan=lambda t: _room_scan(t, True))
+    assert "blind" in events[0].detail
+    again = _run(sup, 0.725, 0.8, dt=0.025, scan=lambda t: _room_scan(t, True, rng))
     assert not again[-1].stop
 
 
-def test_blind_laser_in_an_open_field_is_not_stale() -> None:
-    # never a valid scan: nothing to compare with (free space all around)
+def test_laser_covered_from_the_start_is_stale() -> None:
+    sup = SafetySupervisor(SafetyConfig(resume_delay=0.0, laser_blind_timeout=0.05))
+    out = _run(sup, 0.0, 0.3, dt=0.025, scan=lambda t: _room_scan(t, False))
+    assert StopReason.SENSOR_STALE in out[-1].reasons
+
+
+def test_no_echo_is_open_space_not_blindness() -> None:
+    # a hall, a car park, outdoors: no echoes at all, or a room left behind
     sup = SafetySupervisor(SafetyConfig(resume_delay=0.0))
-    out = _run(sup, 0.0, 1.0, scan=lambda t: _room_scan(t, False))
-    assert not any(s.stop for s in out)
+    rng = np.random.default_rng(1)
+    room = _run(sup, 0.0, 0.5, scan=lambda t: _room_scan(t, True, rng))
+    hall = _run(sup, 0.55, 3.0, scan=_open_scan)
+    assert not any(s.stop for s in room + hall)
+
+
+def test_frozen_scanner_repeating_a_frame_is_blind() -> None:
+    cfg = SafetyConfig(resume_delay=0.0, laser_blind_timeout=0.05, laser_frozen_timeout=0.25)
+    sup = SafetySupervisor(cfg)
+    rng = np.random.default_rng(2)
+    live = _run(sup, 0.0, 0.5, dt=0.025, scan=lambda t: _room_scan(t, True, rng))
+    assert not live[-1].stop
+    frame = _room_scan(0.0, True, rng).ranges
+    stuck = [
+        sup.evaluate(
+            SafetyInputs(
+                t=t,
+                mode=DriveMode.GUIDE_DOG,
+                lead=_lead(t),
+                last_seen=_fresh(t),
+                scan=LaserScan(t, 0.0, math.radians(1.0), 0.05, 30.0, frame),
+            )
+        )
+        for t in np.arange(0.525, 1.2, 0.025)
+    ]
+    flags = [StopReason.SENSOR_STALE in s.reasons for s in stuck]
+    # identical from 0.525 (compared with 0.55 on): frozen after 0.25 s, blind 0.05 s later
+    first = flags.index(True)
+    assert 0.525 + 0.025 * first == pytest.approx(0.85, abs=0.03)
+    assert all(flags[first:])
 
 
 def test_obstacle_stop_allows_turning_other_stops_do_not() -> None:

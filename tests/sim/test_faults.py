@@ -251,12 +251,16 @@ def test_imu_saturation_clips_to_the_range() -> None:
             np.testing.assert_array_equal(out.specific_force, msg.specific_force)
 
 
-def test_laser_missing_returns_no_echo() -> None:
+def test_laser_missing_reports_error_readings_like_a_covered_scanner() -> None:
+    # a covered scanner reports error codes (ranges below range_min), never "no echo"
     inj = FaultInjector([FaultSpec(FaultKind.LASER_MISSING, START, DURATION)])
     for t in _times(40.0):
         out = inj.filter(_scan(t))
         assert isinstance(out, LaserScan)
-        assert np.all(np.isinf(out.ranges)) == _inside(t)
+        assert not np.any(np.isinf(out.ranges))
+        assert np.all(out.ranges < out.range_min) == _inside(t)
+        if not _inside(t):
+            assert np.all(out.ranges == 3.0)
 
 
 def test_laser_spurious_returns_short_echoes() -> None:

@@ -76,6 +76,19 @@ def test_max_range_and_empty_space_are_inf() -> None:
     assert np.all(np.isinf(scan.ranges))
 
 
+def test_surface_nearer_than_range_min_is_an_error_reading() -> None:
+    # REP 117 / Hokuyo: too near to measure is an error reading below range_min, not "no echo"
+    sensor = LaserScanner(LaserConfig(), np.random.default_rng(0))
+    world = World(cylinders=(Cylinder(0.35, 0.0, 0.3),))  # surface 0.05 m ahead of the laser
+    scan = sensor.measure(0.0, world, pose_matrix(0, 0, 0.3, 0, 0, 0))
+    assert scan.ranges[540] == pytest.approx(0.05)
+    assert scan.ranges[540] < scan.range_min
+    # beams that see nothing within 30 m stay inf (free space), beams that hit stay ≥ range_min
+    echoes = scan.ranges[np.isfinite(scan.ranges)]
+    assert np.all((echoes < scan.range_min) | (echoes >= scan.range_min))
+    assert np.isinf(scan.ranges[0])
+
+
 def test_dropout_frequency_binomial() -> None:
     p = 0.05
     sensor = LaserScanner(LaserConfig(dropout_probability=p), np.random.default_rng(4))

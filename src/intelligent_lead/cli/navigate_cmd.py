@@ -58,6 +58,11 @@ def navigate(
     laser_fov: float = typer.Option(270.0, "--laser-fov", help="Laser field of view, degrees."),
     laser_range: float = typer.Option(30.0, "--laser-range", help="Laser maximum range, m."),
     seed: int = typer.Option(0, "--seed", help="Simulator seed (wheel slip, laser noise)."),
+    reference_length: float | None = typer.Option(
+        None,
+        "--reference-length",
+        help="BARN score's reference path length, m (default: shortest path on the map).",
+    ),
     json_out: Path | None = typer.Option(None, "--json", help="Write the result as JSON here."),
 ) -> None:
     """Drive from --start to --goal on MAP.yaml; exit 0 on success, 1 on failure."""
@@ -93,12 +98,14 @@ def navigate(
             seed=seed,
             laser=laser,
         )
-        result = navigate_map(map_yaml, Pose2D(0.0, sx, sy, syaw), (gx, gy), config)
+        result = navigate_map(
+            map_yaml, Pose2D(0.0, sx, sy, syaw), (gx, gy), config, reference_length
+        )
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None
     if json_out is not None:
         try:
-            json_out.write_text(json.dumps(result.to_json(), indent=2) + "\n", encoding="utf-8")
+            _write_atomic(json_out, json.dumps(result.to_json(), indent=2) + "\n")
         except OSError as exc:
             raise _fail(f"cannot write {json_out}: {exc}") from None
     verdict = "success" if result.success else "failure"
@@ -106,12 +113,81 @@ def navigate(
         f"{verdict} ({result.reason.value}): time {result.time:.2f} s, path "
         f"{result.path_length:.2f} m, min clearance {result.min_clearance:.3f} m, "
         f"collisions {result.collisions}, replans {result.replans}, "
-        f"{result.distance_to_goal:.2f} m from the goal"
+        f"{result.distance_to_goal:.2f} m from the goal, BARN score {result.barn_score:.3f}, "
+        f"stalled {result.stall_time:.1f} s"
     )
     if not result.success:
         raise typer.Exit(code=1)
 
 
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+
+
+def navigate_benchmark(
+    dev: Path | None = typer.Option(
+        None, "--dev", help="Folder of BARN world_N.yaml + world_N.json (e.g. shared barn-dev)."
+    ),
+    family: bool = typer.Option(
+        True, "--family/--no-family", help="Run the generated BARN-like family."
+    ),
+    sample: int = typer.Option(
+        0, "--sample", help="Run every N-th family world only (0 or 1: all of them)."
+    ),
+    workers: int = typer.Option(2, "--workers", help="Processes (at most 2 on the CI machine)."),
+    json_out: Path | None = typer.Option(None, "--json", help="Write every run's row here."),
+    markdown_out: Path | None = typer.Option(
+        None, "--markdown", help="Write the summary table (markdown) here."
+    ),
+) -> None:
+    """Run ilead navigate (--robot-radius 0.2 --max-speed 1.0 --timeout 100) on BARN worlds."""
+    from dataclasses import asdict
+
+    from intelligent_lead.errors import IntelligentLeadError
+    from intelligent_lead.experiments.navigate_bench import (
+        BenchmarkRow,
+        dev_cases,
+        family_cases,
+        markdown_table,
+        run_benchmark,
+        summarise,
+    )
+
+    if not 1 <= workers <= 2:
+        raise _fail(f"--workers must be 1 or 2, got {workers}")
+    if sample < 0:
+        raise _fail(f"--sample must be ≥ 0, got {sample}")
+    try:
+        cases = list(dev_cases(dev)) if dev is not None else []
+        if family:
+            members = family_cases()
+            cases += list(members[:: max(1, sample)])
+        if not cases:
+            raise _fail("nothing to run: give --dev or --family")
+
+        def show(r: BenchmarkRow) -> None:
+            typer.echo(
+                f"{r.set:6s} {r.name:12s} {r.band:6s} {r.reason:9s} t={r.time:6.1f} s "
+                f"score={r.barn_score:.3f} wall={r.wall_time:5.1f} s"
+            )
+
+        rows = run_benchmark(cases, workers, show)
+    except IntelligentLeadError as exc:
+        raise _fail(str(exc)) from None
+    table = markdown_table(summarise(rows))
+    typer.echo(table)
+    try:
+        if json_out is not None:
+            _write_atomic(json_out, json.dumps([asdict(r) for r in rows], indent=1) + "\n")
+        if markdown_out is not None:
+            _write_atomic(markdown_out, table)
+    except OSError as exc:
+        raise _fail(f"cannot write the output: {exc}") from None
+
+
 def register(app: typer.Typer) -> None:
-    """Add ``navigate`` to the ``ilead`` app."""
+    """Add ``navigate`` and ``navigate-benchmark`` to the ``ilead`` app."""
     app.command("navigate")(navigate)
+    app.command("navigate-benchmark")(navigate_benchmark)

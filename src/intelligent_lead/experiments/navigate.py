@@ -34,9 +34,9 @@ Shipped test maps and their manifest live in ``sim/scenarios/maps/``
 
 from __future__ import annotations
 
-import itertools
 import math
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from importlib import resources
@@ -44,7 +44,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from intelligent_lead.errors import (
     ConfigurationError,
@@ -61,11 +60,20 @@ from intelligent_lead.messages import (
     WheelCommand,
 )
 from intelligent_lead.navigation import maps
-from intelligent_lead.navigation.control import ControllerConfig
+from intelligent_lead.navigation.control import ControllerConfig, DiffDriveKinematics
 from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate, load_map_server
-from intelligent_lead.navigation.planner import line_of_sight, plan_path
+from intelligent_lead.navigation.path_follow import PathFallbackVFH
+from intelligent_lead.navigation.recovery import Recovery, RecoveryConfig
+from intelligent_lead.navigation.replanning import (
+    PlannedPath,
+    ProgressWatch,
+    geodesic_distance,
+    plan_with_fallbacks,
+    remaining_distance,
+)
 from intelligent_lead.navigation.vfh import VFHConfig
 from intelligent_lead.navigation.waypoints import WaypointTracker
+from intelligent_lead.report.progress import barn_score, stalls
 from intelligent_lead.runtime.configure import build_system_config
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord, SystemConfig
@@ -123,11 +131,18 @@ class NavigationConfig:
         plan_margins: clearances beyond the robot radius the planner tries in turn, m; the
             first that gives a path wins (wide margins keep the waypoints clear of the
             VFH+ enlargement radius r_r + d_s, so a waypoint's sector is not blocked).
-        stuck_time: no progress for this long triggers a replan, s.
+        stuck_time: no progress for this long triggers a recovery and a replan, s.
         stuck_progress: progress (m of remaining planned distance) that resets the timer.
-        max_replans: replans allowed before the run ends as ``stuck``.
+        max_replans: recoveries (each followed by a replan) allowed before the run ends
+            as ``stuck``.
         slow_clearance: VFH+ slows down when the nearest obstacle in the chosen half-plane
             is closer than this beyond the robot radius, m (VFH+ default 1.0 m).
+        stop_inset: the safety supervisor's stop zone is the footprint shrunk by this, m
+            (default 0.06 m, 2σ of the simulated Hokuyo's range noise): a laser point
+            inside it is a collision, not noise on the edge of a gap. The guide robot's
+            zone (radius + 0.1 m) would stop the robot in every gap of a cylinder field
+            that leaves it less than 0.1 m on each side.
+        recovery: the back-up-and-rotate manoeuvre run before a replan.
         control_rate_hz: control loop rate, Hz.
         fix_rate_hz: rate of the ideal pose fixes, Hz.
         physics_rate_hz: simulator physics rate, Hz.
@@ -140,11 +155,13 @@ class NavigationConfig:
     timeout: float = 20.0
     goal_tolerance: float = 1.0
     reach_radius: float = 0.3
-    plan_margins: tuple[float, ...] = (0.3, 0.2, 0.1, 0.0)
+    plan_margins: tuple[float, ...] = (0.3, 0.2, 0.1, 0.05, 0.0)
     stuck_time: float = 4.0
     stuck_progress: float = 0.1
     max_replans: int = 3
     slow_clearance: float = 0.3
+    stop_inset: float = 0.06
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     control_rate_hz: float = CONTROL_RATE_HZ
     fix_rate_hz: float = 10.0
     physics_rate_hz: float = 100.0
@@ -170,6 +187,12 @@ class NavigationConfig:
             raise ConfigurationError(
                 f"plan_margins must be non-empty and ≥ 0, got {self.plan_margins}"
             )
+        if not (
+            math.isfinite(self.stop_inset) and 0 <= self.stop_inset < self.robot.footprint_radius
+        ):
+            raise ConfigurationError(
+                f"stop_inset must be in [0, robot radius), got {self.stop_inset}"
+            )
         if self.max_replans < 0:
             raise ConfigurationError(f"max_replans must be ≥ 0, got {self.max_replans}")
         if self.reach_radius > self.goal_tolerance:
@@ -192,6 +215,14 @@ class NavigationResult:
         distance_to_goal: final distance from the base origin to the goal, m.
         final_pose: true pose at the end (world).
         planned_path: the first plan's waypoints (world, m); empty without a path.
+        optimal_time: the BARN score's T_opt = reference path length / max speed, s (NaN
+            without a reference path).
+        stall_time: time spent without progress toward the goal, s (stretches over 1 s
+            in which the geodesic distance to the goal did not fall by 0.1 m; see
+            :func:`~intelligent_lead.report.progress.stalls`).
+        longest_stall: the longest such stretch, s.
+        recoveries: recovery manoeuvres run.
+        fallback_fraction: share of the VFH+ decisions the path fallback made.
     """
 
     success: bool
@@ -204,6 +235,18 @@ class NavigationResult:
     distance_to_goal: float
     final_pose: Pose2D
     planned_path: tuple[Point, ...]
+    optimal_time: float = math.nan
+    stall_time: float = 0.0
+    longest_stall: float = 0.0
+    recoveries: int = 0
+    fallback_fraction: float = 0.0
+
+    @property
+    def barn_score(self) -> float:
+        """``success × T_opt / clip(T, 2 T_opt, 8 T_opt)`` (BARN), NaN without T_opt."""
+        if not (math.isfinite(self.optimal_time) and self.optimal_time > 0):
+            return math.nan
+        return barn_score(self.success, self.time, self.optimal_time)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of ``ilead navigate --json`` (non-finite numbers → null)."""
@@ -223,6 +266,12 @@ class NavigationResult:
             "distance_to_goal": num(self.distance_to_goal),
             "final_pose": {"x": p.x, "y": p.y, "yaw": p.yaw},
             "planned_path": [[x, y] for x, y in self.planned_path],
+            "barn_score": num(self.barn_score),
+            "optimal_time": num(self.optimal_time),
+            "stall_time": num(self.stall_time),
+            "longest_stall": num(self.longest_stall),
+            "recoveries": self.recoveries,
+            "fallback_fraction": num(self.fallback_fraction),
         }
 
 
@@ -338,72 +387,27 @@ def check_endpoints(grid: OccupancyGrid, start: Pose2D, goal: Point, robot_radiu
         )
 
 
-def _nearest_free(
-    grid: OccupancyGrid, blocked: NDArray[np.bool_], point: Point, within: float
-) -> Point:
-    """The centre of the cell free in ``blocked`` (the inflated map) nearest to ``point``,
-    within ``within`` m and in straight line of sight of it on the bare map, so that a goal
-    behind a wall is never replaced by a point on the near side. NoPathError if none."""
-    rc = grid.world_to_cell(np.array(point))
-    if not bool(grid.contains(rc)):
-        raise NoPathError(f"{point} is outside the map")
-    r0, c0 = int(rc[0]), int(rc[1])
-    if not blocked[r0, c0]:
-        return point
-    n = math.ceil(within / grid.resolution)
-    rows = np.arange(max(0, r0 - n), min(blocked.shape[0], r0 + n + 1))
-    cols = np.arange(max(0, c0 - n), min(blocked.shape[1], c0 + n + 1))
-    rr, cc = np.meshgrid(rows, cols, indexing="ij")
-    centres = grid.cell_to_world(np.stack([rr, cc], axis=-1))
-    d = np.hypot(centres[..., 0] - point[0], centres[..., 1] - point[1])
-    d = np.where(blocked[rr, cc] | (d > within), np.inf, d)
-    occupied = grid.occupied
-    for flat in np.argsort(d, axis=None):
-        i, j = np.unravel_index(int(flat), d.shape)
-        if not math.isfinite(float(d[i, j])):
-            break
-        if line_of_sight(occupied, (r0, c0), (int(rr[i, j]), int(cc[i, j]))):
-            return (float(centres[i, j, 0]), float(centres[i, j, 1]))
-    raise NoPathError(f"no reachable point within {within} m of {point} for the robot")
-
-
 def _plan(
     grid: OccupancyGrid, start: Point, goal: Point, radius: float, config: NavigationConfig
-) -> list[Point]:
-    """Waypoints keeping the widest of ``plan_margins`` beyond ``radius`` that gives a path.
-
-    Raises:
-        NoPathError: no margin gives a path.
-    """
-    error: NoPathError | None = None
-    for inflation in (radius + m for m in config.plan_margins):
-        blocked = inflate(grid, inflation).occupied
-        try:
-            s = _nearest_free(grid, blocked, start, config.reach_radius)
-            g = _nearest_free(grid, blocked, goal, config.goal_tolerance)
-            path = plan_path(grid, s, g, inflation)
-        except NoPathError as exc:
-            error = exc
-            continue
-        return path[1:] if len(path) > 1 else path
-    assert error is not None
-    raise error
-
-
-def _remaining(pose: Pose2D, tracker: WaypointTracker) -> float:
-    """Distance still to go along the plan from ``pose``, m."""
-    pts = tracker.waypoints[tracker.index :]
-    if not pts:
-        return 0.0
-    total = math.dist((pose.x, pose.y), pts[0])
-    return total + sum(math.dist(a, b) for a, b in itertools.pairwise(pts))
+) -> PlannedPath:
+    """The margin ladder of ``config`` (see :func:`plan_with_fallbacks`)."""
+    return plan_with_fallbacks(
+        grid,
+        start,
+        goal,
+        radius,
+        config.plan_margins,
+        start_within=config.reach_radius,
+        goal_within=config.goal_tolerance,
+    )
 
 
 # ---------------------------------------------------------------------- the run
-def _system_config(config: NavigationConfig, waypoints: list[Point]) -> SystemConfig:
+def _system_config(config: NavigationConfig, waypoints: Sequence[Point]) -> SystemConfig:
     """The one builder on the tool's robot; the tool states what it sets on purpose: its
-    speed, reach and slow-down distance, and the plain controller and VFH+ turn limits
-    (no user walks behind the robot, so the guide robot's gentler turns do not apply)."""
+    speed, reach and slow-down distance, the plain controller and VFH+ turn limits (no
+    user walks behind the robot, so the guide robot's gentler turns do not apply) and
+    its stop zone (see ``NavigationConfig.stop_inset``)."""
     plain_controller = ControllerConfig()
     overrides: dict[str, object] = {
         "reach_radius": config.reach_radius,
@@ -415,14 +419,62 @@ def _system_config(config: NavigationConfig, waypoints: list[Point]) -> SystemCo
         "controller.max_angular": plain_controller.max_angular,
         "controller.max_curvature": plain_controller.max_curvature,
         "controller.feedforward": plain_controller.feedforward,
+        "safety.robot_radius": config.robot.footprint_radius - config.stop_inset,
+        "safety.stop_margin": 0.0,
     }
     return build_system_config(
-        config.robot, DriveMode.AUTONOMOUS, waypoints=waypoints, overrides=overrides
+        config.robot, DriveMode.AUTONOMOUS, waypoints=tuple(waypoints), overrides=overrides
     )
 
 
+class _RecoveringPlant:
+    """The plant, with the wheel commands replaced while a recovery manoeuvre runs."""
+
+    def __init__(
+        self, plant: IdealLocalisationPlant, recovery: Recovery, kinematics: DiffDriveKinematics
+    ) -> None:
+        self.plant = plant
+        self.recovery = recovery
+        self.kinematics = kinematics
+
+    def advance(self, until: float) -> list[InputMessage]:
+        return self.plant.advance(until)
+
+    def apply(self, command: WheelCommand) -> None:
+        sim = self.plant.sim
+        if self.recovery.active:
+            v_w = self.recovery.command(command.t, sim.truth().robot)
+            if v_w is not None:
+                left, right = self.kinematics.to_wheels(*v_w)
+                command = WheelCommand(command.t, left, right)
+        self.plant.apply(command)
+
+
+def _reference_length(grid: OccupancyGrid, start: Point, goal: Point, radius: float) -> float:
+    """Length of the shortest path on the map inflated by the bare radius, m (the BARN
+    score's reference when none is given); NaN without one."""
+    try:
+        path = plan_with_fallbacks(
+            grid,
+            start,
+            goal,
+            radius,
+            (0.0,),
+            start_within=0.3,
+            goal_within=1.0,
+            clearance_weight=0.0,
+        )
+    except NoPathError:
+        return math.nan
+    return path.length
+
+
 def navigate(
-    grid: OccupancyGrid, start: Pose2D, goal: Point, config: NavigationConfig
+    grid: OccupancyGrid,
+    start: Pose2D,
+    goal: Point,
+    config: NavigationConfig,
+    reference_length: float | None = None,
 ) -> NavigationResult:
     """Drive from ``start`` to ``goal`` on ``grid`` (see the module docstring).
 
@@ -431,18 +483,31 @@ def navigate(
         start: start pose (world, m and rad); its ``t`` is ignored.
         goal: goal position (world, m).
         config: robot, laser, limits and rules.
+        reference_length: the BARN score's reference path length, m; default the shortest
+            path on the map inflated by the robot radius.
 
     Raises:
-        InvalidInputError: start or goal outside the map or inside an obstacle.
+        InvalidInputError: start or goal outside the map or inside an obstacle, a bad
+            reference length.
     """
     radius = config.robot.footprint_radius
     start = Pose2D(0.0, float(start.x), float(start.y), float(start.yaw))
     goal = (float(goal[0]), float(goal[1]))
     check_endpoints(grid, start, goal, radius)
+    if reference_length is not None and not (
+        math.isfinite(reference_length) and reference_length > 0
+    ):
+        raise InvalidInputError(f"reference length must be positive, got {reference_length}")
+    reference = (
+        reference_length
+        if reference_length is not None
+        else _reference_length(grid, (start.x, start.y), goal, radius)
+    )
+    optimal = reference / config.max_speed
     world = World.from_occupancy(grid)
     start_clear = float(world.clearance(np.array([start.x, start.y]))[0]) - radius
     try:
-        waypoints = _plan(grid, (start.x, start.y), goal, radius, config)
+        plan = _plan(grid, (start.x, start.y), goal, radius, config)
     except NoPathError:
         return NavigationResult(
             success=False,
@@ -455,6 +520,7 @@ def navigate(
             distance_to_goal=math.dist((start.x, start.y), goal),
             final_pose=start,
             planned_path=(),
+            optimal_time=optimal,
         )
     scenario = Scenario(
         name="navigate",
@@ -463,7 +529,7 @@ def navigate(
         world=world,
         robot=config.robot,
         start=start,
-        waypoints=tuple(waypoints),
+        waypoints=plan.waypoints,
         laps=1,
         landmarks=(),
         user=None,
@@ -480,9 +546,18 @@ def navigate(
             physics_rate_hz=config.physics_rate_hz,
         )
     )
-    plant = IdealLocalisationPlant(sim, config.fix_rate_hz)
-    system = GuideRobotSystem(_system_config(config, waypoints))
-    monitor = _RunMonitor(grid, goal, radius, config, system, sim)
+    system_config = _system_config(config, plan.waypoints)
+    system = GuideRobotSystem(system_config)
+    vfh = PathFallbackVFH(system_config.vfh)
+    vfh.set_path(plan.dense)
+    system.vfh = vfh
+    recovery = Recovery(config.recovery, grid, radius)
+    plant = _RecoveringPlant(
+        IdealLocalisationPlant(sim, config.fix_rate_hz),
+        recovery,
+        system_config.controller.kinematics,
+    )
+    monitor = _RunMonitor(grid, goal, radius, config, system, sim, recovery)
     run_closed_loop(
         plant,
         system,
@@ -502,22 +577,29 @@ def navigate(
     success = reason is Outcome.REACHED and distance <= config.goal_tolerance and collisions == 0
     if reason is Outcome.REACHED and not success:
         reason = Outcome.COLLISION if collisions else Outcome.TIMEOUT
+    time = monitor.reached_at if monitor.reached_at is not None else sim.t
+    stall = stalls(monitor.times, monitor.to_go)
     return NavigationResult(
         success=success,
         reason=reason,
-        time=monitor.reached_at if monitor.reached_at is not None else sim.t,
+        time=time,
         path_length=sim.robot.distance,
         min_clearance=min(start_clear, sim.stats.min_robot_clearance),
         collisions=collisions,
         replans=monitor.replans,
         distance_to_goal=distance,
         final_pose=truth,
-        planned_path=tuple(waypoints),
+        planned_path=plan.waypoints,
+        optimal_time=optimal,
+        stall_time=stall.total,
+        longest_stall=stall.longest,
+        recoveries=recovery.count,
+        fallback_fraction=vfh.fallback_ticks / vfh.decisions if vfh.decisions else 0.0,
     )
 
 
 class _RunMonitor:
-    """Loop hooks: goal reached, collision, stuck detection and replanning."""
+    """Loop hooks: goal reached, collision, progress, recovery and replanning."""
 
     def __init__(
         self,
@@ -527,6 +609,7 @@ class _RunMonitor:
         config: NavigationConfig,
         system: GuideRobotSystem,
         sim: Simulation,
+        recovery: Recovery,
     ) -> None:
         self.grid = grid
         self.goal = goal
@@ -534,11 +617,24 @@ class _RunMonitor:
         self.config = config
         self.system = system
         self.sim = sim
+        self.recovery = recovery
         self.outcome: Outcome | None = None
         self.reached_at: float | None = None
         self.replans = 0
-        self._best = math.inf
-        self._best_t = 0.0
+        self.watch = ProgressWatch(config.stuck_time, config.stuck_progress)
+        blocked = inflate(grid, radius).occupied
+        cell = grid.world_to_cell(np.asarray(goal))
+        self._to_go = geodesic_distance(blocked, (int(cell[0]), int(cell[1])), grid.resolution)
+        self.times: list[float] = []
+        self.to_go: list[float] = []
+        self._pending: Pose2D | None = None
+
+    def _distance_to_go(self, pose: Pose2D) -> float:
+        cell = self.grid.world_to_cell(np.array([pose.x, pose.y]))
+        if not bool(self.grid.contains(cell)):
+            return math.nan
+        d = float(self._to_go[int(cell[0]), int(cell[1])])
+        return d if math.isfinite(d) else math.nan
 
     def on_step(self, record: StepRecord) -> None:
         if self.sim.stats.robot_collisions:
@@ -548,27 +644,50 @@ class _RunMonitor:
             if self.reached_at is None:
                 self.reached_at = record.t
             return
-        tracker = self.system.waypoints
         pose = record.pose
-        if pose is None or not isinstance(tracker, WaypointTracker):
+        if pose is None:
             return
-        remaining = _remaining(pose, tracker)
-        if remaining < self._best - self.config.stuck_progress:
-            self._best, self._best_t = remaining, record.t
+        self.times.append(record.t)
+        self.to_go.append(self._distance_to_go(pose))
+        if self.recovery.active:
             return
-        if record.t - self._best_t < self.config.stuck_time:
+        if self._pending is not None:
+            # the manoeuvre is over: replan from where it left the robot
+            self._pending = None
+            self._replan(record.t, pose)
+            return
+        tracker = self.system.waypoints
+        if not isinstance(tracker, WaypointTracker):
+            return
+        remaining = remaining_distance((pose.x, pose.y), tracker.waypoints[tracker.index :])
+        if not self.watch.update(record.t, remaining):
             return
         if self.replans >= self.config.max_replans:
             self.outcome = Outcome.STUCK
             return
-        self.replans += 1
         try:
-            waypoints = _plan(self.grid, (pose.x, pose.y), self.goal, self.radius, self.config)
+            plan = _plan(self.grid, (pose.x, pose.y), self.goal, self.radius, self.config)
         except NoPathError:
             self.outcome = Outcome.STUCK
             return
-        self.system.waypoints = WaypointTracker(waypoints, self.config.reach_radius)
-        self._best, self._best_t = math.inf, record.t
+        first = plan.dense[min(len(plan.dense) - 1, 6)]
+        face = math.atan2(first[1] - pose.y, first[0] - pose.x)
+        self.recovery.start(record.t, pose, face)
+        self._pending = pose
+
+    def _replan(self, t: float, pose: Pose2D) -> None:
+        self.replans += 1
+        try:
+            plan = _plan(self.grid, (pose.x, pose.y), self.goal, self.radius, self.config)
+        except NoPathError:
+            self.outcome = Outcome.STUCK
+            return
+        self.system.waypoints = WaypointTracker(plan.waypoints, self.config.reach_radius)
+        vfh = self.system.vfh
+        if isinstance(vfh, PathFallbackVFH):
+            vfh.set_path(plan.dense)
+        self.system.vfh.reset()
+        self.watch.reset(t)
 
     def should_stop(self, record: StepRecord) -> bool:
         if self.outcome is not None:
@@ -582,14 +701,18 @@ class _RunMonitor:
 
 
 def navigate_map(
-    yaml_path: str | Path, start: Pose2D, goal: Point, config: NavigationConfig
+    yaml_path: str | Path,
+    start: Pose2D,
+    goal: Point,
+    config: NavigationConfig,
+    reference_length: float | None = None,
 ) -> NavigationResult:
     """:func:`navigate` on a ROS ``map_server`` map file.
 
     Raises:
         ScenarioError: invalid map. InvalidInputError: bad start or goal.
     """
-    return navigate(load_map_server(yaml_path), start, goal, config)
+    return navigate(load_map_server(yaml_path), start, goal, config, reference_length)
 
 
 # ---------------------------------------------------------------------- shipped maps

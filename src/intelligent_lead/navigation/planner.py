@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from intelligent_lead.errors import InvalidInputError, NoPathError
 from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate
 
-__all__ = ["astar_cells", "line_of_sight", "plan_path"]
+__all__ = ["astar_cells", "line_of_sight", "plan_path", "simplify_cells"]
 
 _SQRT2 = math.sqrt(2.0)
 _MOVES = (
@@ -33,10 +33,21 @@ _MOVES = (
 
 
 def astar_cells(
-    blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int]
+    blocked: NDArray[np.bool_],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    cost: NDArray[np.float64] | None = None,
 ) -> list[tuple[int, int]]:
-    """Shortest 8-connected (row, col) path, octile heuristic; raises NoPathError."""
+    """Cheapest 8-connected (row, col) path, octile heuristic; raises NoPathError.
+
+    A step into cell ``n`` costs its length (1 or √2 cells) times ``1 + cost[n]``;
+    ``cost`` (≥ 0, the grid's shape) defaults to 0: the shortest path. The heuristic
+    never overestimates, so the path is optimal for the cost.
+    """
     rows, cols = blocked.shape
+    if cost is not None and (cost.shape != blocked.shape or bool(np.any(cost < 0))):
+        raise InvalidInputError("cost must be ≥ 0 with the grid's shape")
+    extra = cost.tolist() if cost is not None else None
     for name, (r, c) in (("start", start), ("goal", goal)):
         if not (0 <= r < rows and 0 <= c < cols):
             raise InvalidInputError(f"{name} cell {(r, c)} is outside the grid")
@@ -52,7 +63,7 @@ def astar_cells(
     heap = [(h(*start), 0.0, start)]
     closed: set[tuple[int, int]] = set()
     while heap:
-        _, cost, node = heapq.heappop(heap)
+        _, g_cost, node = heapq.heappop(heap)
         if node in closed:
             continue
         if node == goal:
@@ -68,7 +79,7 @@ def astar_cells(
                 continue
             if dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]):
                 continue  # no corner cutting
-            new = cost + step
+            new = g_cost + step * (1.0 + extra[nr][nc]) if extra is not None else g_cost + step
             if new < g.get((nr, nc), math.inf):
                 g[(nr, nc)] = new
                 parent[(nr, nc)] = node
@@ -84,6 +95,22 @@ def line_of_sight(blocked: NDArray[np.bool_], a: tuple[int, int], b: tuple[int, 
     r = np.rint(a[0] + s * (b[0] - a[0])).astype(np.int64)
     c = np.rint(a[1] + s * (b[1] - a[1])).astype(np.int64)
     return not bool(blocked[r, c].any())
+
+
+def simplify_cells(
+    blocked: NDArray[np.bool_], cells: list[tuple[int, int]]
+) -> list[tuple[int, int]]:
+    """The cells of ``cells`` where a straight line of sight on ``blocked`` ends (first and
+    last kept): each kept cell sees the next one."""
+    keep = [cells[0]]
+    i = 0
+    while i < len(cells) - 1:
+        j = len(cells) - 1
+        while j > i + 1 and not line_of_sight(blocked, cells[i], cells[j]):
+            j -= 1
+        keep.append(cells[j])
+        i = j
+    return keep
 
 
 def plan_path(
@@ -103,14 +130,7 @@ def plan_path(
     s = tuple(int(v) for v in grid.world_to_cell(np.asarray(start, dtype=np.float64)))
     g = tuple(int(v) for v in grid.world_to_cell(np.asarray(goal, dtype=np.float64)))
     cells = astar_cells(blocked, (s[0], s[1]), (g[0], g[1]))
-    keep = [cells[0]]
-    i = 0
-    while i < len(cells) - 1:
-        j = len(cells) - 1
-        while j > i + 1 and not line_of_sight(blocked, cells[i], cells[j]):
-            j -= 1
-        keep.append(cells[j])
-        i = j
+    keep = simplify_cells(blocked, cells)
     centres = grid.cell_to_world(np.asarray(keep[1:-1], dtype=np.float64).reshape(-1, 2))
     out = [(float(start[0]), float(start[1]))]
     out.extend((float(x), float(y)) for x, y in centres)

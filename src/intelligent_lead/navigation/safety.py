@@ -8,12 +8,18 @@ Stop conditions (:class:`~intelligent_lead.messages.StopReason`):
   or no valid O_D for ``user_lost_timeout`` s.
 * LEAD_RELEASED — the lead reports ``GateReason.LEAD_RELEASED`` or the force sensor says
   the handle is not held.
-* SENSOR_STALE — a source the mode needs is older than its maximum age (never seen = stale),
-  or the laser is *blind*: once a scan has shown the surroundings (at least
-  ``laser_min_valid_fraction`` of its beams with a valid echo), scans with fewer valid
-  echoes for longer than ``laser_blind_timeout`` count as a failed laser (a scanner that
-  returns nothing in a room is broken, not looking at free space). A robot that has never
-  seen a valid scan (an open field) is not stopped by this rule.
+* SENSOR_STALE — a source the mode needs is older than its maximum age (never seen = stale:
+  a laser that sends no frames), or the laser is *blind*. Blindness is what a covered,
+  dazzled or failed scanner reports, never the absence of echoes: a beam with no echo
+  (``inf``) is free space out to the sensor's range (a hall, a car park, outdoors). A scan
+  is *blind* when fewer than ``laser_min_valid_fraction`` of its beams are usable — a
+  usable beam is an echo within ``[range_min, range_max)`` or a clean no-echo; an error
+  code or a range below ``range_min`` (a Hokuyo reports its error codes 0–19 mm as
+  ranges under its minimum, REP 117's "too close to measure") is not. A scanner is also
+  blind when it repeats a bit-identical frame that holds echoes for longer than
+  ``laser_frozen_timeout`` (a real scan is never noise-free; a frame with no echo at
+  all, or only a handful, is legitimately the same each time, so it never counts as
+  frozen). Blind scans for longer than ``laser_blind_timeout`` stop the robot.
 * OBSTACLE_IN_STOP_ZONE — a laser point inside the robot's radius plus ``stop_margin``, or
   in the corridor ahead as long as the braking distance ``v²/(2 a)``.
 * USER_PATH_BLOCKED — the user's predicted path is obstructed. **Model** (the thesis has
@@ -94,6 +100,12 @@ FloatArray = NDArray[np.float64]
 _USER_MODES = frozenset({DriveMode.MOBILE_JOYSTICK, DriveMode.COLLABORATION, DriveMode.GUIDE_DOG})
 
 
+_FROZEN_MIN_ECHOES = 10
+"""Echoes a frame needs before its repetition means a frozen scanner: a handful of
+echoes (one distant pole) can repeat by chance at a scanner's 1 mm resolution, ten
+independent 1σ = 30 mm readings cannot."""
+
+
 STANDSTILL_EXEMPT = frozenset({StopReason.OBSTACLE_IN_STOP_ZONE})
 """Stop reasons that still allow turning in place (see the module docstring)."""
 
@@ -137,9 +149,11 @@ class SafetyConfig:
         slow_sources: per mode, source → age, s, beyond which the speed is limited to
             ``slow_speed`` (until the ``required_sources`` age stops the robot).
         slow_speed: that limit, m/s.
-        laser_min_valid_fraction: a scan with a smaller fraction of valid echoes (finite,
-            within [range_min, range_max)) over all its beams is *blind*.
-        laser_blind_timeout: blind scans for longer than this after a valid one → stale, s.
+        laser_min_valid_fraction: a scan with a smaller fraction of usable beams (an echo
+            in [range_min, range_max) or a no-echo ``inf``; not an error reading below
+            ``range_min``) over all its beams is *blind*.
+        laser_blind_timeout: blind scans for longer than this → stale, s.
+        laser_frozen_timeout: bit-identical frames with echoes for longer than this → blind, s.
         obstacle_turn_rate: |ω| allowed while only an obstacle holds the stop, rad/s.
         angular_deceleration: fall of the yaw-rate bound during the other stops, rad/s².
         user_modes: modes that need a user (USER_LOST, LEAD_RELEASED, USER_PATH_BLOCKED).
@@ -175,6 +189,7 @@ class SafetyConfig:
     slow_speed: float = 0.3
     laser_min_valid_fraction: float = 0.1
     laser_blind_timeout: float = 0.05
+    laser_frozen_timeout: float = 0.25
     obstacle_turn_rate: float = 0.5
     angular_deceleration: float = 3.0
 
@@ -198,6 +213,7 @@ class SafetyConfig:
             "slow_speed",
             "stop_lead_time",
             "laser_blind_timeout",
+            "laser_frozen_timeout",
             "obstacle_turn_rate",
             "user_speed_window",
         ):
@@ -292,7 +308,9 @@ class SafetySupervisor:
         self._invalid_since: float | None = None
         self._profile: tuple[float, float, float] | None = None
         self._laser_good_t: float | None = None
-        self._laser_blind_since: float | None = None
+        self._laser_is_blind = False
+        self._laser_frozen_since: float | None = None
+        self._last_ranges: FloatArray | None = None
         self._last_scan_t = -math.inf
         self._pose = np.zeros(3)
         self._track: list[tuple[float, float, float]] = []
@@ -407,7 +425,7 @@ class SafetySupervisor:
             and (inputs.last_seen.get(src) is None or t - inputs.last_seen[src] > age)
         )
         if self._laser_blind(inputs.scan) and Source.LASER in cfg.required_sources.get(mode, {}):
-            stale.append("laser (no echoes)")
+            stale.append("laser (blind)")
         if stale:
             raw[StopReason.SENSOR_STALE] = "stale: " + ", ".join(sorted(stale))
 
@@ -486,7 +504,7 @@ class SafetySupervisor:
         )
 
     def _laser_blind(self, scan: LaserScan | None) -> bool:
-        """Track valid scans; True while the laser is blind past its timeout (see module)."""
+        """Track the scans; True while the laser is blind past its timeout (see module)."""
         cfg = self.config
         if scan is None:
             return False
@@ -494,16 +512,31 @@ class SafetySupervisor:
             self._last_scan_t = scan.t
             r = scan.ranges
             n = r.size
-            ok = int(
-                np.count_nonzero(np.isfinite(r) & (r >= scan.range_min) & (r < scan.range_max))
+            # ranges are never NaN or negative (LaserScan checks); below range_min is an
+            # error code, inf a clean no-echo
+            usable = int(np.count_nonzero(r >= scan.range_min))
+            echoes = int(np.count_nonzero(np.isfinite(r) & (r >= scan.range_min)))
+            previous = self._last_ranges
+            if (
+                echoes >= _FROZEN_MIN_ECHOES
+                and previous is not None
+                and np.array_equal(previous, r)
+            ):
+                if self._laser_frozen_since is None:
+                    self._laser_frozen_since = scan.t
+            else:
+                self._laser_frozen_since = None
+            self._last_ranges = r
+            frozen = (
+                self._laser_frozen_since is not None
+                and scan.t - self._laser_frozen_since > cfg.laser_frozen_timeout
             )
-            if n and ok >= cfg.laser_min_valid_fraction * n and ok > 0:
+            self._laser_is_blind = not (n and usable >= cfg.laser_min_valid_fraction * n) or frozen
+            if not self._laser_is_blind or self._laser_good_t is None:
+                # a scanner blind from its first frame: the timeout runs from that frame
                 self._laser_good_t = scan.t
-                self._laser_blind_since = None
-            elif self._laser_blind_since is None:
-                self._laser_blind_since = scan.t
         return (
-            self._laser_good_t is not None
-            and self._laser_blind_since is not None
+            self._laser_is_blind
+            and self._laser_good_t is not None
             and self._last_scan_t - self._laser_good_t > cfg.laser_blind_timeout
         )

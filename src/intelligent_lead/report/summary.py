@@ -32,6 +32,7 @@ from intelligent_lead.report.metrics import (
     to_jsonable,
     waypoint_results,
 )
+from intelligent_lead.report.progress import StallSummary, route_remaining, stalls
 from intelligent_lead.report.reference import (
     DESIRED_DISTANCE,
     DISTANCE_MEAN_TOLERANCE,
@@ -40,6 +41,7 @@ from intelligent_lead.report.reference import (
 from intelligent_lead.report.trace import RunTrace
 
 __all__ = [
+    "STALL_LIMIT",
     "RunContext",
     "RunMetrics",
     "TargetCheck",
@@ -113,6 +115,14 @@ class RunMetrics:
     gate: GateCheck | None
     gesture: list[GestureCheck]
     localisation_error: Stats | None
+    stall: StallSummary | None = None
+    """Stretches without progress along the waypoint route (None without waypoints; see
+    :func:`~intelligent_lead.report.progress.stalls`)."""
+
+
+STALL_LIMIT = 5.0
+"""s: the longest stretch without progress an autonomous waypoint run may have (the robot
+must not dither in front of an obstacle)."""
 
 
 def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
@@ -125,6 +135,12 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
         if context.waypoints
         else []
     )
+    stall = None
+    if wp:
+        remaining = route_remaining(
+            t, trace.robot_x, trace.robot_y, context.waypoints, [w.time for w in wp]
+        )
+        stall = stalls(t.tolist(), remaining.tolist())
     est_error = np.hypot(trace.est_x - trace.robot_x, trace.est_y - trace.robot_y)
     wrist_error = np.linalg.norm(trace.wrist_fused - trace.wrist_true, axis=1)
     return RunMetrics(
@@ -162,6 +178,7 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
             else []
         ),
         localisation_error=summary_stats(est_error) if np.any(np.isfinite(est_error)) else None,
+        stall=stall,
     )
 
 
@@ -233,6 +250,17 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
                 bool(worst <= ctx.reach_radius),
             )
         )
+    if metrics.stall is not None and metrics.user_distance is None:
+        longest = metrics.stall.longest
+        checks.append(
+            TargetCheck(
+                "no_stall",
+                f"no stretch over {STALL_LIMIT:g} s without progress along the route",
+                longest,
+                STALL_LIMIT,
+                bool(longest <= STALL_LIMIT),
+            )
+        )
     if metrics.gate is not None and ctx.gestures:
         g = metrics.gate
         ok = (g.gated_zero_fraction == 1.0 or g.gated_samples == 0) and all(
@@ -297,6 +325,7 @@ def run_document(
             "user_min": to_jsonable(ctx.min_user_clearance),
         },
         "waypoints": [to_jsonable(w) for w in metrics.waypoints],
+        "stall": None if metrics.stall is None else to_jsonable(metrics.stall),
         "goal_error": to_jsonable(metrics.waypoints[-1].error) if metrics.waypoints else None,
         "path": to_jsonable(metrics.path),
         "user_effort": {

@@ -33,7 +33,9 @@ landmark_jump          fixes displaced by ``magnitude`` m [0.5] in a random dire
 landmark_dropout       fixes are not delivered; ``probability`` per fix [1.0]
 laser_spurious         a ``fraction`` [0.05] of beams return a short range drawn uniformly in
                        [``min_range``, ``max_range``] m [0.15, 1.0]
-laser_missing          a ``fraction`` [1.0] of beams return no echo (inf)
+laser_missing          the scanner is covered, dazzled or failed: a ``fraction`` [1.0] of beams
+                       return an error reading (a range below ``range_min``, as a Hokuyo
+                       reports its error codes), not a clean no-echo (``inf`` is free space)
 imu_bias_step          a constant bias added: ``gyro_x/y/z`` rad/s [0, 0, 0.05], ``accel_x/y/z``
                        m/s² [0.5, 0, 0]
 imu_saturation         gyro clipped to ±``gyro_range`` rad/s [0.5], accelerometer to
@@ -533,7 +535,9 @@ class FaultInjector:
         ranges = np.array(msg.ranges, dtype=np.float64)
         hit = state.rng.random(ranges.size) < spec.number("fraction")
         if spec.kind is FaultKind.LASER_MISSING:
-            ranges[hit] = math.inf
+            # a covered window echoes at a few millimetres, below the scanner's minimum:
+            # it reports error codes there, never "no echo" (which is open space)
+            ranges[hit] = state.rng.uniform(0.0, msg.range_min, int(hit.sum()))
         else:
             lo, hi = spec.number("min_range"), spec.number("max_range")
             ranges[hit] = state.rng.uniform(lo, hi, int(hit.sum()))

@@ -11,6 +11,15 @@ Defaults and their source (Hokuyo UTM-30LX datasheet as quoted by the thesis §4
   pessimistic reading. Set the sigmas to a third for the 3σ reading.
 * dropout probability per beam (no echo: dark or specular surfaces): 0.1 %, assumed.
 
+**What a beam reports** (ROS REP 117 with the Hokuyo's own conventions; the scan message
+allows neither NaN nor negative ranges). No echo within ``range_max`` — open floor, a
+hall, the sky, a dark surface — is ``inf``: free space out to the sensor's range, which is
+what consumers (VFH+, the safety supervisor) read it as. A surface nearer than
+``range_min`` cannot be measured: the scanner reports an *error reading*, a range below
+``range_min`` (the UTM-30LX encodes its error codes as 0–19 mm), here the true slant
+range, noise-free. Consumers drop readings below ``range_min``; a scan made mostly of
+them is a covered, dazzled or failed scanner (the blind-laser fault).
+
 The scan plane is the laser frame's x–y plane; with the base tilted it is tilted too, so a
 beam pitched down hits the floor (the plane z = 0) at planar distance ``h / tan(pitch)``
 (slant range ``h / sin(pitch)``) and a beam pitched up passes over low obstacles. Ranges are
@@ -109,7 +118,8 @@ class LaserScanner:
         return self.config.rate_hz
 
     def true_ranges(self, world: World, laser_pose_world: FloatArray) -> FloatArray:
-        """Noise-free slant ranges (m, ``inf`` for no echo within range), laser frame.
+        """Noise-free slant ranges, laser frame, m: ``inf`` for no echo within range, the
+        true range (below ``range_min``: an error reading) for a surface too near to measure.
 
         Args:
             world: obstacles.
@@ -134,7 +144,7 @@ class LaserScanner:
         )
         slant = planar / horiz_safe
         slant = np.where(steep, np.inf, slant)
-        return np.where((slant >= cfg.range_min) & (slant <= cfg.range_max), slant, np.inf)
+        return np.where(slant <= cfg.range_max, slant, np.inf)
 
     def measure(self, t: float, world: World, laser_pose_world: FloatArray) -> LaserScan:
         """One scan at time ``t`` (s) from ``T_world_laser`` (4×4)."""
@@ -144,11 +154,14 @@ class LaserScanner:
         cfg = self.config
         r = self.true_ranges(world, laser_pose_world)
         finite = np.isfinite(r)
+        too_near = r < cfg.range_min
         sigma = np.where(r <= cfg.near_limit, cfg.sigma_near, cfg.sigma_far)
         noisy = r + sigma * self._rng.standard_normal(r.size)
-        noisy = np.where(finite, np.maximum(noisy, 0.0), np.inf)
+        # a measured range never reads below range_min: that band carries error codes
+        noisy = np.where(finite, np.maximum(noisy, cfg.range_min), np.inf)
         drop = self._rng.random(r.size) < cfg.dropout_probability
         noisy = np.where(drop, np.inf, noisy)
+        noisy = np.where(too_near, r, noisy)
         return LaserScan(
             t=t,
             angle_min=cfg.angle_min,

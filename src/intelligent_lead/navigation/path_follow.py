@@ -1,0 +1,226 @@
+"""VFH+ with a fallback that follows the global path through gaps VFH+ rejects.
+
+VFH+ (:mod:`~intelligent_lead.navigation.vfh`, thesis §4.2) enlarges every certainty cell
+by ``r_{r+s}`` and quantises the window into 0.1 m cells and 5° sectors; a gap narrower
+than about ``2 r_{r+s}`` plus a cell shows as blocked, although the robot disc fits
+through it. In dense clutter (the BARN benchmark: cylinders of 0.075 m radius on a
+0.15 m lattice) such gaps are the only way through, and plain VFH+ turns away from them
+or stops. :class:`PathFallbackVFH` keeps VFH+ as the local method and adds one rule,
+decided on the actual gap geometry of the newest scan rather than on the histogram:
+
+* The A* path of the known map (:func:`~intelligent_lead.navigation.replanning.
+  plan_with_fallbacks`, cell centres) is the reference. Its **lookahead point** is
+  ``lookahead`` m along the path from the path point nearest to the robot.
+* VFH+ is asked for a direction toward the lookahead point. When its choice lies within
+  ``agree_tolerance`` of that direction, VFH+ steers (the thesis's behaviour).
+* Otherwise, when the straight **corridor** from the robot to the lookahead point — the
+  robot disc swept along it, ``robot_radius − laser_tolerance`` wide on each side — holds
+  fewer than ``min_points`` laser end points, the robot follows the path instead: the
+  chosen direction is the lookahead direction and the speed factor falls with the gap
+  margin (the smallest distance of an end point from the corridor's centre line, less the
+  robot radius), from 1 at ``slow_margin`` to ``min_speed_factor`` at contact.
+  ``laser_tolerance`` (default 0.05 m, about 1.7 σ of the simulated Hokuyo's 0.03 m
+  noise) and ``min_points`` keep range noise on a gap's edge from closing a gap the
+  robot fits.
+* When the corridor is not clear either, VFH+'s own decision stands (possibly blocked:
+  the controller turns on the spot toward the target and the run's progress watch
+  starts a recovery).
+
+:attr:`PathFallbackVFH.fallback_ticks` counts the decisions the fallback made.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from intelligent_lead.errors import ConfigurationError, InvalidInputError
+from intelligent_lead.messages import LaserScan, Pose2D
+from intelligent_lead.navigation.vfh import VFHConfig, VFHPlus, VFHResult
+
+__all__ = [
+    "PathFallbackVFH",
+    "PathFollowConfig",
+    "corridor_margin",
+    "lookahead_point",
+]
+
+Point = tuple[float, float]
+FloatArray = NDArray[np.float64]
+
+
+def _wrap(a: float) -> float:
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
+
+
+@dataclass(frozen=True, slots=True)
+class PathFollowConfig:
+    """Parameters of the path fallback (m, rad).
+
+    Attributes:
+        lookahead: distance along the path to the point followed, m.
+        agree_tolerance: VFH+ steers while its choice is this close to the path, rad.
+        laser_tolerance: the corridor is this much narrower than the robot disc, m.
+        min_points: end points inside the corridor that close it.
+        slow_margin: gap margin from which on the fallback drives at full speed, m.
+        min_speed_factor: speed factor at zero margin.
+        search_window: path points searched ahead of the last nearest one.
+    """
+
+    lookahead: float = 0.35
+    agree_tolerance: float = math.radians(10.0)
+    laser_tolerance: float = 0.05
+    min_points: int = 3
+    slow_margin: float = 0.3
+    min_speed_factor: float = 0.2
+    search_window: int = 60
+
+    def __post_init__(self) -> None:
+        for name in ("lookahead", "slow_margin", "min_speed_factor"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigurationError(f"{name} must be positive, got {v}")
+        if not (0 <= self.agree_tolerance <= math.pi):
+            raise ConfigurationError("agree_tolerance must be in [0, π]")
+        if not (math.isfinite(self.laser_tolerance) and self.laser_tolerance >= 0):
+            raise ConfigurationError("laser_tolerance must be ≥ 0")
+        if self.min_points < 1 or self.search_window < 1:
+            raise ConfigurationError("min_points and search_window must be ≥ 1")
+        if self.min_speed_factor > 1:
+            raise ConfigurationError("min_speed_factor must be ≤ 1")
+
+
+def lookahead_point(
+    path: FloatArray, position: Point, lookahead: float, start_index: int = 0, window: int = 0
+) -> tuple[Point, int]:
+    """The point ``lookahead`` m along ``path`` (N×2) from the vertex nearest to
+    ``position``, and that vertex's index.
+
+    The nearest vertex is searched in ``[start_index, start_index + window]`` (the whole
+    path from ``start_index`` when ``window`` is 0), so a path that passes near itself is
+    not short-cut. The path's last point when it ends sooner.
+    """
+    n = path.shape[0]
+    if n == 0:
+        raise InvalidInputError("path must not be empty")
+    lo = min(max(0, start_index), n - 1)
+    hi = n if window <= 0 else min(n, lo + window + 1)
+    seg = path[lo:hi]
+    k = lo + int(np.argmin(np.hypot(seg[:, 0] - position[0], seg[:, 1] - position[1])))
+    left = lookahead
+    i = k
+    while i < n - 1:
+        step = float(np.hypot(*(path[i + 1] - path[i])))
+        if step >= left:
+            f = left / step if step > 0 else 0.0
+            p = path[i] + f * (path[i + 1] - path[i])
+            return (float(p[0]), float(p[1])), k
+        left -= step
+        i += 1
+    return (float(path[-1, 0]), float(path[-1, 1])), k
+
+
+def corridor_margin(
+    points: FloatArray, start: Point, end: Point, half_width: float, min_points: int
+) -> float:
+    """Gap margin of the straight corridor from ``start`` to ``end`` among ``points`` (N×2).
+
+    Returns the smallest distance of a point from the segment, less ``half_width``, or
+    ``-inf`` when ``min_points`` or more points lie within ``half_width`` of the segment
+    (the corridor is closed); ``inf`` with no points.
+    """
+    if points.shape[0] == 0:
+        return math.inf
+    a = np.asarray(start, dtype=np.float64)
+    b = np.asarray(end, dtype=np.float64)
+    ab = b - a
+    denom = float(ab @ ab)
+    rel = points - a
+    s = np.clip(rel @ ab / denom, 0.0, 1.0) if denom > 0 else np.zeros(points.shape[0])
+    d = np.hypot(rel[:, 0] - s * ab[0], rel[:, 1] - s * ab[1])
+    if int(np.count_nonzero(d < half_width)) >= min_points:
+        return -math.inf
+    return float(d.min()) - half_width
+
+
+class PathFallbackVFH(VFHPlus):
+    """VFH+ that follows the global path through gaps VFH+ rejects (module docstring).
+
+    Args:
+        config: VFH+ parameters (its ``robot_radius`` is the footprint the corridor sweeps).
+        follow: fallback parameters.
+    """
+
+    def __init__(self, config: VFHConfig, follow: PathFollowConfig | None = None) -> None:
+        super().__init__(config)
+        self.follow = follow if follow is not None else PathFollowConfig()
+        self._path: FloatArray | None = None
+        self._index = 0
+        self._points = np.zeros((0, 2))
+        self._position: Point | None = None
+        self.fallback_ticks = 0
+        self.decisions = 0
+
+    def set_path(self, path: Sequence[Point] | None) -> None:
+        """Follow ``path`` (world (x, y) points, m) from now on; None: plain VFH+."""
+        if path is None or len(path) == 0:
+            self._path = None
+        else:
+            arr = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+            if not np.all(np.isfinite(arr)):
+                raise InvalidInputError("path points must be finite")
+            self._path = arr
+        self._index = 0
+
+    def update_grid(
+        self, scan: LaserScan, pose: Pose2D, laser_pose_in_base: tuple[float, float, float]
+    ) -> None:
+        """VFH+'s grid update; also keeps the scan's end points in the world frame."""
+        super().update_grid(scan, pose, laser_pose_in_base)
+        r = scan.ranges
+        ok = np.isfinite(r) & (r >= scan.range_min) & (r < scan.range_max)
+        lx, ly, lyaw = laser_pose_in_base
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        ox = pose.x + c * lx - s * ly
+        oy = pose.y + s * lx + c * ly
+        a = scan.angles[ok] + pose.yaw + lyaw
+        self._points = np.stack([ox + r[ok] * np.cos(a), oy + r[ok] * np.sin(a)], axis=1)
+        self._position = (pose.x, pose.y)
+
+    def evaluate(
+        self,
+        t: float,
+        heading: float,
+        target_direction: float,
+        speed: float,
+        target_distance: float = math.inf,
+    ) -> VFHResult:
+        """VFH+ toward the path's lookahead point, or the path itself (module docstring)."""
+        if self._path is None or self._position is None:
+            return super().evaluate(t, heading, target_direction, speed, target_distance)
+        f = self.follow
+        look, self._index = lookahead_point(
+            self._path, self._position, f.lookahead, self._index, f.search_window
+        )
+        px, py = self._position
+        dist = math.dist(look, (px, py))
+        if dist < 1e-6:
+            return super().evaluate(t, heading, target_direction, speed, target_distance)
+        along = math.atan2(look[1] - py, look[0] - px)
+        result = super().evaluate(t, heading, along, speed, dist)
+        self.decisions += 1
+        if result.chosen is not None and abs(_wrap(result.chosen - along)) <= f.agree_tolerance:
+            return result
+        radius = self.config.robot_radius
+        half = max(radius - f.laser_tolerance, 0.0)
+        margin = corridor_margin(self._points, (px, py), look, half, f.min_points)
+        if not math.isfinite(margin) and margin < 0:
+            return result
+        gap = margin + half - radius  # margin of the true footprint
+        factor = min(1.0, max(f.min_speed_factor, gap / f.slow_margin))
+        self.fallback_ticks += 1
+        return replace(result, chosen=_wrap(along), speed_factor=factor)

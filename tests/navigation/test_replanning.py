@@ -1,0 +1,119 @@
+"""Planning fallbacks: margin ladder, clearance cost, endpoint substitution, progress watch."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from intelligent_lead.errors import ConfigurationError, NoPathError
+from intelligent_lead.navigation import maps
+from intelligent_lead.navigation.occupancy import OccupancyGrid
+from intelligent_lead.navigation.planner import astar_cells
+from intelligent_lead.navigation.replanning import (
+    ProgressWatch,
+    clearance_cost,
+    geodesic_distance,
+    plan_with_fallbacks,
+    remaining_distance,
+)
+
+
+def _two_gaps() -> OccupancyGrid:
+    """6 m × 4 m room; a 1 m thick wall (x 2.5–3.5 m) with a 0.6 m channel (y 0.7–1.3 m)
+    and a 1.4 m channel (y 1.9–3.3 m)."""
+    occ = np.zeros((80, 120), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 50:70] = True
+    occ[14:26, 50:70] = False
+    occ[38:66, 50:70] = False
+    return OccupancyGrid(occ, 0.05)
+
+
+def test_margin_ladder_takes_the_widest_margin_that_has_a_path() -> None:
+    # 1.0 m door: the inflation (radius + margin) must stay below the half width, 0.5 m
+    grid = maps.door_map(size=6.0, door_width=1.0)
+    plan = plan_with_fallbacks(
+        grid, (1.5, 1.5), (4.5, 4.5), 0.2, (0.5, 0.25, 0.1), start_within=0.3, goal_within=1.0
+    )
+    assert plan.margin == pytest.approx(0.25)
+    assert plan.dense[0] == (1.5, 1.5)
+    assert plan.waypoints[-1] == pytest.approx((4.5, 4.5))
+    with pytest.raises(NoPathError):
+        plan_with_fallbacks(
+            grid, (1.5, 1.5), (4.5, 4.5), 0.2, (0.6, 0.5), start_within=0.3, goal_within=1.0
+        )
+
+
+def test_clearance_cost_moves_the_path_to_the_wide_gap() -> None:
+    grid = _two_gaps()
+    start, goal = (1.0, 1.2), (5.0, 1.2)
+    short = plan_with_fallbacks(
+        grid, start, goal, 0.2, (0.0,), start_within=0.3, goal_within=1.0, clearance_weight=0.0
+    )
+    safe = plan_with_fallbacks(grid, start, goal, 0.2, (0.0,), start_within=0.3, goal_within=1.0)
+    # the shortest path takes the 0.6 m channel (straight line), the costed one the wide one
+    assert max(y for _, y in short.dense) < 1.5
+    assert max(y for _, y in safe.dense) > 1.9
+    # its smallest clearance on the bare map is larger
+    d = ndimage.distance_transform_edt(~grid.occupied) * grid.resolution
+
+    def min_clear(path: tuple[tuple[float, float], ...]) -> float:
+        cells = grid.world_to_cell(np.asarray(path))
+        return float(d[cells[:, 0], cells[:, 1]].min())
+
+    assert min_clear(safe.dense) > min_clear(short.dense) + 0.2
+
+
+def test_clearance_cost_closed_form() -> None:
+    occ = np.zeros((1, 21), dtype=bool)
+    occ[0, 0] = True
+    cost = clearance_cost(OccupancyGrid(occ, 0.1), 0.2, 0.5, 3.0)
+    # d = 0.1 k: cost = 3 · clip(1 − (d − 0.2)/0.5, 0, 1)
+    for k in (1, 2, 4, 7, 10):
+        expected = 3.0 * min(1.0, max(0.0, 1.0 - (0.1 * k - 0.2) / 0.5))
+        assert cost[0, k] == pytest.approx(expected)
+    with pytest.raises(ConfigurationError):
+        clearance_cost(OccupancyGrid(occ, 0.1), 0.2, 0.0, 1.0)
+
+
+def test_astar_cost_zero_is_the_shortest_path() -> None:
+    blocked = np.zeros((20, 20), dtype=bool)
+    blocked[5:15, 10] = True
+    plain = astar_cells(blocked, (10, 2), (10, 18))
+    zero = astar_cells(blocked, (10, 2), (10, 18), cost=np.zeros((20, 20)))
+
+    def length(p: list[tuple[int, int]]) -> float:
+        return sum(math.dist(a, b) for a, b in itertools.pairwise(p))
+
+    assert length(zero) == pytest.approx(length(plain))
+
+
+def test_geodesic_distance_goes_around_a_wall() -> None:
+    blocked = np.zeros((11, 11), dtype=bool)
+    blocked[0:10, 5] = True  # a wall with a gap at the last row
+    d = geodesic_distance(blocked, (0, 0), 0.1)
+    assert d[0, 4] == pytest.approx(0.4)
+    # from (0, 6) around the wall's end (row 10) to (0, 0), octile steps by hand:
+    # (0,6)→(10,5): 9 + √2; (10,5)→(9,4): √2; (9,4)→(0,0): 5 + 4√2 (cells of 0.1 m)
+    r2 = math.sqrt(2.0)
+    assert d[0, 6] == pytest.approx(0.1 * ((9 + r2) + r2 + (5 + 4 * r2)))
+    assert math.isinf(d[5, 5])
+
+
+def test_remaining_distance() -> None:
+    assert remaining_distance((0.0, 0.0), [(3.0, 4.0), (3.0, 0.0)]) == pytest.approx(9.0)
+    assert remaining_distance((1.0, 1.0), []) == 0.0
+
+
+def test_progress_watch_reports_a_stall_after_its_time() -> None:
+    watch = ProgressWatch(stall_time=2.0, progress=0.1)
+    assert not watch.update(0.0, 5.0)
+    assert not watch.update(1.0, 4.5)  # progress
+    assert not watch.update(2.9, 4.45)  # less than 0.1 m: no progress, 1.9 s
+    assert watch.update(3.0, 4.45)
+    watch.reset(3.0)
+    assert not watch.update(4.0, 4.45)
