@@ -14,7 +14,6 @@ from intelligent_lead.report.metrics import (
     command_effort,
     gate_check,
     gesture_checks,
-    longest_stall,
     path_metrics,
     resample_by_arc_length,
     route_fraction_covered,
@@ -189,16 +188,6 @@ def test_to_jsonable_maps_nan_and_dataclasses() -> None:
         "b": [1, 2.5],
         "c": [None, 1.0],
     }
-
-
-def test_longest_stall_is_the_longest_slow_stretch() -> None:
-    t = np.arange(0.0, 10.01, 0.1)
-    v = np.full_like(t, 0.5)
-    v[(t >= 2.0 - 1e-9) & (t < 3.0 - 1e-9)] = 0.0  # 1 s
-    v[(t >= 5.0 - 1e-9) & (t < 8.0 - 1e-9)] = 0.01  # 3 s, below the 0.02 m/s default
-    assert longest_stall(t, v) == pytest.approx(3.0)
-    assert longest_stall(t, np.full_like(t, 0.5)) == 0.0
-    assert longest_stall(t, np.zeros_like(t)) == pytest.approx(10.0)
 
 
 def test_stop_time_fraction_and_route_fraction_covered() -> None:

@@ -112,7 +112,7 @@ def _results_table(doc: Mapping[str, Any], reference: ThesisReference | None) ->
     rows.append(["time under a safety stop, s", _get(doc, "safety", "stop_time"), None])
     rows.append(["fraction of the run under a safety stop", doc.get("stop_time_fraction"), None])
     rows.append(["route fraction covered", doc.get("route_fraction_covered"), None])
-    rows.append(["longest stall (robot still), s", doc.get("longest_stall"), None])
+    rows.append(["longest stall (no progress along the route), s", doc.get("longest_stall"), None])
     rows.append(["finished (natural end)", doc.get("finished"), None])
     rows.append(["localisation error RMS, m", _get(doc, "localisation_error", "rms"), None])
     return markdown_table(["quantity", "ours", "thesis"], rows)

@@ -20,9 +20,9 @@ What is measured (digest §12):
 * repeatability (§5.2): two tracks resampled at equal arc length, mean/max distance;
 * progress, for any experiment that drives a route: the fraction of the run under a safety
   stop (:func:`stop_time_fraction`), the fraction of the route's length the robot covered
-  in order (:func:`route_fraction_covered`) and the longest stretch it stood still
-  (:func:`longest_stall`) — a robot parked by a stop makes the other statistics
-  meaningless, these say so.
+  in order (:func:`route_fraction_covered`); the longest stretch without progress is
+  :func:`intelligent_lead.report.progress.stalls` — a robot parked by a stop makes the
+  other statistics meaningless, these say so.
 """
 
 from __future__ import annotations
@@ -48,7 +48,6 @@ __all__ = [
     "command_effort",
     "gate_check",
     "gesture_checks",
-    "longest_stall",
     "path_metrics",
     "resample_by_arc_length",
     "route_fraction_covered",
@@ -176,33 +175,6 @@ def stop_time_fraction(t: ArrayLike, flags: ArrayLike) -> float:
     if ta.size < 2 or not ta[-1] > ta[0]:
         return math.nan
     return time_fraction(ta, flags) / float(ta[-1] - ta[0])
-
-
-def longest_stall(t: ArrayLike, speed: ArrayLike, threshold: float = 0.02) -> float:
-    """Longest continuous stretch with ``|speed| < threshold`` (m/s), s.
-
-    A stretch runs from its first slow sample to the first fast one after it (or the last
-    sample); NaN speeds count as standing still (nothing is known to move).
-
-    Args:
-        t: sample times, s, increasing.
-        speed: robot speed at each sample, m/s.
-        threshold: below this the robot stands still, m/s.
-    """
-    ta = np.asarray(t, np.float64)
-    va = np.asarray(speed, np.float64)
-    if ta.shape != va.shape or ta.ndim != 1:
-        raise InvalidInputError("t and speed must be 1-D arrays of one length")
-    if not (math.isfinite(threshold) and threshold > 0):
-        raise InvalidInputError(f"threshold must be positive, got {threshold}")
-    slow = ~(np.abs(va) >= threshold)
-    if ta.size < 2 or not np.any(slow):
-        return 0.0
-    edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
-    starts = np.flatnonzero(edges == 1)
-    ends = np.flatnonzero(edges == -1)  # index of the first fast sample (or n)
-    stop_times = ta[np.minimum(ends, ta.size - 1)]
-    return float(np.max(stop_times - ta[starts]))
 
 
 def route_fraction_covered(

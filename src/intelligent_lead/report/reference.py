@@ -20,7 +20,6 @@ __all__ = [
     "DISTANCE_MEAN_TOLERANCE",
     "REACH_TOLERANCE",
     "ROUTE_CORRIDOR",
-    "STALL_SPEED",
     "THESIS",
     "ThesisDistance",
     "ThesisReference",
@@ -34,8 +33,6 @@ REACH_TOLERANCE = 0.15
 """A waypoint counts as reached within this distance, m."""
 ROUTE_CORRIDOR = 0.5
 """A route sample counts as covered when the robot passes within this, m."""
-STALL_SPEED = 0.02
-"""The robot stands still (a stall) below this speed, m/s."""
 USER_STEERED_DISTANCE_TOLERANCE = 0.03
 """Allowed |mean distance − p_d| where the user steers (joystick, collaboration), m."""
 MAX_STOP_FRACTION = 0.10

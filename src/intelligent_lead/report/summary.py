@@ -26,7 +26,6 @@ from intelligent_lead.report.metrics import (
     command_effort,
     gate_check,
     gesture_checks,
-    longest_stall,
     path_metrics,
     route_fraction_covered,
     stop_time_fraction,
@@ -35,15 +34,16 @@ from intelligent_lead.report.metrics import (
     to_jsonable,
     waypoint_results,
 )
+from intelligent_lead.report.progress import StallSummary, route_remaining, stalls
 from intelligent_lead.report.reference import (
     DESIRED_DISTANCE,
     ROUTE_CORRIDOR,
-    STALL_SPEED,
     ThesisReference,
 )
 from intelligent_lead.report.trace import RunTrace
 
 __all__ = [
+    "STALL_LIMIT",
     "RunContext",
     "RunMetrics",
     "TargetCheck",
@@ -120,6 +120,15 @@ class RunMetrics:
     stop_time_fraction: float = math.nan
     route_fraction: float | None = None
     longest_stall: float = 0.0
+    """The longest stretch without progress along the route, s (0 without a route)."""
+    stall: StallSummary | None = None
+    """Stretches without progress along the waypoint route (None without waypoints; see
+    :func:`~intelligent_lead.report.progress.stalls`)."""
+
+
+STALL_LIMIT = 5.0
+"""s: the longest stretch without progress an autonomous waypoint run may have (the robot
+must not dither in front of an obstacle)."""
 
 
 def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
@@ -132,6 +141,12 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
         if context.waypoints
         else []
     )
+    stall = None
+    if wp:
+        remaining = route_remaining(
+            t, trace.robot_x, trace.robot_y, context.waypoints, [w.time for w in wp]
+        )
+        stall = stalls(t.tolist(), remaining.tolist())
     est_error = np.hypot(trace.est_x - trace.robot_x, trace.est_y - trace.robot_y)
     route_fraction = None
     if context.waypoints and len(t):
@@ -177,7 +192,8 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
         localisation_error=summary_stats(est_error) if np.any(np.isfinite(est_error)) else None,
         stop_time_fraction=stop_time_fraction(t, trace.stopped),
         route_fraction=route_fraction,
-        longest_stall=longest_stall(t, trace.robot_v, STALL_SPEED),
+        longest_stall=stall.longest if stall is not None else 0.0,
+        stall=stall,
     )
 
 
@@ -273,6 +289,17 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
                 ctx.finished,
             )
         )
+    if metrics.stall is not None and metrics.user_distance is None:
+        longest = metrics.stall.longest
+        checks.append(
+            TargetCheck(
+                "no_stall",
+                f"no stretch over {STALL_LIMIT:g} s without progress along the route",
+                longest,
+                STALL_LIMIT,
+                bool(longest <= STALL_LIMIT),
+            )
+        )
     if metrics.gate is not None and ctx.gestures:
         g = metrics.gate
         ok = (g.gated_zero_fraction == 1.0 or g.gated_samples == 0) and all(
@@ -337,6 +364,7 @@ def run_document(
             "user_min": to_jsonable(ctx.min_user_clearance),
         },
         "waypoints": [to_jsonable(w) for w in metrics.waypoints],
+        "stall": None if metrics.stall is None else to_jsonable(metrics.stall),
         "goal_error": to_jsonable(metrics.waypoints[-1].error) if metrics.waypoints else None,
         "path": to_jsonable(metrics.path),
         "user_effort": {
