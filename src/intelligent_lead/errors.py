@@ -17,6 +17,7 @@ __all__ = [
     "NoPathError",
     "NotPositiveDefiniteError",
     "OutOfReachError",
+    "OutputError",
     "ScenarioError",
     "SingularityError",
     "TimestampError",
@@ -69,3 +70,8 @@ class LogFormatError(IntelligentLeadError):
 
 class DeviceError(IntelligentLeadError):
     """A device did not answer, answered garbage, or was unplugged."""
+
+
+class OutputError(IntelligentLeadError):
+    """An output cannot be written: its folder is missing or read-only, it names a
+    directory, or it resolves to one of the run's inputs (which is never overwritten)."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 import typer
 
 from intelligent_lead import __version__
+from intelligent_lead.cli.guard import GuardedGroup, guard_app
 
 app = typer.Typer(
     name="ilead",
@@ -16,6 +17,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    cls=GuardedGroup,
 )
 
 
@@ -74,6 +76,7 @@ def _register() -> None:
 
 
 _register()
+guard_app(app)  # every command: options range-checked, bad input → "error: …", exit 2
 
 
 def main() -> None:

@@ -1,0 +1,207 @@
+"""Shared validation of the ``ilead`` commands' options (one table for every command).
+
+Every command's parameters go through :func:`check_parameters` before its body runs (the
+wrapper in :mod:`intelligent_lead.cli.guard` applies it): a float option must be finite
+unless :data:`RULES` says otherwise, and an option whose name is in :data:`RULES` must
+lie in the stated range. The table is keyed by parameter name, so an option means the
+same thing, with the same bounds, in every command that has it.
+
+The limits bound the work a command can be asked to do (see docs/cli.md, "Limits").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from intelligent_lead.errors import InvalidInputError
+
+__all__ = [
+    "MAX_BEAMS",
+    "MAX_CONTROL_RATE_HZ",
+    "MAX_DURATION_S",
+    "MAX_SEED",
+    "OUTPUT_PARAMETERS",
+    "RULES",
+    "Bound",
+    "check_beam_count",
+    "check_parameters",
+]
+
+MAX_SEED = 2**63 - 1
+"""Largest seed (numpy's generators take any non-negative integer; this keeps it 64-bit)."""
+MAX_DURATION_S = 86_400.0
+"""Longest simulated or live run a command accepts: one day."""
+MAX_CONTROL_RATE_HZ = 1_000.0
+"""Fastest control or output rate (the thesis's loop runs at 20 Hz, its IMU at 100 Hz)."""
+MAX_BEAMS = 10_000
+"""Most beams of a simulated laser scan (a Hokuyo UTM-30LX has 1081)."""
+
+
+@dataclass(frozen=True)
+class Bound:
+    """An allowed range ``low (<|≤) value (<|≤) high``; None = unbounded on that side."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    integer: bool = False
+
+    def holds(self, value: float) -> bool:
+        """True when ``value`` is finite and inside the range."""
+        if not math.isfinite(value):
+            return False
+        if self.low is not None and (value <= self.low if self.low_open else value < self.low):
+            return False
+        return not (
+            self.high is not None and (value >= self.high if self.high_open else value > self.high)
+        )
+
+    def describe(self) -> str:
+        """``"a number in (0, 1000]"`` and the like."""
+        kind = "an integer" if self.integer else "a finite number"
+        if self.integer:
+            return kind + Bound(self.low, self.high, self.low_open, self.high_open).describe()[
+                len("a finite number") :
+            ]
+        if self.low is not None and self.high is not None:
+            left = "(" if self.low_open else "["
+            right = ")" if self.high_open else "]"
+            return f"{kind} in {left}{self.low:g}, {self.high:g}{right}"
+        if self.low is not None:
+            return f"{kind} {'>' if self.low_open else '≥'} {self.low:g}"
+        if self.high is not None:
+            return f"{kind} {'<' if self.high_open else '≤'} {self.high:g}"
+        return kind
+
+
+def _positive(high: float | None = None) -> Bound:
+    return Bound(0.0, high, low_open=True)
+
+
+def _count(low: int, high: int) -> Bound:
+    return Bound(float(low), float(high), integer=True)
+
+
+_ANGLE_DEG = Bound(-720.0, 720.0)
+_STD = _positive(1e6)
+
+RULES: Mapping[str, Bound] = {
+    # seeds and counts
+    "seed": Bound(0.0, None, integer=True),
+    "seeds": _count(1, 10_000),
+    "workers": _count(1, 1024),
+    "decimate": _count(1, 1_000_000),
+    "align_samples": _count(1, 1_000_000),
+    "port": _count(0, 65_535),
+    # rates, speeds, tolerances
+    "rate": _positive(MAX_CONTROL_RATE_HZ),
+    "speed": _positive(100.0),
+    "tolerance": Bound(0.0, None),
+    "max_speed": _positive(10.0),
+    # durations (s)
+    "duration": _positive(MAX_DURATION_S),
+    "max_duration": _positive(MAX_DURATION_S),
+    "timeout": _positive(MAX_DURATION_S),
+    "align_seconds": _positive(3_600.0),
+    "onset": Bound(0.0, MAX_DURATION_S),
+    "fault_duration": _positive(MAX_DURATION_S),
+    # noise and standard deviations
+    "gyro_noise": _STD,
+    "accel_noise": _STD,
+    "mag_noise": _STD,
+    "position_std": _STD,
+    "height_std": _STD,
+    "velocity_std": _STD,
+    "yaw_std_deg": _positive(180.0),
+    "max_dop": _positive(1e3),
+    # angles (degrees)
+    "yaw_deg": _ANGLE_DEG,
+    "declination_deg": Bound(-180.0, 180.0),
+    "laser_fov": _positive(360.0),
+    "laser_step": _positive(360.0),
+    # lengths (m)
+    "upper_arm": _positive(2.0),
+    "forearm": _positive(2.0),
+    "robot_radius": _positive(10.0),
+    "laser_range": _positive(1_000.0),
+}
+"""Bounds by parameter name, shared by every command that has the parameter."""
+
+OUTPUT_PARAMETERS = frozenset({"output", "out", "json_out"})
+"""Parameters naming something a command writes; never allowed to resolve to an input."""
+
+
+def option_label(name: str, opts: Mapping[str, str]) -> str:
+    """How the user spelt parameter ``name`` (``--seed``), from the command's options."""
+    return opts.get(name, "--" + name.replace("_", "-"))
+
+
+def _numbers(value: object) -> list[float]:
+    if isinstance(value, bool):
+        return []
+    if isinstance(value, int | float):
+        return [float(value)]
+    if isinstance(value, list | tuple):
+        return [float(v) for v in value if isinstance(v, int | float) and not isinstance(v, bool)]
+    return []
+
+
+def check_parameters(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
+    """Check a command's parsed parameters against :data:`RULES`; finite floats always.
+
+    Raises:
+        InvalidInputError: naming the option as the user spelt it.
+    """
+    for name, value in values.items():
+        numbers = _numbers(value)
+        if not numbers:
+            continue
+        rule = RULES.get(name)
+        for v in numbers:
+            if rule is not None and not rule.holds(v):
+                raise InvalidInputError(
+                    f"{option_label(name, opts)} must be {rule.describe()}, got {value!r}"
+                )
+            if not math.isfinite(v):
+                raise InvalidInputError(
+                    f"{option_label(name, opts)} must be finite, got {value!r}"
+                )
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_SEED:
+            raise InvalidInputError(f"{option_label(name, opts)} is out of range: {value}")
+
+
+def check_outputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
+    """Refuse an output parameter that resolves to one of the command's input paths."""
+    from intelligent_lead.io.atomic import refuse_overwriting_inputs
+
+    outputs = [v for k, v in values.items() if k in OUTPUT_PARAMETERS and isinstance(v, Path)]
+    inputs = [v for k, v in values.items() if k not in OUTPUT_PARAMETERS and isinstance(v, Path)]
+    inputs += [Path(v) for k, v in values.items() if k == "scenario" and isinstance(v, str)]
+    if outputs and inputs:
+        refuse_overwriting_inputs(outputs, inputs)
+    # Two different outputs that are one file would let the second clobber the first.
+    if len(outputs) > 1:
+        refuse_overwriting_inputs(outputs[1:], outputs[:1])
+
+
+def check_beam_count(fov_deg: float, step_deg: float) -> int:
+    """Beams of a scan of ``fov_deg`` at ``step_deg``; at most :data:`MAX_BEAMS`.
+
+    Raises:
+        InvalidInputError: the step is not below the field of view or gives too many beams.
+    """
+    if not (0 < step_deg < fov_deg <= 360):
+        raise InvalidInputError(
+            f"need 0 < --laser-step < --laser-fov ≤ 360, got step {step_deg:g}, fov {fov_deg:g}"
+        )
+    beams = math.floor(fov_deg / step_deg) + 1
+    if beams > MAX_BEAMS:
+        raise InvalidInputError(
+            f"--laser-fov {fov_deg:g} / --laser-step {step_deg:g} gives {beams} beams; "
+            f"at most {MAX_BEAMS}"
+        )
+    return beams
