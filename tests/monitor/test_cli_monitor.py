@@ -39,7 +39,7 @@ def test_unknown_scenario_and_bad_speed() -> None:
     assert "error:" in result.output
     result = runner.invoke(app, ["monitor", "--speed", "0"])
     assert result.exit_code == 2
-    assert "speed must be in" in result.output
+    assert "--speed must be" in result.output
     result = runner.invoke(app, ["monitor", "--port", "70000"])
     assert result.exit_code == 2
     assert "--port" in result.output

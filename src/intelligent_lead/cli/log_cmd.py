@@ -8,6 +8,7 @@ scenario, seed) and, for a log cut short by a crash or a full disk, where it sto
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -28,20 +29,46 @@ def _fail(message: str) -> typer.Exit:
 @log_app.command("info")
 def info(
     log: Path = typer.Argument(..., help="The bag directory (or its .mcap file)."),
+    verify: bool = typer.Option(
+        False,
+        "--verify",
+        help="Check the whole file first: record framing and every chunk's CRC-32; "
+        "exit 2 naming each damaged chunk's byte offset.",
+    ),
 ) -> None:
-    """Summarise topics, message types, counts, rates, gaps and duration of a log."""
+    """Summarise topics, message types, counts, rates, gaps and duration of a log.
+
+    A damaged chunk (CRC-32 mismatch, bad framing) is reported with its byte offset and
+    left out of the summary; the command then exits with status 2.
+    """
     from intelligent_lead.errors import IntelligentLeadError
     from intelligent_lead.io.bag import LogReader
     from intelligent_lead.runtime.replay import read_run_metadata, summarise_log
 
     try:
-        reader = LogReader(log)
+        reader = LogReader(log, skip_corrupt=True)
+        if verify:
+            report = reader.verify()
+            typer.echo(
+                f"verify:    {report.path}: {report.size} bytes, {report.chunks} chunks "
+                f"({report.chunks_with_crc} with a CRC-32, all checked), "
+                f"{report.messages} messages"
+            )
+            for problem in report.problems:
+                typer.echo(f"CORRUPT:   byte {problem.offset}: {problem.message}")
+            if report.end_problem:
+                typer.echo(f"note:      {report.end_problem}")
+            if report.chunks and not report.chunks_with_crc:
+                typer.echo("note:      this file records no chunk CRCs; only framing was checked")
+            if not report.ok:
+                raise _fail(
+                    f"{report.path}: {len(report.problems)} damaged region(s), first at byte "
+                    f"{report.problems[0].offset}"
+                )
         summary = summarise_log(reader)
         meta = read_run_metadata(reader)
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None
-    except (OSError, ValueError, KeyError, AssertionError) as exc:
-        raise _fail(f"{log} is not a readable log: {exc}") from None
 
     typer.echo(f"log:       {summary.path}")
     typer.echo(f"messages:  {summary.message_count} on {len(summary.topics)} topics")
@@ -64,6 +91,17 @@ def info(
         )
     else:
         typer.echo("complete:  yes (closed normally)")
+    _print_topics(summary)
+    if reader.corrupt:
+        for problem in reader.corrupt:
+            typer.echo(f"CORRUPT:   byte {problem.offset}: {problem.message} (skipped)")
+        raise _fail(
+            f"{reader.mcap}: {len(reader.corrupt)} damaged chunk(s) skipped, first at byte "
+            f"{reader.corrupt[0].offset}; the summary leaves them out"
+        )
+
+
+def _print_topics(summary: Any) -> None:
     rows = [
         (
             s.topic,

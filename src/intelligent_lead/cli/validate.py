@@ -64,9 +64,12 @@ class Bound:
         """``"a number in (0, 1000]"`` and the like."""
         kind = "an integer" if self.integer else "a finite number"
         if self.integer:
-            return kind + Bound(self.low, self.high, self.low_open, self.high_open).describe()[
-                len("a finite number") :
-            ]
+            return (
+                kind
+                + Bound(self.low, self.high, self.low_open, self.high_open).describe()[
+                    len("a finite number") :
+                ]
+            )
         if self.low is not None and self.high is not None:
             left = "(" if self.low_open else "["
             right = ")" if self.high_open else "]"
@@ -167,9 +170,7 @@ def check_parameters(values: Mapping[str, object], opts: Mapping[str, str]) -> N
                     f"{option_label(name, opts)} must be {rule.describe()}, got {value!r}"
                 )
             if not math.isfinite(v):
-                raise InvalidInputError(
-                    f"{option_label(name, opts)} must be finite, got {value!r}"
-                )
+                raise InvalidInputError(f"{option_label(name, opts)} must be finite, got {value!r}")
         if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_SEED:
             raise InvalidInputError(f"{option_label(name, opts)} is out of range: {value}")
 

@@ -71,7 +71,11 @@ def _same_file(a: Path, b: Path) -> bool:
 
 @overload
 def atomic_write(
-    path: str | Path, mode: Literal["w"] = "w", *, encoding: str = "utf-8", newline: str | None = None
+    path: str | Path,
+    mode: Literal["w"] = "w",
+    *,
+    encoding: str = "utf-8",
+    newline: str | None = None,
 ) -> contextlib.AbstractContextManager[IO[str]]: ...
 @overload
 def atomic_write(

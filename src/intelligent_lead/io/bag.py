@@ -18,6 +18,7 @@ import json
 import logging
 import struct
 import time
+import zlib
 from collections import defaultdict
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -37,13 +38,27 @@ from intelligent_lead.io.ros_convert import (
 )
 from intelligent_lead.messages import HistogramRecord, NamedValuesRecord
 
-__all__ = ["METADATA_TOPIC", "LogInfo", "LogReader", "LogRecord", "LogWriter", "TopicSummary"]
+__all__ = [
+    "MAX_CHUNK_BYTES",
+    "METADATA_TOPIC",
+    "CorruptRegion",
+    "LogInfo",
+    "LogReader",
+    "LogRecord",
+    "LogWriter",
+    "TopicSummary",
+    "VerifyReport",
+]
 
 _log = logging.getLogger(__name__)
 _MAGIC = b"\x89MCAP0\r\n"
 METADATA_TOPIC = "/metadata"
 """Topic of the ``std_msgs/String`` copies of :meth:`LogWriter.set_metadata` (JSON)."""
 _STRING = "std_msgs/msg/String"
+MAX_CHUNK_BYTES = 256 * 2**20
+"""Largest chunk (compressed or not) a reader accepts; our writer's are about 1 MiB."""
+# Errors of these libraries while decoding a file mean the file is damaged.
+_DECODER_MODULES = frozenset({"rosbags", "backports", "compression", "zstandard", "struct"})
 _EXTRA_TOPICS = {
     HistogramRecord: ("/vfh", "intelligent_lead_msgs/msg/VfhHistogram"),
     NamedValuesRecord: ("/truth", "intelligent_lead_msgs/msg/NamedValues"),
@@ -77,6 +92,7 @@ class LogWriter:
         if compress:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
+        _record_chunk_crcs(self._writer.storage)
         self._connections: dict[str, Any] = {}
         self._flush_interval = flush_interval
         self._last_flush_wall = time.monotonic()
@@ -184,6 +200,7 @@ class LogWriter:
         if not self._closed:
             self._closed = True
             self._writer.close()
+            _record_summary_crc(self._writer.path / f"{self._writer.path.name}.mcap")
 
     def __enter__(self) -> Self:
         return self
@@ -195,6 +212,142 @@ class LogWriter:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def _record_chunk_crcs(storage: Any) -> None:
+    """Make rosbags' MCAP writer store each chunk's CRC-32 (it writes 0, "not recorded").
+
+    The MCAP specification defines the chunk CRC as the CRC-32 of the uncompressed
+    records; its field sits at a fixed offset (opcode 1 + length 8 + start 8 + end 8 +
+    size 8 bytes) of the chunk record, so it is patched in after rosbags writes the chunk.
+    """
+    if storage is None or not hasattr(storage, "close_chunk"):
+        return
+    original = storage.close_chunk
+
+    def close_chunk() -> None:
+        crc = zlib.crc32(storage.chunk.bio.getbuffer())
+        start = storage.bio.tell()
+        original()
+        end = storage.bio.tell()
+        storage.bio.seek(start + 1 + 8 + 24)
+        storage.bio.write(struct.pack("<I", crc))
+        storage.bio.seek(end)
+
+    storage.close_chunk = close_chunk
+
+
+_FOOTER_TAIL = 1 + 8 + 8 + 8 + 4 + 8  # opcode, length, two offsets, CRC, magic
+
+
+def _summary_crc_span(f: Any, size: int) -> tuple[int, int, int] | None:
+    """(summary start, CRC'd end, stored CRC) from an MCAP footer; None without a summary."""
+    if size < 8 + _FOOTER_TAIL:
+        return None
+    f.seek(size - _FOOTER_TAIL)
+    tail = f.read(_FOOTER_TAIL)
+    if tail[0] != 0x02 or tail[-8:] != _MAGIC:
+        return None
+    summary_start, _offset_start, crc = struct.unpack_from("<QQI", tail, 9)
+    end = size - 8 - 4
+    if summary_start == 0 or not 8 < summary_start < end:
+        return None
+    return summary_start, end, crc
+
+
+def _record_summary_crc(mcap: Path) -> None:
+    """Store the footer's summary CRC-32 (MCAP: the summary and summary-offset sections
+    and the footer up to the CRC field), which rosbags leaves 0."""
+    with mcap.open("r+b") as f:
+        size = f.seek(0, 2)
+        span = _summary_crc_span(f, size)
+        if span is None:
+            return
+        start, end, _ = span
+        f.seek(start)
+        crc = 0
+        remaining = end - start
+        while remaining:
+            block = f.read(min(remaining, 2**20))
+            crc = zlib.crc32(block, crc)
+            remaining -= len(block)
+        f.seek(end)
+        f.write(struct.pack("<I", crc))
+
+
+def _check_summary_crc(mcap: Path) -> CorruptRegion | None:
+    """None when the footer's summary CRC matches (or is 0: not recorded), else where."""
+    with mcap.open("rb") as f:
+        size = f.seek(0, 2)
+        span = _summary_crc_span(f, size)
+        if span is None or span[2] == 0:
+            return None
+        start, end, stored = span
+        if end - start > MAX_CHUNK_BYTES:
+            return None
+        f.seek(start)
+        actual = zlib.crc32(f.read(end - start))
+    if actual != stored:
+        return CorruptRegion(
+            start,
+            f"summary section CRC-32 mismatch (stored 0x{stored:08x}, computed 0x{actual:08x})",
+        )
+    return None
+
+
+@dataclass(frozen=True)
+class CorruptRegion:
+    """A damaged part of a log: the byte offset of its record and what is wrong."""
+
+    offset: int
+    message: str
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """Result of :meth:`LogReader.verify` (``ilead log info --verify``)."""
+
+    path: Path
+    size: int
+    chunks: int
+    chunks_with_crc: int
+    messages: int
+    problems: tuple[CorruptRegion, ...]
+    end_problem: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """True when every record and every recorded CRC is intact."""
+        return not self.problems
+
+
+class _CorruptIndexedError(Exception):
+    """The indexed (rosbags) read of a complete log hit damaged data."""
+
+
+def _metadata_files(folder: Path) -> set[str]:
+    """The storage file names metadata.yaml lists (empty when it cannot be read)."""
+    try:
+        import yaml
+
+        info = yaml.safe_load((folder / "metadata.yaml").read_text(encoding="utf-8"))
+        paths = info["rosbag2_bagfile_information"]["relative_file_paths"]
+        return {str(p) for p in paths}
+    except Exception:  # any damage: no names, the caller reports the ambiguity
+        return set()
+
+
+def _metadata_problem(folder: Path) -> str:
+    """Why ``folder/metadata.yaml`` is not a usable rosbag2 metadata file ("" if it is)."""
+    import yaml
+
+    try:
+        info = yaml.safe_load((folder / "metadata.yaml").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        return f"metadata.yaml unreadable ({' '.join(str(exc).split())})"
+    if not isinstance(info, dict) or not isinstance(info.get("rosbag2_bagfile_information"), dict):
+        return "metadata.yaml holds no rosbag2_bagfile_information mapping"
+    return ""
 
 
 @dataclass(frozen=True)
@@ -248,9 +401,17 @@ class LogReader:
     Args:
         path: the bag directory or its ``.mcap`` file.
         remap: topic in the file → topic our pipeline expects (e.g. ``{"/my/scan": "/scan"}``).
+        skip_corrupt: skip a chunk whose CRC or framing is wrong (listed in
+            :attr:`corrupt`) instead of raising :class:`LogFormatError`.
     """
 
-    def __init__(self, path: str | Path, remap: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        remap: Mapping[str, str] | None = None,
+        *,
+        skip_corrupt: bool = False,
+    ) -> None:
         self.path = Path(path)
         if not self.path.exists():
             raise LogFormatError(f"no log at {self.path}")
@@ -260,16 +421,36 @@ class LogReader:
         self.mcap = self._find_mcap()
         self.truncated = False
         self.problem = ""
+        self.skip_corrupt = skip_corrupt
+        self.corrupt: list[CorruptRegion] = []
+        self._quiet = False
         self._complete = self._is_complete()
+        if self._complete and not self.path.is_file():
+            problem = _metadata_problem(self.mcap.parent)
+            if problem:
+                # The records are still readable by walking them; say what is wrong.
+                self._complete = False
+                self.problem = problem
         if not self._complete:
             self.truncated = True
 
     def _find_mcap(self) -> Path:
         if self.path.is_file():
             return self.path
+        if not self.path.is_dir():
+            raise LogFormatError(f"{self.path} is neither a bag directory nor an .mcap file")
         files = sorted(self.path.glob("*.mcap"))
         if not files:
             raise LogFormatError(f"{self.path} holds no .mcap file")
+        if len(files) > 1:
+            named = _metadata_files(self.path)
+            chosen = [f for f in files if f.name in named]
+            if len(chosen) != 1:
+                raise LogFormatError(
+                    f"{self.path} holds {len(files)} .mcap files "
+                    f"({', '.join(f.name for f in files)}); give the one to read"
+                )
+            return chosen[0]
         return files[0]
 
     def _is_complete(self) -> bool:
@@ -284,40 +465,139 @@ class LogReader:
             return f.read(8) == _MAGIC and (self.mcap.parent / "metadata.yaml").exists()
 
     def raw(self) -> Iterator[tuple[str, str, int, bytes]]:
-        """(topic, msgtype, timestamp ns, CDR bytes) in file order (time order for our logs)."""
-        if self._complete:
-            from rosbags.highlevel import AnyReader
+        """(topic, msgtype, timestamp ns, CDR bytes) in time order (file order after a cut).
 
+        Every chunk's CRC-32 is checked (MCAP: the CRC of the uncompressed records; 0 =
+        not recorded). A corrupt chunk raises :class:`LogFormatError` naming its byte
+        offset, or with ``skip_corrupt`` is skipped and listed in :attr:`corrupt`.
+        """
+        if self._complete and not self.skip_corrupt:
+            try:
+                yield from self._read_indexed()
+            except _CorruptIndexedError as exc:
+                raise self._locate(str(exc)) from None
+            return
+        # Walking the records in file order skips what is damaged and stops at a cut.
+        self.corrupt.clear()
+        yield from self._walk(complete=self._complete)
+
+    def _read_indexed(self) -> Iterator[tuple[str, str, int, bytes]]:
+        from rosbags.highlevel import AnyReader
+
+        # The index (summary) tells rosbags the topics and where the chunks are: check it.
+        bad = _check_summary_crc(self.mcap)
+        if bad is not None:
+            raise LogFormatError(
+                f"{self.mcap}: corrupt at byte {bad.offset}: {bad.message}; "
+                "'ilead log info' reads the records without the index"
+            )
+
+        try:
             with AnyReader(
                 [self.mcap.parent if self.path.is_file() else self.path],
                 default_typestore=self._store,
             ) as reader:
                 for conn, ts, data in reader.messages():
                     yield conn.topic, conn.msgtype, ts, bytes(data)
-            return
-        yield from self._scan_truncated()
+        except LogFormatError:
+            raise
+        except Exception as exc:  # rosbags/zstd/struct errors of a damaged file
+            if type(exc).__module__.split(".")[0] not in _DECODER_MODULES:
+                raise
+            raise _CorruptIndexedError(str(exc) or type(exc).__name__) from None
 
-    def _scan_truncated(self) -> Iterator[tuple[str, str, int, bytes]]:
-        """Walk MCAP records until the first incomplete one (crash recovery)."""
+    def _locate(self, reason: str) -> LogFormatError:
+        """The error for a damaged complete log, with the first bad chunk's offset."""
+        report = self.verify()
+        if report.problems:
+            first = report.problems[0]
+            return LogFormatError(
+                f"{self.mcap}: corrupt at byte {first.offset}: {first.message} "
+                f"({len(report.problems)} problem(s); see 'ilead log info --verify')"
+            )
+        return LogFormatError(f"{self.mcap}: unreadable ({reason})")
+
+    def verify(self) -> VerifyReport:
+        """Check the whole file: record framing, every chunk's size and CRC-32, the end.
+
+        Streams the file once (memory bounded by one chunk).
+        """
+        problems: list[CorruptRegion] = []
+        saved = (self.skip_corrupt, list(self.corrupt), self.problem)
+        self.skip_corrupt, self.corrupt = True, []
+        self._quiet = True
+        chunks = checked = messages = 0
+        try:
+            for kind, _item in self._walk_records(complete=self._complete, collect=True):
+                if kind == "chunk":
+                    chunks += 1
+                elif kind == "chunk_crc":
+                    checked += 1
+                elif kind == "message":
+                    messages += 1
+            problems = list(self.corrupt)
+            end_problem = self.problem
+            summary = _check_summary_crc(self.mcap) if self._complete else None
+            if summary is not None:
+                problems.append(summary)
+        finally:
+            self.skip_corrupt, self.corrupt, self.problem = saved[0], saved[1], saved[2]
+            self._quiet = False
+        return VerifyReport(
+            path=self.mcap,
+            size=self.mcap.stat().st_size,
+            chunks=chunks,
+            chunks_with_crc=checked,
+            messages=messages,
+            problems=tuple(problems),
+            end_problem=end_problem,
+        )
+
+    def _walk(self, *, complete: bool) -> Iterator[tuple[str, str, int, bytes]]:
+        for kind, item in self._walk_records(complete=complete, collect=False):
+            if kind == "message":
+                yield item  # type: ignore[misc]
+        if not complete:
+            if not self.problem:
+                self.problem = "metadata.yaml or MCAP summary missing (run was not closed)"
+            _log.warning("log %s was cut short: %s; read up to the cut", self.path, self.problem)
+
+    def _corrupt(self, offset: int, message: str) -> None:
+        if not self.skip_corrupt:
+            raise LogFormatError(f"{self.mcap}: corrupt at byte {offset}: {message}")
+        self.corrupt.append(CorruptRegion(offset, message))
+        if not self._quiet:
+            _log.warning("log %s: corrupt at byte %d: %s; skipped", self.mcap, offset, message)
+
+    def _walk_records(self, *, complete: bool, collect: bool) -> Iterator[tuple[str, object]]:
+        """Stream the file's records: ("message", (topic, type, ns, cdr)), "chunk", ….
+
+        Reads one record at a time (a chunk at most :data:`MAX_CHUNK_BYTES`), so memory
+        does not grow with the file.
+        """
         from rosbags.typesys import get_types_from_msg
 
-        data = self.mcap.read_bytes()
         channels: dict[int, tuple[str, str]] = {}
         schemas: dict[int, str] = {}
 
-        def walk(buf: bytes, start: int) -> Iterator[tuple[str, str, int, bytes]]:
-            pos = start
+        def records(buf: bytes, base: int, inside_chunk: bool) -> Iterator[tuple[str, object]]:
+            pos = 0
             while pos < len(buf):
                 if pos + 9 > len(buf):
-                    self.problem = f"cut inside a record header at byte {pos}"
+                    self._corrupt(base + pos, "record header runs past the end of its chunk")
                     return
                 op = buf[pos]
                 (length,) = struct.unpack_from("<Q", buf, pos + 1)
-                body_start, body_end = pos + 9, pos + 9 + length
-                if body_end > len(buf):
-                    self.problem = f"cut inside a record (opcode 0x{op:02x}) at byte {pos}"
+                if op == 0 or pos + 9 + length > len(buf):
+                    self._corrupt(base + pos, f"bad record (opcode 0x{op:02x}, length {length})")
                     return
-                body = buf[body_start:body_end]
+                yield from handle(op, buf[pos + 9 : pos + 9 + length], base + pos, inside_chunk)
+                pos += 9 + length
+
+        def handle(
+            op: int, body: bytes, offset: int, inside_chunk: bool
+        ) -> Iterator[tuple[str, object]]:
+            try:
                 if op == 0x03:  # schema
                     (sid,) = struct.unpack_from("<H", body, 0)
                     name, off = _string(body, 2)
@@ -335,30 +615,102 @@ class LogReader:
                     cid, _seq, log_time, _pub = struct.unpack_from("<HIQQ", body, 0)
                     if cid in channels:
                         topic, msgtype = channels[cid]
-                        yield topic, msgtype, log_time, body[22:]
-                elif op == 0x06:  # chunk
-                    _s, _e, usize, _crc = struct.unpack_from("<QQQI", body, 0)
-                    comp, off = _string(body, 28)
-                    (clen,) = struct.unpack_from("<Q", body, off)
-                    payload = body[off + 8 : off + 8 + clen]
-                    if comp == "zstd":
-                        payload = _zstd_decompress(payload, usize)
-                    elif comp:
-                        self.problem = f"unsupported chunk compression {comp!r}"
-                        return
-                    yield from walk(payload, 0)
-                elif op == 0x02:  # footer
-                    return
-                pos = body_end
+                        yield "message", (topic, msgtype, log_time, body[22:])
+            except (struct.error, UnicodeDecodeError, ValueError) as exc:
+                self._corrupt(offset, f"unreadable record (opcode 0x{op:02x}): {exc}")
+            except Exception as exc:  # rosbags' message-definition parser
+                if type(exc).__module__.split(".")[0] not in _DECODER_MODULES:
+                    raise
+                self._corrupt(offset, f"unreadable schema: {exc}")
 
-        header_end = 8
-        if len(data) >= 17 and data[8] == 0x01:
-            (hlen,) = struct.unpack_from("<Q", data, 9)
-            header_end = 17 + hlen
-        yield from walk(data, header_end)
-        if not self.problem:
-            self.problem = "metadata.yaml or MCAP summary missing (run was not closed)"
-        _log.warning("log %s was cut short: %s; read up to the cut", self.path, self.problem)
+        def chunk(body: bytes, offset: int) -> Iterator[tuple[str, object]]:
+            try:
+                _s, _e, usize, crc = struct.unpack_from("<QQQI", body, 0)
+                comp, off = _string(body, 28)
+                (clen,) = struct.unpack_from("<Q", body, off)
+            except (struct.error, UnicodeDecodeError) as exc:
+                self._corrupt(offset, f"unreadable chunk header: {exc}")
+                return
+            payload = body[off + 8 : off + 8 + clen]
+            if len(payload) != clen or usize > MAX_CHUNK_BYTES:
+                self._corrupt(offset, f"chunk sizes inconsistent ({clen} stored, {usize} raw)")
+                return
+            if comp == "zstd":
+                try:
+                    payload = _zstd_decompress(payload, usize)
+                except LogFormatError as exc:
+                    self._corrupt(offset, str(exc))
+                    return
+            elif comp:
+                self._corrupt(offset, f"unsupported chunk compression {comp!r}")
+                return
+            if len(payload) != usize:
+                self._corrupt(offset, f"chunk holds {len(payload)} bytes, header says {usize}")
+                return
+            if crc:
+                actual = zlib.crc32(payload)
+                if actual != crc:
+                    self._corrupt(
+                        offset,
+                        f"chunk CRC-32 mismatch (stored 0x{crc:08x}, computed 0x{actual:08x})",
+                    )
+                    return
+                yield "chunk_crc", offset
+            # Messages of one chunk in time order (stable: equal times keep file order).
+            inner = list(records(payload, offset, True))
+            msgs = sorted(
+                (i for i in inner if i[0] == "message"),
+                key=lambda i: i[1][2],  # type: ignore[index]
+            )
+            yield from msgs
+
+        with self.mcap.open("rb") as f:
+            size = f.seek(0, 2)
+            f.seek(8)
+            pos = 8
+            while True:
+                if pos == size:
+                    if complete:
+                        self._corrupt(pos, "file ends without an MCAP footer")
+                    else:
+                        self.problem = self.problem or f"cut after byte {pos}"
+                    return
+                head = f.read(9)
+                if len(head) < 9:
+                    self.problem = f"cut inside a record header at byte {pos}"
+                    if complete:
+                        self._corrupt(pos, self.problem)
+                    return
+                op = head[0]
+                (length,) = struct.unpack_from("<Q", head, 1)
+                if op == 0:
+                    # Zeros where a record should start: a preallocated or damaged file.
+                    if complete:
+                        self._corrupt(pos, "invalid record opcode 0x00")
+                    else:
+                        self.problem = f"no record at byte {pos} (opcode 0x00)"
+                    return
+                if pos + 9 + length > size:
+                    self.problem = f"cut inside a record (opcode 0x{op:02x}) at byte {pos}"
+                    if complete:
+                        self._corrupt(pos, self.problem)
+                    return
+                if op == 0x02:  # footer
+                    return
+                if op in (0x03, 0x04, 0x05, 0x06):
+                    if length > MAX_CHUNK_BYTES:
+                        self._corrupt(pos, f"record of {length} bytes is over the limit")
+                        f.seek(pos + 9 + length)
+                    else:
+                        body = f.read(length)
+                        if op == 0x06:
+                            yield "chunk", pos
+                            yield from chunk(body, pos)
+                        else:
+                            yield from handle(op, body, pos, False)
+                else:  # indexes, attachments, metadata, summary: not needed to read
+                    f.seek(pos + 9 + length)
+                pos += 9 + length
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[LogRecord]:
         """Decoded records in time order, topics remapped; unknown types are skipped."""
@@ -367,7 +719,17 @@ class LogReader:
             name = self.remap.get(topic, topic)
             if wanted is not None and name not in wanted:
                 continue
-            ros = self._store.deserialize_cdr(data, msgtype)
+            try:
+                ros = self._store.deserialize_cdr(data, msgtype)
+            except Exception as exc:  # rosbags' CDR decoder on damaged or foreign data
+                if type(exc).__module__.split(".")[0] not in _DECODER_MODULES and not isinstance(
+                    exc, ValueError | IndexError | struct.error
+                ):
+                    raise
+                raise LogFormatError(
+                    f"{self.mcap}: message on {topic} at t = {ns_to_seconds(ts):.6f} s cannot "
+                    f"be decoded as {msgtype} ({type(exc).__name__}: {exc})"
+                ) from None
             if msgtype == _STRING:  # no header: its value is the text
                 yield LogRecord(name, ns_to_seconds(ts), msgtype, str(ros.data))
                 continue
@@ -386,8 +748,8 @@ class LogReader:
         if self._complete and not self.path.is_file():
             import yaml
 
-            info = yaml.safe_load((self.path / "metadata.yaml").read_text())
-            custom = (info or {}).get("rosbag2_bagfile_information", {}).get("custom_data")
+            info = yaml.safe_load((self.path / "metadata.yaml").read_text(encoding="utf-8"))
+            custom = info["rosbag2_bagfile_information"].get("custom_data")
             if isinstance(custom, dict):
                 return {str(k): str(v) for k, v in custom.items()}
         found: dict[str, str] = {}
@@ -445,7 +807,11 @@ def _zstd_decompress(payload: bytes, size: int) -> bytes:
         from compression import zstd  # type: ignore[import-not-found]
     except ImportError:
         from backports import zstd
-    out: bytes = zstd.decompress(payload)
+    try:
+        # At most size + 1 bytes: a chunk claiming a small size cannot inflate without bound.
+        out: bytes = zstd.ZstdDecompressor().decompress(payload, max_length=size + 1)
+    except zstd.ZstdError as exc:
+        raise LogFormatError(f"corrupt zstd chunk ({exc})") from None
     if len(out) != size:
-        raise LogFormatError("corrupt zstd chunk")
+        raise LogFormatError(f"corrupt zstd chunk ({len(out)} bytes, header says {size})")
     return out
