@@ -46,7 +46,7 @@ def replay_client(replay_source: ReplaySource) -> TestClient:
     replay_source.control(Action.SPEED, 1.0)
     replay_source.control(Action.SEEK, replay_source.status().t_min)
     replay_source.control(Action.PLAY)
-    return TestClient(create_app(replay_source))
+    return TestClient(create_app(replay_source), base_url="http://127.0.0.1:8765")
 
 
 def _close(a: float | None, b: float) -> bool:
@@ -112,8 +112,11 @@ def test_control_endpoint(replay_client: TestClient) -> None:
     assert "action must be one of" in bad.json()["error"]
     bad = replay_client.post("/api/control", json={"action": "speed", "value": "fast"})
     assert bad.status_code == 400
-    bad = replay_client.post("/api/control", content=b"not json")
+    bad = replay_client.post(
+        "/api/control", content=b"not json", headers={"content-type": "application/json"}
+    )
     assert bad.status_code == 400
+    assert replay_client.post("/api/control", content=b"not json").status_code == 415
     assert replay_client.get("/api/control").status_code == 405
 
 
@@ -150,7 +153,7 @@ def test_info_and_static_files(replay_client: TestClient) -> None:
 
 def test_live_api_with_lifespan() -> None:
     source = LiveSource(LiveConfig("guide_dog", seed=1, duration=0.3, speed=100.0))
-    with TestClient(create_app(source)) as client:  # lifespan starts and stops the producer
+    with TestClient(create_app(source), base_url="http://localhost") as client:  # lifespan starts and stops the producer
         deadline = time.monotonic() + 20.0  # generous for a loaded CI machine
         while time.monotonic() < deadline:
             if client.get("/api/state").json()["status"]["finished"]:

@@ -41,6 +41,12 @@ def monitor(
     duration: float | None = typer.Option(
         None, "--duration", help="Simulated seconds (live; default: the scenario's)."
     ),
+    allow_control: bool = typer.Option(
+        False,
+        "--allow-control",
+        help="With a non-loopback --host: let remote users pause, resume, change the speed "
+        "of and seek the playback (off by default; on loopback control is always on).",
+    ),
 ) -> None:
     """Serve the monitor page: serial link and user in 3-D, map, VFH+, lead outputs.
 
@@ -74,7 +80,7 @@ def monitor(
                     scenario=scenario or "guide_dog", seed=seed, speed=speed, duration=duration
                 )
             )
-        serve(source, host=host, port=port, echo=typer.echo)
+        serve(source, host=host, port=port, echo=typer.echo, allow_control=allow_control)
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from exc
 

@@ -47,8 +47,10 @@ def _url(host: str, port: int) -> str:
     return f"http://{shown}:{port}/"
 
 
-def startup_lines(source: MonitorSource, host: str, port: int) -> list[str]:
-    """What the server prints when it starts (the address, read-only, loopback or not)."""
+def startup_lines(
+    source: MonitorSource, host: str, port: int, *, allow_control: bool = False
+) -> list[str]:
+    """What the server prints when it starts: the address, what remote users can do."""
     status = source.status()
     lines = [
         f"ilead monitor: {status.kind.value} {status.name} at {_url(host, port)}",
@@ -56,31 +58,46 @@ def startup_lines(source: MonitorSource, host: str, port: int) -> list[str]:
     ]
     if is_loopback(host):
         lines.append(f"bound to {host} (loopback): only this machine can open the page")
+    elif allow_control:
+        lines.append(
+            f"WARNING: bound to {host}, not a loopback address, with --allow-control: anyone "
+            "who can reach it can watch the run AND pause, resume, change the speed of and "
+            "seek the playback (there is no authentication; nothing reaches the robot); "
+            "use --host 127.0.0.1 to keep it local"
+        )
     else:
         lines.append(
             f"WARNING: bound to {host}, not a loopback address: anyone who can reach it can "
-            "watch the run (there is no authentication); use --host 127.0.0.1 to keep it local"
+            "watch the run (there is no authentication); playback control (pause, speed, "
+            "seek) is disabled for everyone, give --allow-control to enable it; "
+            "use --host 127.0.0.1 to keep it local"
         )
     lines.append("press Ctrl+C to stop")
     return lines
 
 
-def _server(source: MonitorSource) -> object:
+def _server(source: MonitorSource, host: str, allow_control: bool) -> object:
     import uvicorn
 
-    config = uvicorn.Config(create_app(source), log_level="warning", lifespan="on")
+    app = create_app(source, host=host, allow_control=allow_control)
+    config = uvicorn.Config(app, log_level="warning", lifespan="on")
     return uvicorn.Server(config)
 
 
 def serve(
-    source: MonitorSource, *, host: str, port: int, echo: Callable[[str], object] = print
+    source: MonitorSource,
+    *,
+    host: str,
+    port: int,
+    echo: Callable[[str], object] = print,
+    allow_control: bool = False,
 ) -> None:
     """Serve the monitor in the foreground until interrupted."""
     sock = bind_socket(host, port)
     try:
-        for line in startup_lines(source, host, sock.getsockname()[1]):
+        for line in startup_lines(source, host, sock.getsockname()[1], allow_control=allow_control):
             echo(line)
-        server = _server(source)
+        server = _server(source, host, allow_control)
         server.run(sockets=[sock])  # type: ignore[attr-defined]
     finally:
         sock.close()
@@ -94,6 +111,7 @@ class ServerThread:
         host: address to bind (loopback by default).
         port: 0 picks a free port.
         start_timeout: seconds to wait for the server to accept connections.
+        allow_control: serve playback control although ``host`` is not loopback.
 
     Use as a context manager; leaving it shuts the server down (lifespan shutdown, which
     stops the source) and joins the thread.
@@ -105,13 +123,14 @@ class ServerThread:
         host: str = "127.0.0.1",
         port: int = 0,
         start_timeout: float = 20.0,
+        allow_control: bool = False,
     ) -> None:
         self._source = source
         self._host = host
         self._sock = bind_socket(host, port)
         self.port: int = self._sock.getsockname()[1]
         self._timeout = start_timeout
-        self._server: object = _server(source)
+        self._server: object = _server(source, host, allow_control)
         self._thread = threading.Thread(target=self._run, name="ilead-monitor-server", daemon=True)
         self._error: BaseException | None = None
 
