@@ -130,11 +130,27 @@ def ahrs(
         raise _fail(f"{input_csv}: {data.shape[1]} columns, header names {len(header)}")
     cols = [header.index(c) for c in _REQUIRED + (_MAG if has_mag else ())]
     used = data[:, cols]
-    valid = np.all(np.isfinite(used), axis=1)
+    from intelligent_lead.cli.validate import imu_rows_in_range
+
+    # Ranges are physical (rad/s, m/s²): check the values in SI units.
+    with np.errstate(over="ignore", invalid="ignore"):
+        si = used * np.array([1.0, *[_GYRO_UNITS[gyro_unit]] * 3, *[_ACC_UNITS[acc_unit]] * 3,
+                              *[1.0] * (used.shape[1] - 7)])  # fmt: skip
+    valid = imu_rows_in_range(si)
     skipped = int(np.count_nonzero(~valid))
     used = used[valid]
     if used.shape[0] == 0:
-        raise _fail(f"{input_csv}: no valid rows")
+        raise _fail(f"{input_csv}: no valid rows (all {valid.size} non-finite or out of range)")
+    if used.shape[0] < align_samples:
+        raise _fail(
+            f"{input_csv}: {used.shape[0]} valid row(s), fewer than --align-samples "
+            f"{align_samples}; the filter would never start"
+        )
+    if float(np.linalg.norm(np.mean(si[valid][:align_samples, 4:7], axis=0))) < 0.1:
+        raise _fail(
+            f"{input_csv}: the accelerometer reads about zero over the first {align_samples} "
+            "rows; gravity is needed to align roll and pitch"
+        )
     if np.any(np.diff(used[:, 0]) <= 0):
         bad = int(np.argmax(np.diff(used[:, 0]) <= 0)) + 1
         raise _fail(f"{input_csv}: time is not strictly increasing at valid row {bad + 1}")
@@ -148,9 +164,12 @@ def ahrs(
             out, summary = _run_thesis(used, mag, thesis_config)
     except IntelligentLeadError as exc:
         raise _fail(f"{input_csv}: {exc}") from None
-    tmp = output.with_name(f".{output.name}.tmp")
-    np.savetxt(tmp, out, delimiter=",", header=",".join(OUTPUT_COLUMNS), comments="", fmt="%.10g")
-    tmp.replace(output)  # atomic: a reader never sees a half-written file
+    from intelligent_lead.io.atomic import atomic_write
+
+    with atomic_write(output) as fh:
+        np.savetxt(
+            fh, out, delimiter=",", header=",".join(OUTPUT_COLUMNS), comments="", fmt="%.10g"
+        )
     typer.echo(
         f"ahrs ({model}): {out.shape[0]} rows written to {output}; {skipped} row(s) with "
         f"NaN/inf skipped; {summary}",

@@ -75,8 +75,11 @@ def navigate(
         gx, gy = parse_numbers(goal, 2, "--goal")
         if not (math.isfinite(timeout) and timeout > 0):
             raise _fail(f"--timeout must be positive, got {timeout}")
-        if not (0 < laser_fov <= 360 and 0 < laser_step < laser_fov and laser_range > 0.1):
-            raise _fail("need 0 < --laser-step < --laser-fov ≤ 360 and --laser-range > 0.1 m")
+        from intelligent_lead.cli.validate import check_beam_count
+
+        check_beam_count(laser_fov, laser_step)
+        if not laser_range > 0.1:
+            raise _fail(f"--laser-range must be above 0.1 m, got {laser_range:g}")
         half = math.radians(laser_fov) / 2
         laser = LaserConfig(
             angle_min=-half,
@@ -97,10 +100,9 @@ def navigate(
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None
     if json_out is not None:
-        try:
-            json_out.write_text(json.dumps(result.to_json(), indent=2) + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise _fail(f"cannot write {json_out}: {exc}") from None
+        from intelligent_lead.io.atomic import write_text_atomic
+
+        write_text_atomic(json_out, json.dumps(result.to_json(), indent=2) + "\n")
     verdict = "success" if result.success else "failure"
     typer.echo(
         f"{verdict} ({result.reason.value}): time {result.time:.2f} s, path "

@@ -15,6 +15,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from intelligent_lead.errors import InvalidInputError
 
@@ -206,3 +207,26 @@ def check_beam_count(fov_deg: float, step_deg: float) -> int:
             f"at most {MAX_BEAMS}"
         )
     return beams
+
+
+MAX_GYRO_RAD_S = 100.0
+"""Largest plausible angular rate (MEMS gyros saturate near 35 rad/s = 2000 °/s)."""
+MAX_ACCEL_M_S2 = 2_000.0
+"""Largest plausible specific force (≈ 200 g; MEMS accelerometers saturate far below)."""
+
+
+def imu_rows_in_range(data: Any) -> Any:
+    """Mask of IMU rows ``t, gyr×3, acc×3[, mag×3]`` that are finite and physically possible.
+
+    A gyro of 10³⁰⁰ rad/s is not a measurement; such rows are skipped and counted like
+    NaN rows instead of overflowing the quaternion integration.
+    """
+    import numpy as np
+
+    finite = np.all(np.isfinite(data), axis=1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        gyro_ok = np.all(np.abs(data[:, 1:4]) <= MAX_GYRO_RAD_S, axis=1)
+        accel_ok = np.all(np.abs(data[:, 4:7]) <= MAX_ACCEL_M_S2, axis=1)
+        mag_ok = np.all(np.abs(data[:, 7:]) <= 1e9, axis=1) if data.shape[1] > 7 else True
+        time_ok = np.abs(data[:, 0]) <= 1e10
+    return finite & gyro_ok & accel_ok & mag_ok & time_ok

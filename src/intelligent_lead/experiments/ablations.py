@@ -52,6 +52,7 @@ from intelligent_lead.experiments.runner import (
     simulate,
 )
 from intelligent_lead.experiments.single import prepare_out_dir
+from intelligent_lead.io.atomic import write_text_atomic
 from intelligent_lead.kinematics.encoder import counts_to_angles
 from intelligent_lead.lead.pipeline import LeadPipeline, LeadPipelineConfig
 from intelligent_lead.messages import (
@@ -284,7 +285,7 @@ def _finish(
             "",
         ]
     )
-    (out / "report.md").write_text(text, encoding="utf-8")
+    write_text_atomic(out / "report.md", text, encoding="utf-8")
     return ExperimentResult(
         name=f"{definition.name}/{name}",
         out_dir=out,

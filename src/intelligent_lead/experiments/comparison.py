@@ -14,6 +14,7 @@ from dataclasses import replace
 from intelligent_lead.experiments.definitions import DEFINITIONS
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
 from intelligent_lead.experiments.single import prepare_out_dir, run_single
+from intelligent_lead.io.atomic import write_text_atomic
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.report.markdown import fmt, markdown_table
 from intelligent_lead.report.metrics import SCHEMA_VERSION
@@ -133,7 +134,7 @@ def run_all(request: ExperimentRequest) -> ExperimentResult:
         *[f"- [{n}]({n}/report.md)" for n in _ORDER],
         "",
     ]
-    (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
+    write_text_atomic(out / "report.md", "\n".join(lines), encoding="utf-8")
     document: dict[str, object] = {
         "schema_version": SCHEMA_VERSION,
         "experiment": "all",

@@ -51,6 +51,7 @@ import numpy as np
 from intelligent_lead.errors import ConfigurationError, ScenarioError
 from intelligent_lead.experiments.definitions import system_config_for_scenario
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult
+from intelligent_lead.io.atomic import save_figure_atomic, write_text_atomic
 from intelligent_lead.messages import Source
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import (
@@ -538,7 +539,8 @@ def run_robustness(
             rows = list(pool.map(_run_case, jobs))
     targets, failures = _judge(rows, latency_target)
     summary = RobustnessSummary(tuple(rows), targets, tuple(failures), out_dir)
-    (out_dir / "metrics.json").write_text(
+    write_text_atomic(
+        out_dir / "metrics.json",
         json.dumps(
             {
                 "config": {
@@ -561,8 +563,8 @@ def run_robustness(
     )
     _figure(rows, out_dir / "robustness.png", latency_target)
     on_board = system_config(GuideDogRunConfig(scenario=scenario))
-    (out_dir / "report.md").write_text(
-        _markdown(summary, latency_target, on_board), encoding="utf-8"
+    write_text_atomic(
+        out_dir / "report.md", _markdown(summary, latency_target, on_board), encoding="utf-8"
     )
     return summary
 
@@ -781,5 +783,5 @@ def _figure(rows: list[dict[str, Any]], path: Path, latency_target: float) -> No
     axes[0].set_yticks(y, labels, fontsize=7)
     axes[0].invert_yaxis()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure_atomic(fig, path, dpi=110)
     plt.close(fig)

@@ -24,6 +24,7 @@ from intelligent_lead.experiments.runner import (
     load_definition_scenario,
     simulate,
 )
+from intelligent_lead.io.atomic import write_text_atomic
 from intelligent_lead.kinematics.dh import joint_transforms
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.report.markdown import experiment_markdown, fmt, markdown_table
@@ -283,7 +284,7 @@ def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> 
         base=out,
         extra_sections=extra_sections,
     )
-    (out / "report.md").write_text(text, encoding="utf-8")
+    write_text_atomic(out / "report.md", text, encoding="utf-8")
     summary = summary_rows(runs[0])
     if len(runs) > 1 and isinstance(doc.get("repeatability"), dict):
         rep = doc["repeatability"]

@@ -22,6 +22,7 @@ __all__ = [
     "atomic_write",
     "check_output_path",
     "refuse_overwriting_inputs",
+    "save_figure_atomic",
     "write_bytes_atomic",
     "write_text_atomic",
 ]
@@ -138,3 +139,11 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically (see :func:`atomic_write`)."""
     with atomic_write(path, "wb") as fh:
         fh.write(data)
+
+
+def save_figure_atomic(fig: Any, path: str | Path, **kwargs: Any) -> None:
+    """``fig.savefig`` through :func:`atomic_write` (the format from the file's suffix)."""
+    target = Path(path)
+    fmt = kwargs.pop("format", None) or target.suffix.lstrip(".") or "png"
+    with atomic_write(target, "wb") as fh:
+        fig.savefig(fh, format=fmt, **kwargs)

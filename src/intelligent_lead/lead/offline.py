@@ -57,6 +57,7 @@ __all__ = [
 OUTPUT_COLUMNS = ("t", *LEAD_OUTPUT_VALUES[:3], "gate", *LEAD_OUTPUT_VALUES[3:], "reason")
 """Columns of the output CSV, in order."""
 
+_SKELETON_NAMES = ("head", "left_shoulder", "right_shoulder", "torso")
 _SKELETON = {
     "head": Joint.HEAD,
     "left_shoulder": Joint.LEFT_SHOULDER,
@@ -64,6 +65,20 @@ _SKELETON = {
     "torso": Joint.TORSO,
 }
 _N_ENCODERS = 8
+MAX_ROW_GAP_S = 60.0
+"""Largest time step between consecutive rows of the sensor form: beyond it the row is
+refused (outputs are generated at the output rate across a gap, so a jump of 10⁹ s
+would otherwise mean 10¹⁰ output rows)."""
+MAX_COORDINATE_M = 100.0
+"""Largest magnitude of a skeleton or wrist coordinate (lead_base frame, m)."""
+_AXES = ("x", "y", "z")
+_KNOWN = {
+    "t",
+    "attached",
+    "trim",
+    *(f"{g}_{a}" for g in (*_SKELETON_NAMES, "wrist", "gyr", "acc") for a in _AXES),
+    *(f"enc_{k}" for k in range(1, 9)),
+}
 
 
 class CsvForm(Enum):
@@ -129,6 +144,8 @@ class _RowReader:
         value = float(text)
         if not math.isfinite(value):
             raise ValueError(f"{name} is not finite: {text!r}")
+        if name[:-2] in _COORDINATE_GROUPS and abs(value) > MAX_COORDINATE_M:
+            raise ValueError(f"{name} = {text} is more than {MAX_COORDINATE_M:g} m away")
         return value
 
     def vector(self, row: list[str], names: list[str]) -> np.ndarray | None:
@@ -143,6 +160,37 @@ class _RowReader:
 
     def point(self, row: list[str], prefix: str) -> np.ndarray | None:
         return self.vector(row, [f"{prefix}_{ax}" for ax in "xyz"])
+
+
+_COORDINATE_GROUPS = frozenset({*_SKELETON_NAMES, "wrist"})
+
+
+def _check_header(path: Path, header: list[str], form: CsvForm) -> None:
+    """Refuse a header with unknown names or an incomplete column group (misspelt names
+    would otherwise read as "no skeleton" on every row)."""
+    names = [c.strip() for c in header]
+    unknown = [c for c in names if c not in _KNOWN]
+    if unknown:
+        raise LogFormatError(f"{path}: unknown column(s) {', '.join(unknown)}")
+    if len(set(names)) != len(names):
+        dup = sorted({c for c in names if names.count(c) > 1})
+        raise LogFormatError(f"{path}: repeated column(s) {', '.join(dup)}")
+    required = ["wrist"] if form is CsvForm.WRIST else ["gyr", "acc"]
+    if form is CsvForm.SENSORS:
+        encoders = [f"enc_{k}" for k in range(1, 9)]
+        missing_enc = [c for c in encoders if c not in names]
+        if missing_enc:
+            raise LogFormatError(f"{path}: missing column(s) {', '.join(missing_enc)}")
+    present = [g for g in _SKELETON_NAMES if any(f"{g}_{a}" in names for a in _AXES)]
+    if not present:
+        raise LogFormatError(
+            f"{path}: no skeleton columns ({', '.join(g + '_x/y/z' for g in _SKELETON_NAMES)}); "
+            "every row would have no skeleton"
+        )
+    groups = required + present
+    missing = [f"{g}_{a}" for g in groups for a in _AXES if f"{g}_{a}" not in names]
+    if missing:
+        raise LogFormatError(f"{path}: missing column(s) {', '.join(missing)}")
 
 
 def _output_row(t: float, v: OutputValues) -> OutputRow:
@@ -281,6 +329,13 @@ def _sensor_rows(
         except (ValueError, IntelligentLeadError) as exc:
             errors.append(RowError(line, str(exc)))
             continue
+        if last_t is not None and t - last_t > MAX_ROW_GAP_S:
+            errors.append(
+                RowError(
+                    line, f"t = {t} jumps {t - last_t:.6g} s ahead (at most {MAX_ROW_GAP_S:g})"
+                )
+            )
+            continue
         if next_k is None:
             t0, next_k = t, 0
         late_before = pipe.stats.total_late_dropped
@@ -325,13 +380,27 @@ def process_csv(
     if not reader.has("t"):
         raise LogFormatError(f"{path}: header has no 't' column")
     body = [(k + 2, row) for k, row in enumerate(lines[1:]) if any(c.strip() for c in row)]
+    if not body:
+        raise LogFormatError(f"{path}: no data rows")
     if reader.has("wrist_x"):
+        _check_header(path, lines[0], CsvForm.WRIST)
         rows, errors, n = _wrist_rows(body, reader, cfg.arms, cfg.output)
-        return OfflineResult(CsvForm.WRIST, tuple(rows), tuple(errors), n)
-    if reader.has("enc_1"):
-        rows, errors, n, late = _sensor_rows(body, reader, cfg, rate)
-        return OfflineResult(CsvForm.SENSORS, tuple(rows), tuple(errors), n, late)
-    raise LogFormatError(f"{path}: header has neither wrist_x (wrist form) nor enc_1 (sensor form)")
+        result = OfflineResult(CsvForm.WRIST, tuple(rows), tuple(errors), n)
+    elif reader.has("enc_1"):
+        _check_header(path, lines[0], CsvForm.SENSORS)
+        srows, errors, n, late = _sensor_rows(body, reader, cfg, rate)
+        result = OfflineResult(CsvForm.SENSORS, tuple(srows), tuple(errors), n, late)
+    else:
+        raise LogFormatError(
+            f"{path}: header has neither wrist_x (wrist form) nor enc_1 (sensor form)"
+        )
+    if len(result.errors) >= result.rows_read:
+        first = result.errors[0]
+        raise LogFormatError(
+            f"{path}: every one of the {result.rows_read} row(s) is bad "
+            f"(first, line {first.line}: {first.message})"
+        )
+    return result
 
 
 def _fmt(value: float) -> str:
@@ -340,7 +409,9 @@ def _fmt(value: float) -> str:
 
 def write_output_csv(path: Path, rows: Iterable[OutputRow]) -> None:
     """Write outputs with :data:`OUTPUT_COLUMNS` (gate 1/0; NaN written as ``nan``)."""
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    from intelligent_lead.io.atomic import atomic_write
+
+    with atomic_write(path, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(OUTPUT_COLUMNS)
         for r in rows:

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import matplotlib
 
+from intelligent_lead.io.atomic import save_figure_atomic
+
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
@@ -53,7 +55,7 @@ _DPI = 110
 def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
+    save_figure_atomic(fig, path, dpi=_DPI)
     plt.close(fig)
     return path
 

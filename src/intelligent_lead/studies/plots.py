@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from intelligent_lead.io.atomic import save_figure_atomic
+
 if TYPE_CHECKING:
     from intelligent_lead.studies.report import RunRow, SweepSummary
 
@@ -61,7 +63,7 @@ def _faults(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> str
     ax.set_xlabel("success rate (no error, no collision)")
     ax.invert_yaxis()
     fig.tight_layout()
-    fig.savefig(out_dir / "success_by_fault.png", dpi=110)
+    save_figure_atomic(fig, out_dir / "success_by_fault.png", dpi=110)
     plt.close(fig)
     return "success_by_fault.png"
 
@@ -93,7 +95,7 @@ def _distance(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> s
     axes[1].hist(_finite([r.metrics.get("od_error_mean") for r in ok]), bins=20, color="tab:purple")
     axes[1].set_xlabel("mean |O_D − truth| per run, m")
     fig.tight_layout()
-    fig.savefig(out_dir / "distance.png", dpi=110)
+    save_figure_atomic(fig, out_dir / "distance.png", dpi=110)
     plt.close(fig)
     return "distance.png"
 
@@ -122,7 +124,7 @@ def _latency(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> st
     ax.set_ylabel("stop latency, s")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out_dir / "stop_latency.png", dpi=110)
+    save_figure_atomic(fig, out_dir / "stop_latency.png", dpi=110)
     plt.close(fig)
     return "stop_latency.png"
 
@@ -152,6 +154,6 @@ def _parameters(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) ->
         ax.set_visible(False)
     fig.suptitle("per-parameter effect (red: failed run)")
     fig.tight_layout()
-    fig.savefig(out_dir / "parameters.png", dpi=110)
+    save_figure_atomic(fig, out_dir / "parameters.png", dpi=110)
     plt.close(fig)
     return "parameters.png"

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from intelligent_lead.io.atomic import write_text_atomic
 from intelligent_lead.studies.runner import RunStatus
 from intelligent_lead.studies.store import ResultStore, StoredRun
 
@@ -350,8 +351,10 @@ def write_report(store: ResultStore, out_dir: Path) -> SweepSummary:
     out_dir.mkdir(parents=True, exist_ok=True)
     summary, rows = summarise(store)
     figures = plots.draw_all(summary, rows, out_dir)
-    (out_dir / "summary.json").write_text(
-        json.dumps(asdict(summary), indent=2, default=str), encoding="utf-8"
+    write_text_atomic(
+        out_dir / "summary.json",
+        json.dumps(asdict(summary), indent=2, default=str),
+        encoding="utf-8",
     )
-    (out_dir / "report.md").write_text(_markdown(summary, figures), encoding="utf-8")
+    write_text_atomic(out_dir / "report.md", _markdown(summary, figures), encoding="utf-8")
     return summary
