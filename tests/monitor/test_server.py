@@ -153,7 +153,9 @@ def test_info_and_static_files(replay_client: TestClient) -> None:
 
 def test_live_api_with_lifespan() -> None:
     source = LiveSource(LiveConfig("guide_dog", seed=1, duration=0.3, speed=100.0))
-    with TestClient(create_app(source), base_url="http://localhost") as client:  # lifespan starts and stops the producer
+    with TestClient(
+        create_app(source), base_url="http://localhost"
+    ) as client:  # lifespan starts and stops the producer
         deadline = time.monotonic() + 20.0  # generous for a loaded CI machine
         while time.monotonic() < deadline:
             if client.get("/api/state").json()["status"]["finished"]:

@@ -164,7 +164,7 @@ def ahrs(
             out, summary = _run_thesis(used, mag, thesis_config)
     except IntelligentLeadError as exc:
         raise _fail(f"{input_csv}: {exc}") from None
-    from intelligent_lead.io.atomic import atomic_write
+    from intelligent_lead.atomic import atomic_write
 
     with atomic_write(output) as fh:
         np.savetxt(

@@ -218,7 +218,7 @@ def _write_track(path: Path, track: GpsInsTrack) -> None:
         ]
     )
     fmt = ["%.6f", "%.9f", "%.9f"] + ["%.4f"] * 4 + ["%.6f"] * 3 + ["%.4f"] * 3
-    from intelligent_lead.io.atomic import atomic_write
+    from intelligent_lead.atomic import atomic_write
 
     with atomic_write(path) as fh:
         np.savetxt(fh, data, delimiter=",", header=",".join(OUTPUT_COLUMNS), comments="", fmt=fmt)

@@ -100,7 +100,7 @@ def navigate(
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None
     if json_out is not None:
-        from intelligent_lead.io.atomic import write_text_atomic
+        from intelligent_lead.atomic import write_text_atomic
 
         write_text_atomic(json_out, json.dumps(result.to_json(), indent=2) + "\n")
     verdict = "success" if result.success else "failure"

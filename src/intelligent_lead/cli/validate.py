@@ -178,7 +178,7 @@ def check_parameters(values: Mapping[str, object], opts: Mapping[str, str]) -> N
 
 def check_outputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
     """Refuse an output parameter that resolves to one of the command's input paths."""
-    from intelligent_lead.io.atomic import refuse_overwriting_inputs
+    from intelligent_lead.atomic import refuse_overwriting_inputs
 
     outputs = [v for k, v in values.items() if k in OUTPUT_PARAMETERS and isinstance(v, Path)]
     inputs = [v for k, v in values.items() if k not in OUTPUT_PARAMETERS and isinstance(v, Path)]

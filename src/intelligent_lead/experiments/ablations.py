@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.estimation.lead_ekf import LeadEKFConfig, wrist_kinematics
 from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
 from intelligent_lead.experiments.camera_ablation import run_camera_mount
@@ -52,7 +53,6 @@ from intelligent_lead.experiments.runner import (
     simulate,
 )
 from intelligent_lead.experiments.single import prepare_out_dir
-from intelligent_lead.io.atomic import write_text_atomic
 from intelligent_lead.kinematics.encoder import counts_to_angles
 from intelligent_lead.lead.pipeline import LeadPipeline, LeadPipelineConfig
 from intelligent_lead.messages import (

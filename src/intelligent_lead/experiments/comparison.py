@@ -11,10 +11,10 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.experiments.definitions import DEFINITIONS
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
 from intelligent_lead.experiments.single import prepare_out_dir, run_single
-from intelligent_lead.io.atomic import write_text_atomic
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.report.markdown import fmt, markdown_table
 from intelligent_lead.report.metrics import SCHEMA_VERSION

@@ -93,7 +93,7 @@ def exit_code(result: ExperimentResult) -> int:
 
 def write_json(path: Path, document: dict[str, object]) -> Path:
     """Write ``document`` as indented JSON (NaN already mapped to null)."""
-    from intelligent_lead.io.atomic import write_text_atomic
+    from intelligent_lead.atomic import write_text_atomic
 
     write_text_atomic(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
     return path

@@ -48,10 +48,10 @@ from typing import Any
 
 import numpy as np
 
+from intelligent_lead.atomic import save_figure_atomic, write_text_atomic
 from intelligent_lead.errors import ConfigurationError, ScenarioError
 from intelligent_lead.experiments.definitions import system_config_for_scenario
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult
-from intelligent_lead.io.atomic import save_figure_atomic, write_text_atomic
 from intelligent_lead.messages import Source
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import (

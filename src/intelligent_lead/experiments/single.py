@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
 from intelligent_lead.experiments.definitions import ExperimentDefinition, gesture_windows
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
@@ -24,7 +25,6 @@ from intelligent_lead.experiments.runner import (
     load_definition_scenario,
     simulate,
 )
-from intelligent_lead.io.atomic import write_text_atomic
 from intelligent_lead.kinematics.dh import joint_transforms
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.report.markdown import experiment_markdown, fmt, markdown_table

@@ -409,7 +409,7 @@ def _fmt(value: float) -> str:
 
 def write_output_csv(path: Path, rows: Iterable[OutputRow]) -> None:
     """Write outputs with :data:`OUTPUT_COLUMNS` (gate 1/0; NaN written as ``nan``)."""
-    from intelligent_lead.io.atomic import atomic_write
+    from intelligent_lead.atomic import atomic_write
 
     with atomic_write(path, "w", newline="") as fh:
         writer = csv.writer(fh)

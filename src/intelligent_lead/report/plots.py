@@ -23,7 +23,7 @@ from pathlib import Path
 
 import matplotlib
 
-from intelligent_lead.io.atomic import save_figure_atomic
+from intelligent_lead.atomic import save_figure_atomic
 
 matplotlib.use("Agg")
 

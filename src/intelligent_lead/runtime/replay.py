@@ -686,7 +686,7 @@ def write_replay(result: ReplayResult, out_dir: str | Path) -> tuple[Path, Path]
     csv_path = out / "outputs.csv"
     names = [name for name, _, _ in COMPARED_FIELDS]
     header = ["t"] + [f"{which}_{col}" for col in names for which in ("recorded", "replayed")]
-    from intelligent_lead.io.atomic import atomic_write
+    from intelligent_lead.atomic import atomic_write
 
     with atomic_write(csv_path, "w", newline="") as f:
         w = csv.writer(f)

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from intelligent_lead.io.atomic import save_figure_atomic
+from intelligent_lead.atomic import save_figure_atomic
 
 if TYPE_CHECKING:
     from intelligent_lead.studies.report import RunRow, SweepSummary

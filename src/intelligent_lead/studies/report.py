@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from intelligent_lead.io.atomic import write_text_atomic
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.studies.runner import RunStatus
 from intelligent_lead.studies.store import ResultStore, StoredRun
 
