@@ -1,8 +1,8 @@
 """intelligent_lead: the Intelligent Lead guide-robot system of Cho (SNU, 2013).
 
 Layers, lowest first (a lower layer never imports a higher one; ``tests/test_layering.py``
-enforces it): ``errors``/``messages``/``atomic`` → ``geometry`` → ``kinematics`` → ``estimation`` →
-``lead`` → ``navigation`` → ``sim`` → ``io`` → ``runtime`` → ``report`` → ``experiments`` →
+enforces it): ``errors``/``messages``/``atomic`` → ``geometry`` → ``kinematics`` →
+``estimation`` → ``lead`` → ``navigation`` → ``sim`` → ``io`` → ``runtime`` → ``report`` → ``experiments`` →
 ``studies`` → ``monitor`` → ``cli``.
 """
 
