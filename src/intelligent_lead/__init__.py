@@ -2,8 +2,8 @@
 
 Layers, lowest first (a lower layer never imports a higher one; ``tests/test_layering.py``
 enforces it): ``errors``/``messages``/``atomic`` → ``geometry`` → ``kinematics`` →
-``estimation`` → ``lead`` → ``navigation`` → ``sim`` → ``io`` → ``runtime`` → ``report`` → ``experiments`` →
-``studies`` → ``monitor`` → ``cli``.
+``estimation`` → ``lead`` → ``navigation`` → ``sim`` → ``io`` → ``runtime`` → ``report`` →
+``experiments`` → ``studies`` → ``monitor`` → ``cli``.
 """
 
 from __future__ import annotations
