@@ -109,6 +109,11 @@ def _run(
         f"done: {total}/{final.total} runs stored in {db} ({final.stored} new, "
         f"{final.errors} errors this time)"
     )
+    if final.stored and final.errors >= final.stored:
+        raise ConfigurationError(
+            f"every one of the {final.stored} run(s) of {spec_path} failed; "
+            f"see the errors stored in {db}"
+        )
 
 
 def _report(results: Path, out: Path | None) -> None:

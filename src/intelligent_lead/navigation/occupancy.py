@@ -202,6 +202,8 @@ def read_pgm(path: Path) -> NDArray[np.uint8]:
         width, height, maxval = int(tokens[1]), int(tokens[2]), int(tokens[3])
     except ValueError as exc:
         raise ScenarioError(f"{path}: bad PGM header {tokens!r}") from exc
+    if width * height > MAX_MAP_CELLS:
+        raise ScenarioError(f"{path} is {width} × {height} pixels; at most {MAX_MAP_CELLS} cells")
     if width <= 0 or height <= 0 or not 0 < maxval < 65536:
         raise ScenarioError(f"{path}: bad PGM size {width}x{height} maxval {maxval}")
     count = width * height
@@ -225,13 +227,37 @@ def read_pgm(path: Path) -> NDArray[np.uint8]:
     return grey.reshape(height, width)
 
 
+MAX_MAP_CELLS = 25_000_000
+"""Most cells of a map image (5000 × 5000: a 250 m square at 5 cm); a larger image,
+such as a few-kB PNG that inflates to gigabytes, is refused before it is decoded."""
+
+
+def _check_image_size(path: Path) -> None:
+    """Refuse an image whose declared size exceeds :data:`MAX_MAP_CELLS`, undecoded."""
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(24)
+        size = path.stat().st_size
+    except OSError as exc:
+        raise ScenarioError(f"cannot read map image {path}: {exc.strerror or exc}") from exc
+    if size > 4 * MAX_MAP_CELLS:
+        raise ScenarioError(f"map image {path} is {size} bytes; at most {4 * MAX_MAP_CELLS}")
+    if head[:8] == b"\x89PNG\r\n\x1a\n" and len(head) >= 24:
+        width, height = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+        if width * height > MAX_MAP_CELLS:
+            raise ScenarioError(
+                f"map image {path} is {width} × {height} pixels; at most {MAX_MAP_CELLS} cells"
+            )
+
+
 def _read_image(path: Path) -> NDArray[np.uint8]:
     """Grey levels 0..255, rows top first; colour images averaged like map_server."""
     suffix = path.suffix.lower()
+    if suffix not in (".pgm", ".png"):
+        raise ScenarioError(f"unsupported map image type {path.suffix!r} (PGM or PNG)")
+    _check_image_size(path)
     if suffix == ".pgm":
         return read_pgm(path)
-    if suffix != ".png":
-        raise ScenarioError(f"unsupported map image type {path.suffix!r} (PGM or PNG)")
     import matplotlib.image as mpimg
 
     try:

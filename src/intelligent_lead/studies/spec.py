@@ -258,6 +258,13 @@ class SweepSpec:
     faults: FaultSampling | None
     name: str = "sweep"
 
+    def __post_init__(self) -> None:
+        if self.size > MAX_SWEEP_RUNS:
+            raise ConfigurationError(
+                f"the spec expands to {self.size} runs; at most {MAX_SWEEP_RUNS} "
+                "(split it into several sweeps)"
+            )
+
     @property
     def size(self) -> int:
         """Number of runs the spec expands to."""
@@ -297,8 +304,16 @@ def _check_parameter(name: str) -> None:
         )
 
 
+MAX_SWEEP_RUNS = 100_000
+"""Most runs one spec may expand to (checked from the sizes, before anything is expanded)."""
+MAX_RUN_DURATION_S = 86_400.0
+"""Longest simulated run of a sweep, s."""
+
+
 def parse_spec(raw: Mapping[str, Any], name: str = "sweep") -> SweepSpec:
     """Validate a parsed TOML spec; raises ConfigurationError with the offending key."""
+    if not raw:
+        raise ConfigurationError('the spec is empty; give at least experiment = "..."')
     unknown = set(raw) - _TOP_KEYS
     if unknown:
         raise ConfigurationError(
@@ -314,6 +329,10 @@ def parse_spec(raw: Mapping[str, Any], name: str = "sweep") -> SweepSpec:
         raise ConfigurationError(f"duration must be a positive number, got {duration!r}")
     if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
         raise ConfigurationError(f"samples must be a positive integer, got {samples!r}")
+    if duration > MAX_RUN_DURATION_S:
+        raise ConfigurationError(f"duration must be at most {MAX_RUN_DURATION_S:g} s")
+    if samples > MAX_SWEEP_RUNS:
+        raise ConfigurationError(f"samples must be at most {MAX_SWEEP_RUNS}, got {samples}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ConfigurationError(f"seed must be a non-negative integer, got {seed!r}")
     seeds = raw.get("seeds")

@@ -104,7 +104,10 @@ class ResultStore:
         if readonly:
             if not path.is_file():
                 raise ConfigurationError(f"no results file {path}")
-            self._db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=30.0)
+            # as_uri() percent-escapes '#', '?' and '%', which would otherwise end the path
+            # part of the URI (and lose mode=ro).
+            uri = f"{path.resolve().as_uri()}?mode=ro"
+            self._db = sqlite3.connect(uri, uri=True, timeout=30.0)
         else:
             path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(path, timeout=30.0)
