@@ -176,11 +176,18 @@ def check_parameters(values: Mapping[str, object], opts: Mapping[str, str]) -> N
             raise InvalidInputError(f"{option_label(name, opts)} is out of range: {value}")
 
 
+_OUTPUT_FILES = ("output", "json_out")  # "out" is a folder for some commands
+
+
 def check_outputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
     """Refuse an output parameter that resolves to one of the command's input paths."""
-    from intelligent_lead.atomic import refuse_overwriting_inputs
+    from intelligent_lead.atomic import check_output_path, refuse_overwriting_inputs
 
     outputs = [v for k, v in values.items() if k in OUTPUT_PARAMETERS and isinstance(v, Path)]
+    for name in _OUTPUT_FILES:
+        target = values.get(name)
+        if isinstance(target, Path):
+            check_output_path(target)  # before any work: the folder exists, not a folder
     inputs = [v for k, v in values.items() if k not in OUTPUT_PARAMETERS and isinstance(v, Path)]
     inputs += [Path(v) for k, v in values.items() if k == "scenario" and isinstance(v, str)]
     if outputs and inputs:

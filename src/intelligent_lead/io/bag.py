@@ -200,7 +200,9 @@ class LogWriter:
         if not self._closed:
             self._closed = True
             self._writer.close()
-            _record_summary_crc(self._writer.path / f"{self._writer.path.name}.mcap")
+            mcap = self._writer.path / f"{self._writer.path.name}.mcap"
+            _record_data_crc(mcap)
+            _record_summary_crc(mcap)
 
     def __enter__(self) -> Self:
         return self
@@ -273,6 +275,53 @@ def _record_summary_crc(mcap: Path) -> None:
             remaining -= len(block)
         f.seek(end)
         f.write(struct.pack("<I", crc))
+
+
+def _crc_of_range(f: Any, start: int, end: int) -> int:
+    f.seek(start)
+    crc = 0
+    remaining = end - start
+    while remaining > 0:
+        block = f.read(min(remaining, 2**20))
+        if not block:
+            break
+        crc = zlib.crc32(block, crc)
+        remaining -= len(block)
+    return crc
+
+
+_DATA_END_SIZE = 1 + 8 + 4  # opcode, length, data_section_crc
+
+
+def _record_data_crc(mcap: Path) -> None:
+    """Store the Data End record's CRC-32 of the data section (MCAP: every byte from the
+    leading magic up to the Data End record), which rosbags leaves 0."""
+    with mcap.open("r+b") as f:
+        size = f.seek(0, 2)
+        span = _summary_crc_span(f, size)
+        if span is None:
+            return
+        data_end = span[0] - _DATA_END_SIZE
+        f.seek(data_end)
+        if f.read(9) != b"\x0f" + struct.pack("<Q", 4):
+            return
+        crc = _crc_of_range(f, 0, data_end)
+        f.seek(data_end + 9)
+        f.write(struct.pack("<I", crc))
+
+
+def _check_data_crc(mcap: Path, data_end: int, stored: int) -> CorruptRegion | None:
+    if stored == 0:
+        return None
+    with mcap.open("rb") as f:
+        actual = _crc_of_range(f, 0, data_end)
+    if actual != stored:
+        return CorruptRegion(
+            data_end,
+            f"data section CRC-32 mismatch (stored 0x{stored:08x}, computed 0x{actual:08x}); "
+            "a byte outside the chunks (header, message indexes) is damaged",
+        )
+    return None
 
 
 def _check_summary_crc(mcap: Path) -> CorruptRegion | None:
@@ -424,6 +473,7 @@ class LogReader:
         self.skip_corrupt = skip_corrupt
         self.corrupt: list[CorruptRegion] = []
         self._quiet = False
+        self._data_end: tuple[int, int] | None = None
         self._complete = self._is_complete()
         if self._complete and not self.path.is_file():
             problem = _metadata_problem(self.mcap.parent)
@@ -540,6 +590,10 @@ class LogReader:
             summary = _check_summary_crc(self.mcap) if self._complete else None
             if summary is not None:
                 problems.append(summary)
+            if self._data_end is not None and not problems:
+                data = _check_data_crc(self.mcap, *self._data_end)
+                if data is not None:
+                    problems.append(data)
         finally:
             self.skip_corrupt, self.corrupt, self.problem = saved[0], saved[1], saved[2]
             self._quiet = False
@@ -697,6 +751,11 @@ class LogReader:
                     return
                 if op == 0x02:  # footer
                     return
+                if op == 0x0F and length == 4:  # data end: keep its CRC for verify()
+                    (data_crc,) = struct.unpack("<I", f.read(4))
+                    self._data_end = (pos, data_crc)
+                    pos += 9 + length
+                    continue
                 if op in (0x03, 0x04, 0x05, 0x06):
                     if length > MAX_CHUNK_BYTES:
                         self._corrupt(pos, f"record of {length} bytes is over the limit")
