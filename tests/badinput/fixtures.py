@@ -49,7 +49,8 @@ def small_log(folder: Path) -> Path:
     rng = np.random.default_rng(3)
     with LogWriter(path, flush_interval=0.0) as writer:
         write_run_metadata(
-            writer, RunMetadata(config=SystemConfig(mode=DriveMode.GUIDE_DOG), control_rate_hz=20)
+            writer,
+            RunMetadata(config=SystemConfig(mode=DriveMode.MOBILE_JOYSTICK), control_rate_hz=20),
         )
         for k in range(12):
             writer.write(

@@ -46,9 +46,9 @@ def _bad_values(rule: Bound) -> list[str]:
         except ValueError:
             out.append(v)
             continue
-        if rule.integer and (not math.isfinite(number) or number != int(number)):
-            out.append(v)
-        elif not rule.holds(number):
+        if (
+            rule.integer and (not math.isfinite(number) or number != int(number))
+        ) or not rule.holds(number):
             out.append(v)
     return sorted(set(out))
 

@@ -66,6 +66,9 @@ def info(
                     f"{report.problems[0].offset}"
                 )
         summary = summarise_log(reader)
+        if summary.message_count == 0 and not reader.corrupt:
+            where = f" ({reader.problem})" if reader.problem else ""
+            raise _fail(f"{reader.mcap}: holds no messages{where}")
         meta = read_run_metadata(reader)
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None

@@ -96,6 +96,10 @@ def navigate(
             seed=seed,
             laser=laser,
         )
+        if json_out is not None:
+            from intelligent_lead.cli.validate import refuse_overwriting_map
+
+            refuse_overwriting_map(json_out, map_yaml)
         result = navigate_map(map_yaml, Pose2D(0.0, sx, sy, syaw), (gx, gy), config)
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None

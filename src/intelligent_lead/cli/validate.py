@@ -237,3 +237,19 @@ def imu_rows_in_range(data: Any) -> Any:
         mag_ok = np.all(np.abs(data[:, 7:]) <= 1e9, axis=1) if data.shape[1] > 7 else True
         time_ok = np.abs(data[:, 0]) <= 1e10
     return finite & gyro_ok & accel_ok & mag_ok & time_ok
+
+
+def refuse_overwriting_map(output: Path, map_yaml: Path) -> None:
+    """Refuse an output that is a map's YAML or the image it names (both are inputs)."""
+    from intelligent_lead.atomic import refuse_overwriting_inputs
+
+    inputs = [map_yaml]
+    try:
+        import yaml
+
+        meta = yaml.safe_load(map_yaml.read_text(encoding="utf-8"))
+        if isinstance(meta, dict) and isinstance(meta.get("image"), str):
+            inputs.append(map_yaml.parent / meta["image"])
+    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError):
+        pass  # the map loader reports an unreadable map
+    refuse_overwriting_inputs([output], inputs)

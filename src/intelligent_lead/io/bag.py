@@ -324,6 +324,21 @@ def _check_data_crc(mcap: Path, data_end: int, stored: int) -> CorruptRegion | N
     return None
 
 
+def _check_data_section(mcap: Path) -> CorruptRegion | None:
+    """The data-section CRC check of a complete file (None: intact or not recorded)."""
+    with mcap.open("rb") as f:
+        size = f.seek(0, 2)
+        span = _summary_crc_span(f, size)
+        if span is None:
+            return None
+        data_end = span[0] - _DATA_END_SIZE
+        f.seek(data_end)
+        head = f.read(_DATA_END_SIZE)
+    if len(head) != _DATA_END_SIZE or head[:9] != b"\x0f" + struct.pack("<Q", 4):
+        return None
+    return _check_data_crc(mcap, data_end, struct.unpack_from("<I", head, 9)[0])
+
+
 def _check_summary_crc(mcap: Path) -> CorruptRegion | None:
     """None when the footer's summary CRC matches (or is 0: not recorded), else where."""
     with mcap.open("rb") as f:
@@ -535,7 +550,7 @@ class LogReader:
         from rosbags.highlevel import AnyReader
 
         # The index (summary) tells rosbags the topics and where the chunks are: check it.
-        bad = _check_summary_crc(self.mcap)
+        bad = _check_summary_crc(self.mcap) or _check_data_section(self.mcap)
         if bad is not None:
             raise LogFormatError(
                 f"{self.mcap}: corrupt at byte {bad.offset}: {bad.message}; "
