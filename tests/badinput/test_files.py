@@ -98,7 +98,7 @@ def test_garbage_input(command: str, kind: str, tmp_path: Path, good: dict[str, 
     (tmp_path / "out").mkdir()
     argv = _argv(COMMANDS[command], {**good, "X": bad, "out": tmp_path / "out"})
     inputs = [bad, *good.values()]
-    expect_bad_input(argv, inputs, names=[] if kind == "missing" else [])
+    expect_bad_input(argv, inputs)
 
 
 OUTPUT_COMMANDS = {

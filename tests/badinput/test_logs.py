@@ -38,7 +38,9 @@ def test_pristine_log_verifies(pristine: Path) -> None:
     from intelligent_lead.io.bag import LogReader
 
     report = LogReader(pristine).verify()
-    assert report.ok and report.chunks >= 10 and report.chunks_with_crc == report.chunks
+    assert report.ok
+    assert report.chunks >= 10
+    assert report.chunks_with_crc == report.chunks
 
 
 @settings(max_examples=40)

@@ -56,7 +56,7 @@ def _bad_values(rule: Bound) -> list[str]:
 def _cases() -> list[tuple[str, str, str]]:
     group = typer.main.get_command(app())
     cases = []
-    for name, base in BASE.items():
+    for name in BASE:
         command = group.commands[name]  # type: ignore[attr-defined]
         for param in command.params:
             rule = RULES.get(param.name or "")
