@@ -8,7 +8,7 @@ pytest.importorskip("starlette", reason="the monitor extra is not installed")
 pytest.importorskip("plotly", reason="the monitor extra is not installed")
 pytest.importorskip("httpx", reason="starlette's TestClient needs httpx")
 
-import warnings  # noqa: E402
+import warnings
 
 with warnings.catch_warnings():
     # starlette ≥ 1.x prefers httpx2; the dev extra's httpx still works, with a notice

@@ -81,7 +81,7 @@ def test_time_jump_in_lead_csv(tmp_path: Path) -> None:
     # Partly bad: the good row is processed, the jump is counted as a bad row, in bounded
     # time and memory (it used to generate outputs across the 10⁹ s gap forever).
     err = _run(["lead", str(src), "-o", str(tmp_path / "o.csv")], [src], code=0)
-    assert ":3: t = 1e+09 jumps" in err
+    assert ":3: t = 1000000000.0 jumps" in err
     assert "1 bad rows" in err
 
 
