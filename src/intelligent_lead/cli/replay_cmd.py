@@ -32,6 +32,28 @@ def _parse_remap(values: list[str]) -> dict[str, str]:
     return remap
 
 
+def _check_remap(log: Path, topics: dict[str, str]) -> None:
+    """Refuse a --remap whose source is not in the log or whose target no input uses."""
+    from intelligent_lead.errors import InvalidInputError
+    from intelligent_lead.io.bag import LogReader
+    from intelligent_lead.runtime.replay import INPUT_TOPICS, OUTPUT_TOPICS
+
+    known = set(INPUT_TOPICS) | set(OUTPUT_TOPICS)
+    for src, dst in topics.items():
+        if dst not in known:
+            raise InvalidInputError(
+                f"--remap {src}={dst}: the pipeline reads no topic {dst} "
+                f"(inputs: {', '.join(sorted(INPUT_TOPICS))})"
+            )
+    present = {s.topic for s in LogReader(log).info().topics}
+    missing = [src for src in topics if src not in present]
+    if missing:
+        raise InvalidInputError(
+            f"--remap: {log} has no topic {', '.join(missing)} "
+            f"(it has {', '.join(sorted(present)) or 'none'})"
+        )
+
+
 def replay(
     log: Path = typer.Argument(..., help="The recorded bag directory (or its .mcap file)."),
     out: Path | None = typer.Option(
@@ -76,6 +98,8 @@ def replay(
         raise _fail(f"unknown mode {mode!r}; known: {known}") from None
     target = out if out is not None else log.parent / f"{log.name.removesuffix('.mcap')}_replay"
     try:
+        if topics:
+            _check_remap(log, topics)
         config = None
         if scenario is not None:
             from intelligent_lead.sim.scenario import load_scenario
