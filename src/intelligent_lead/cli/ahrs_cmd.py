@@ -141,6 +141,9 @@ def ahrs(
     used = used[valid]
     if used.shape[0] == 0:
         raise _fail(f"{input_csv}: no valid rows (all {valid.size} non-finite or out of range)")
+    if np.any(np.diff(used[:, 0]) <= 0):
+        bad = int(np.argmax(np.diff(used[:, 0]) <= 0)) + 1
+        raise _fail(f"{input_csv}: time is not strictly increasing at valid row {bad + 1}")
     if used.shape[0] < align_samples:
         raise _fail(
             f"{input_csv}: {used.shape[0]} valid row(s), fewer than --align-samples "
@@ -151,9 +154,6 @@ def ahrs(
             f"{input_csv}: the accelerometer reads about zero over the first {align_samples} "
             "rows; gravity is needed to align roll and pitch"
         )
-    if np.any(np.diff(used[:, 0]) <= 0):
-        bad = int(np.argmax(np.diff(used[:, 0]) <= 0)) + 1
-        raise _fail(f"{input_csv}: time is not strictly increasing at valid row {bad + 1}")
     used[:, 1:4] *= _GYRO_UNITS[gyro_unit]
     used[:, 4:7] *= _ACC_UNITS[acc_unit]
     mag = used[:, 7:10] if has_mag else None
