@@ -28,6 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.experiments.fusion_study import (
     DIVERGENCE_DISTANCE,
     ESTIMATORS,
@@ -261,7 +262,7 @@ def run_fusion_experiment(request: ExperimentRequest) -> ExperimentResult:
             "",
         ]
     )
-    (out / "report.md").write_text(text, encoding="utf-8")
+    write_text_atomic(out / "report.md", text, encoding="utf-8")
     rows_summary = [(f"{c}: fused / fk_only", f"{ratios[c]:.3f}") for c in CONDITIONS]
     summary = (*rows_summary, ("rule", verdict))
     return ExperimentResult(
