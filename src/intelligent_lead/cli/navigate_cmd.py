@@ -80,8 +80,11 @@ def navigate(
         gx, gy = parse_numbers(goal, 2, "--goal")
         if not (math.isfinite(timeout) and timeout > 0):
             raise _fail(f"--timeout must be positive, got {timeout}")
-        if not (0 < laser_fov <= 360 and 0 < laser_step < laser_fov and laser_range > 0.1):
-            raise _fail("need 0 < --laser-step < --laser-fov ≤ 360 and --laser-range > 0.1 m")
+        from intelligent_lead.cli.validate import check_beam_count
+
+        check_beam_count(laser_fov, laser_step)
+        if not laser_range > 0.1:
+            raise _fail(f"--laser-range must be above 0.1 m, got {laser_range:g}")
         half = math.radians(laser_fov) / 2
         laser = LaserConfig(
             angle_min=-half,
@@ -98,16 +101,19 @@ def navigate(
             seed=seed,
             laser=laser,
         )
+        if json_out is not None:
+            from intelligent_lead.cli.validate import refuse_overwriting_map
+
+            refuse_overwriting_map(json_out, map_yaml)
         result = navigate_map(
             map_yaml, Pose2D(0.0, sx, sy, syaw), (gx, gy), config, reference_length
         )
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None
     if json_out is not None:
-        try:
-            _write_atomic(json_out, json.dumps(result.to_json(), indent=2) + "\n")
-        except OSError as exc:
-            raise _fail(f"cannot write {json_out}: {exc}") from None
+        from intelligent_lead.atomic import write_text_atomic
+
+        write_text_atomic(json_out, json.dumps(result.to_json(), indent=2) + "\n")
     verdict = "success" if result.success else "failure"
     typer.echo(
         f"{verdict} ({result.reason.value}): time {result.time:.2f} s, path "
@@ -118,12 +124,6 @@ def navigate(
     )
     if not result.success:
         raise typer.Exit(code=1)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
 
 
 def navigate_benchmark(
@@ -178,11 +178,13 @@ def navigate_benchmark(
         raise _fail(str(exc)) from None
     table = markdown_table(summarise(rows))
     typer.echo(table)
+    from intelligent_lead.atomic import write_text_atomic
+
     try:
         if json_out is not None:
-            _write_atomic(json_out, json.dumps([asdict(r) for r in rows], indent=1) + "\n")
+            write_text_atomic(json_out, json.dumps([asdict(r) for r in rows], indent=1) + "\n")
         if markdown_out is not None:
-            _write_atomic(markdown_out, table)
+            write_text_atomic(markdown_out, table)
     except OSError as exc:
         raise _fail(f"cannot write the output: {exc}") from None
 

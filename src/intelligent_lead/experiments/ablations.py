@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.estimation.lead_ekf import LeadEKFConfig, wrist_kinematics
 from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
 from intelligent_lead.experiments.camera_ablation import run_camera_mount
@@ -284,7 +285,7 @@ def _finish(
             "",
         ]
     )
-    (out / "report.md").write_text(text, encoding="utf-8")
+    write_text_atomic(out / "report.md", text, encoding="utf-8")
     return ExperimentResult(
         name=f"{definition.name}/{name}",
         out_dir=out,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
 from intelligent_lead.experiments.definitions import ExperimentDefinition, gesture_windows
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
@@ -283,7 +284,7 @@ def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> 
         base=out,
         extra_sections=extra_sections,
     )
-    (out / "report.md").write_text(text, encoding="utf-8")
+    write_text_atomic(out / "report.md", text, encoding="utf-8")
     summary = summary_rows(runs[0])
     if len(runs) > 1 and isinstance(doc.get("repeatability"), dict):
         rep = doc["repeatability"]
