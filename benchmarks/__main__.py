@@ -1,4 +1,4 @@
-"""Run the benchmarks: ``python -m benchmarks [--list] [--quick] [NAME ...]``.
+"""Run the benchmarks: ``python -m benchmarks [--list] [--quick] [--json OUT] [NAME ...]``.
 
 Every ``bench_*.py`` module beside this file is a benchmark with a ``main() -> None`` that
 prints its table(s) through ``benchmarks._harness``. Without names all run, in turn, and a
@@ -6,6 +6,9 @@ summary of every peer ratio and every stated target (PASS / MISS / n/a) ends the
 A NAME selects the module ``bench_NAME`` exactly when there is one, otherwise every module
 whose name contains it (``lead`` → ``bench_lead``; ``lead_`` → ``bench_lead_ekf``).
 ``--quick`` (or ``ILEAD_BENCH_QUICK=1``) runs fewer repeats and shorter simulations.
+``--json OUT`` (or ``--json=OUT``) also writes every table row and target to OUT as a JSON
+list of objects (``benchmark``, ``measure``, ``ours``, ``peer``, ``ratio``, ``unit``,
+``target``, ``status``), atomically, after the run.
 numpy's BLAS is limited to one thread (``OPENBLAS_NUM_THREADS=1`` etc., unless set).
 A benchmark that raises is reported in the summary and the others still run; the exit
 status is 1 then, otherwise 0 (a MISSed target is a result, not a failure).
@@ -43,7 +46,7 @@ def select(names: list[str], wanted: list[str]) -> list[str]:
         w = w.removeprefix("bench_")
         hits = [w] if w in names else [n for n in names if w in n]
         if not hits:
-            raise SystemExit(f"no benchmark matches {w!r}; --list shows them: {', '.join(names)}")
+            raise LookupError(f"no benchmark matches {w!r}; --list shows them: {', '.join(names)}")
         chosen += [h for h in hits if h not in chosen]
     return chosen
 
@@ -71,15 +74,43 @@ def _header() -> None:
     )
 
 
-def main(argv: list[str]) -> int:
-    """Run the selected benchmarks and print the summary; returns the exit status."""
-    args = [a for a in argv if not a.startswith("--")]
-    flags = {a for a in argv if a.startswith("--")}
+def _parse(argv: list[str]) -> tuple[list[str], set[str], Path | None]:
+    """(names, flags, JSON path) from the command line; raises ValueError on bad usage."""
+    args: list[str] = []
+    flags: set[str] = set()
+    json_out: Path | None = None
+    it = iter(argv)
+    for a in it:
+        if a == "--json":
+            value = next(it, None)
+            if value is None or value.startswith("-"):
+                raise ValueError("--json needs a file name (--json OUT)")
+            json_out = Path(value)
+        elif a.startswith("--json="):
+            json_out = Path(a.removeprefix("--json="))
+        elif a.startswith("-"):
+            flags.add(a)
+        else:
+            args.append(a)
     unknown = flags - {"--list", "--quick", "--help", "-h"}
     if unknown:
-        print(f"unknown option(s): {' '.join(sorted(unknown))}", file=sys.stderr)
+        raise ValueError(f"unknown option(s): {' '.join(sorted(unknown))}")
+    if json_out is not None:
+        if not str(json_out) or json_out.is_dir():
+            raise ValueError(f"--json {json_out}: not a file name")
+        if not (json_out.parent if str(json_out.parent) else Path(".")).is_dir():
+            raise ValueError(f"--json {json_out}: folder {json_out.parent} does not exist")
+    return args, flags, json_out
+
+
+def main(argv: list[str]) -> int:
+    """Run the selected benchmarks and print the summary; returns the exit status."""
+    try:
+        args, flags, json_out = _parse(argv)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
-    if "--help" in flags:
+    if "--help" in flags or "-h" in flags:
         print(__doc__)
         return 0
     names = available()
@@ -90,7 +121,11 @@ def main(argv: list[str]) -> int:
     if "--quick" in flags:
         os.environ[_harness.QUICK_ENV] = "1"
     _harness.single_thread()
-    chosen = select(names, args)
+    try:
+        chosen = select(names, args)
+    except LookupError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     _header()
     failed = False
     t_all = time.perf_counter()
@@ -109,6 +144,9 @@ def main(argv: list[str]) -> int:
     _harness.begin("")
     _harness.print_summary()
     print(f"total {time.perf_counter() - t_all:.0f} s")
+    if json_out is not None:
+        _harness.write_json(json_out)
+        print(f"JSON: {json_out} ({len(_harness.json_rows())} rows)")
     return 1 if failed else 0
 
 

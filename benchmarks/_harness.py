@@ -15,11 +15,15 @@ import contextlib
 import importlib
 import importlib.util
 import io
+import json
+import math
 import os
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 QUICK_ENV = "ILEAD_BENCH_QUICK"
 """Environment variable: ``1`` selects the quick (fewer repeats, shorter runs) mode."""
@@ -73,6 +77,8 @@ class Target:
     target: str
     measured: str
     passed: bool | None
+    measure: str = ""
+    """The table row (its ``measure`` name) the target is judged on; empty when none."""
 
 
 _TABLES: list[tuple[str, list[Row]]] = []
@@ -181,9 +187,13 @@ def print_table(title: str, rows: list[Row]) -> None:
         print(f"{line} {r.peer_name} {note}".rstrip())
 
 
-def check_target(target: str, measured: str, passed: bool | None) -> None:
-    """Record (and print) one stated target: PASS, MISS, or n/a when it cannot be judged."""
-    t = Target(_current[0], target, measured, passed)
+def check_target(target: str, measured: str, passed: bool | None, measure: str = "") -> None:
+    """Record (and print) one stated target: PASS, MISS, or n/a when it cannot be judged.
+
+    ``measure`` names the table row (of the same benchmark) the target is judged on; the
+    JSON output then carries the target and its status on that row.
+    """
+    t = Target(_current[0], target, measured, passed, measure)
     _TARGETS.append(t)
     print(f"target: {target}: {measured} -> {_verdict(passed)}")
 
@@ -217,3 +227,90 @@ def print_summary() -> None:
     n_miss = sum(t.passed is False for t in _TARGETS)
     n_na = sum(t.passed is None for t in _TARGETS)
     print(f"{n_pass} PASS, {n_miss} MISS, {n_na} n/a (a missing peer)")
+
+
+def _number(value: float | None) -> float | None:
+    """A JSON-safe number: None for a missing value, NaN or infinity."""
+    if value is None or not math.isfinite(value):
+        return None
+    return float(value)
+
+
+def json_rows() -> list[dict[str, object]]:
+    """Every recorded table row and target as plain objects (the ``--json`` output).
+
+    One object per table row with ``benchmark``, ``measure``, ``ours``, ``peer``,
+    ``ratio`` (peer / ours), ``unit``, ``target`` (the target's text, null when none) and
+    ``status`` (``PASS``, ``MISS``, or ``n/a`` for a row without a target or a target that
+    could not be judged), plus ``peer_name``, ``note``, ``higher_better``, ``table`` and
+    ``measured``. A row judged by several targets appears once per target; a target linked
+    to no row (or a benchmark that raised) is an object of its own whose ``measure`` is the
+    target's text and whose numbers are null.
+    """
+    out: list[dict[str, object]] = []
+    linked: set[int] = set()
+    for title, rows in _TABLES:
+        bench, _, table = title.partition(": ")
+        if not table:
+            bench, table = "", title
+        for r in rows:
+            base: dict[str, object] = {
+                "benchmark": bench,
+                "measure": r.name,
+                "ours": _number(r.ours),
+                "peer": _number(r.peer),
+                "ratio": _number(r.ratio),
+                "unit": r.unit,
+                "peer_name": r.peer_name,
+                "note": r.note,
+                "higher_better": r.higher_better,
+                "table": table,
+            }
+            hits = [
+                (i, t)
+                for i, t in enumerate(_TARGETS)
+                if t.measure and t.benchmark == bench and t.measure == r.name
+            ]
+            if not hits:
+                out.append(base | {"target": None, "status": "n/a", "measured": ""})
+            for i, t in hits:
+                linked.add(i)
+                out.append(base | {"target": t.target, "status": _verdict(t.passed), "measured": t.measured})
+    for i, t in enumerate(_TARGETS):
+        if i in linked:
+            continue
+        out.append(
+            {
+                "benchmark": t.benchmark,
+                "measure": t.target,
+                "ours": None,
+                "peer": None,
+                "ratio": None,
+                "unit": "",
+                "peer_name": "",
+                "note": "target not tied to one table row",
+                "higher_better": False,
+                "table": "",
+                "target": t.target,
+                "status": _verdict(t.passed),
+                "measured": t.measured,
+            }
+        )
+    return out
+
+
+def write_json(path: Path) -> None:
+    """Write :func:`json_rows` to ``path`` atomically (a temporary file, then a rename)."""
+    path = Path(path)
+    text = json.dumps(json_rows(), indent=2, ensure_ascii=False) + "\n"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

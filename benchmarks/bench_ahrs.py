@@ -316,6 +316,7 @@ def _real_data() -> None:
             "AHRS batch path within 3× of imufusion per update",
             f"ours {speed[0]:.3g} µs, imufusion {speed[1]:.3g} µs per update",
             speed[0] <= 3.0 * speed[1],
+            measure="µs per sample, batch path (trial 02)",
         )
 
 

@@ -135,4 +135,5 @@ def main() -> None:
         "lead pipeline keeps up with its inputs (real-time factor > 1)",
         f"{1.0 / per_s:.1f}× in order, {seconds / t_jit:.1f}× jittered",
         min(1.0 / per_s, seconds / t_jit) > 1.0,
+        measure="sustainable real-time factor (in order)",
     )

@@ -188,12 +188,13 @@ def main() -> None:
             Row("max |Δ wrist| ours vs filterpy after 500", diff, None, "m", "", "same inputs")
         )
     print_table("Lead EKF (10 states): CPU time per cycle", rows)
-    for label, ours_t, peer_t in (
-        ("full cycle from joint angles", t_joint, p_joint),
-        ("filter cycle, z and R given", t_pos, p_pos),
+    for label, row, ours_t, peer_t in (
+        ("full cycle from joint angles", rows[1].name, t_joint, p_joint),
+        ("filter cycle, z and R given", rows[0].name, t_pos, p_pos),
     ):
         check_target(
             f"lead EKF {label} ≥ 5× faster than FilterPy",
             "filterpy missing" if peer_t is None else f"{peer_t / ours_t:.2f}×",
             None if peer_t is None else peer_t / ours_t >= 5.0,
+            measure=row,
         )

@@ -206,6 +206,7 @@ def main() -> None:
         "simulator real-time factor ≥ 100× on one core (CPU time)",
         f"{1.0 / ours_cpu:.1f}× (wall: {1.0 / ours_wall:.1f}×)",
         1.0 / ours_cpu >= 100.0,
+        measure="real-time factor on one core (sim s / CPU s)",
     )
     check_target(
         "simulator faster than ir-sim per simulated second (CPU time)",
@@ -214,6 +215,7 @@ def main() -> None:
         else f"ours {1e3 * ours_cpu:.0f} ms, ir-sim {1e3 * peer_cpu:.0f} ms "
         f"(wall {1e3 * ours_wall:.0f} vs {1e3 * peer_wall:.0f} ms)",
         None if peer_cpu is None else ours_cpu < peer_cpu,
+        measure="CPU time per simulated second",
     )
 
 

@@ -94,6 +94,7 @@ def main() -> None:
         f"sweep scaling close to linear (2 workers ≥ {SCALING_TARGET:g}× 1 worker)",
         f"{two / one:.2f}× ({one:.0f} → {two:.0f} runs/min, load {load:.1f} before)",
         two / one >= SCALING_TARGET,
+        measure="scaling 2 workers / 1 worker (ideal 2)",
     )
 
 

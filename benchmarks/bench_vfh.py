@@ -134,6 +134,7 @@ def main() -> None:
         "VFH+ decision for a 1,081-beam scan < 0.5 ms",
         f"{t_ours * 1e3:.3f} ms",
         t_ours < 0.5e-3,
+        measure="decide(), 1081 beams",
     )
 
 
