@@ -31,16 +31,10 @@ def test_one_configuration_equals_the_batched_path(convention: DHConvention) -> 
     for _ in range(100):
         chain = _random_chain(rng, convention)
         q = 3.0 * rng.normal(size=5)
-        # a (1, n) batch takes the general code; exactly the same numbers are expected
-        np.testing.assert_array_equal(
-            joint_transforms(chain, q), joint_transforms(chain, q[None])[0]
-        )
-        np.testing.assert_array_equal(
-            forward_kinematics(chain, q), forward_kinematics(chain, q[None])[0]
-        )
-        np.testing.assert_array_equal(
-            geometric_jacobian(chain, q), geometric_jacobian(chain, q[None])[0]
-        )
+        # a (1, n) batch takes the general code; the one-configuration path may be the
+        # compiled kernel, whose sums run in another order: equal to rounding (a few ulp)
+        for fn in (joint_transforms, forward_kinematics, geometric_jacobian):
+            np.testing.assert_allclose(fn(chain, q), fn(chain, q[None])[0], rtol=0, atol=1e-13)
 
 
 def test_solve_spd3_matches_lapack() -> None:

@@ -41,7 +41,12 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from intelligent_lead.errors import ConfigurationError, FrameError, InvalidInputError
+from intelligent_lead.errors import (
+    ConfigurationError,
+    FrameError,
+    InvalidInputError,
+    NotPositiveDefiniteError,
+)
 from intelligent_lead.estimation import _quat
 from intelligent_lead.estimation.ekf import (
     FilterStats,
@@ -52,7 +57,10 @@ from intelligent_lead.estimation.ekf import (
     UpdateReason,
     UpdateReport,
     quick_check_covariance,
-    small_inverse,
+)
+from intelligent_lead.estimation.ekf_kernels import (
+    innovation,
+    joseph_covariance,
 )
 from intelligent_lead.estimation.lead_config import LeadEKFConfig
 from intelligent_lead.estimation.lead_model import (
@@ -705,16 +713,12 @@ class LeadEKF:
         with the Jacobian ``J = I − q qᵀ`` (q block) of the renormalisation.
         """
         P = self._P
-        Pc = P[:, cols]
-        if H_small is None:
-            PHt = Pc
-            S0 = Pc[cols]
-        else:
-            PHt = Pc @ H_small.T
-            S0 = H_small @ PHt[cols]
-        S = S0 + R
-        S_inv = small_inverse(S) if e.size <= 3 else np.linalg.inv(S)
-        d2 = float(e @ S_inv @ e)
+        H = np.zeros((e.size, 10))
+        H[:, cols] = _EYE10[: e.size, : e.size] if H_small is None else H_small
+        PHt, S, S_inv, d2 = innovation(P, H, R, e)
+        if not math.isfinite(d2):
+            raise NotPositiveDefiniteError(f"{name}: innovation covariance is not positive definite")
+        S0 = S - R
         reason = UpdateReason.ACCEPTED
         scale = 1.0
         if gate is not None:
@@ -733,20 +737,12 @@ class LeadEKF:
         x = self._x + K @ e
         q = _quat.normalize(x[6:])
         x[6:] = q
-        L = _EYE10.copy()
-        if H_small is None:
-            L[:, cols] -= K
-        else:
-            L[:, cols] -= K @ H_small
         qq = q[:, None] * q[None, :]
-        Jq = _EYE4 - qq
-        L[6:] = Jq @ L[6:]
-        JK = K.copy()
-        JK[6:] = Jq @ K[6:]
-        P = L @ P @ L.T + JK @ R @ JK.T
+        # L = J (I − K H), J = I − q qᵀ on the q rows (the renormalisation's Jacobian)
+        P = joseph_covariance(P, K, H, R, _EYE4 - qq, 6)
         P[6:, 6:] += 1e-12 * qq
         self._x = x
-        self._P = quick_check_covariance(0.5 * (P + P.T))
+        self._P = quick_check_covariance(P)
         report = UpdateReport(True, e, S, d2, reason, name, scale * r_scale)
         self._counter.record(report)
         return report

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
 from intelligent_lead.geometry.rotations import dcm_to_euler
+from intelligent_lead.kinematics._fk_kernels import revolute_frames
 
 __all__ = [
     "DHChain",
@@ -288,7 +289,14 @@ def joint_transforms(chain: DHChain, q: ArrayLike) -> FloatArray:
         ``[T_0, T_1, …, T_n]`` with ``T_0 = base`` and ``T_i = base A_1 ⋯ A_i``, shape
         (..., n+1, 4, 4).
     """
-    return _cumulative(chain, _link_matrices(chain, _check_q(chain, q)))
+    a = _check_q(chain, q)
+    if a.ndim == 1 and chain._all_revolute:
+        # one configuration of a revolute chain: one compiled call (2.7)
+        frames: FloatArray = revolute_frames(
+            chain._theta, a, chain._lk0, chain._lkc, chain._lks, chain.base
+        )
+        return frames
+    return _cumulative(chain, _link_matrices(chain, a))
 
 
 def forward_kinematics(chain: DHChain, q: ArrayLike) -> FloatArray:
@@ -302,6 +310,10 @@ def forward_kinematics(chain: DHChain, q: ArrayLike) -> FloatArray:
         ``T``, shape (..., 4, 4); the position (2.8) is ``T[..., :3, 3]`` in metres.
     """
     a = _check_q(chain, q)
+    if a.ndim == 1 and chain._all_revolute:
+        end = revolute_frames(chain._theta, a, chain._lk0, chain._lkc, chain._lks, chain.base)
+        fk: FloatArray = end[-1] @ chain.tool  # (2.7)
+        return fk
     links = _link_matrices(chain, a)
     if a.ndim == 1:
         t1 = chain.base
