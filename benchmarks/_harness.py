@@ -275,7 +275,10 @@ def json_rows() -> list[dict[str, object]]:
                 out.append(base | {"target": None, "status": "n/a", "measured": ""})
             for i, t in hits:
                 linked.add(i)
-                out.append(base | {"target": t.target, "status": _verdict(t.passed), "measured": t.measured})
+                out.append(
+                    base
+                    | {"target": t.target, "status": _verdict(t.passed), "measured": t.measured}
+                )
     for i, t in enumerate(_TARGETS):
         if i in linked:
             continue

@@ -20,6 +20,10 @@ threaded (the runner sets BLAS threads to 1) and CPU time leaves out what the sh
 machine's other jobs take. ir-sim simulates far less (no user, lead, IMU, EKF or VFH), so
 the ratio bounds what our full loop costs against a bare robot-and-laser simulator.
 
+A second table (``bench_sim_world.simulators_side_by_side``) compares like with like: our
+simulator without the user and lead (robot, collisions, laser, odometry, landmarks) against
+ir-sim on the same scene, with the target of at least 10× less CPU per simulated second.
+
 Run: ``.venv/bin/python -m benchmarks sim`` (the ray cast alone: ``sim_world``).
 """
 
@@ -35,6 +39,7 @@ import time
 from pathlib import Path
 
 from benchmarks._harness import Row, check_target, have, pick, print_table, version
+from benchmarks.bench_sim_world import simulators_side_by_side
 from intelligent_lead.sim.scenario import Scenario, load_scenario
 from intelligent_lead.sim.world import Cylinder, World
 
@@ -217,6 +222,7 @@ def main() -> None:
         None if peer_cpu is None else ours_cpu < peer_cpu,
         measure="CPU time per simulated second",
     )
+    simulators_side_by_side()
 
 
 def _ms(seconds: float | None) -> float | None:

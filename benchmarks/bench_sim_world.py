@@ -14,6 +14,16 @@ Two peers, each fed the same walls, cylinders and boxes:
 The polygonal cylinders make the peers' ranges differ from our exact circles by < 1 mm;
 the largest difference is printed in the note.
 
+A second table runs the two *simulators* side by side on the shared scene of ``sim``
+(four walls, eight cylinders, a 1,081-beam laser at 40 Hz), each simulating what the
+other simulates: ours is ``Simulation`` without the user and lead (robot dynamics with
+wheel-speed limits and terrain at 250 Hz, collision checks, the tilted noisy laser at
+40 Hz, odometry at 50 Hz, the landmark camera at 10 Hz) driving a constant wheel command,
+ir-sim 2.12 its differential-drive robot (``dash`` to the goal) with a ``lidar2d`` stepped
+at 40 Hz. CPU time per simulated second, runs taken in turn (median of 3, 1 in quick
+mode); the target is at least 10× less CPU than ir-sim. That table is printed by the ``sim``
+benchmark (``python -m benchmarks sim``), beside the full closed loop against the same peer.
+
 Run: ``.venv/bin/python -m benchmarks sim_world``.
 """
 
@@ -25,7 +35,7 @@ import math
 
 import numpy as np
 
-from benchmarks._harness import Row, have, median_time, print_table, version
+from benchmarks._harness import Row, check_target, have, median_time, pick, print_table, version
 from intelligent_lead.sim.robot import pose_matrix
 from intelligent_lead.sim.scenario import load_scenario
 from intelligent_lead.sim.sensors_laser import LaserConfig, LaserScanner
@@ -158,6 +168,70 @@ def main() -> None:
         "sim world: ray casting a 1,081-beam UTM-30LX scan, guide_dog room (4 walls) with "
         "2 cylinders (cyl) or 8 cylinders and 4 boxes",
         rows,
+    )
+
+
+SIM_SECONDS = 10.0
+"""Simulated seconds per timed run of each simulator (4 in quick mode)."""
+
+
+def _ours_robot_laser(seconds: float) -> float:
+    """CPU seconds of ``seconds`` simulated seconds of our robot + laser simulator."""
+    import time
+
+    from benchmarks.bench_sim import _scenario
+    from intelligent_lead.messages import WheelCommand
+    from intelligent_lead.sim.simulation import Simulation, SimulationConfig
+
+    sim = Simulation(SimulationConfig(scenario=_scenario(), seed=1, with_user=False))
+    sim.apply(WheelCommand(t=0.0, left=0.3, right=0.32))
+    steps = round(seconds * 40.0)
+    cpu0 = time.process_time()
+    for k in range(1, steps + 1):
+        sim.advance(k / 40.0)  # the laser's period, as ir-sim steps
+    return time.process_time() - cpu0
+
+
+def simulators_side_by_side() -> None:
+    """Ours (robot + laser, no user) vs ir-sim on the shared scene, CPU per simulated s."""
+    import os
+    import statistics
+    import tempfile
+    from pathlib import Path
+
+    from benchmarks.bench_sim import _irsim_yaml, _peer, _scenario
+
+    seconds = float(pick(SIM_SECONDS, 4.0))
+    repeats = int(pick(3, 1))
+    _ours_robot_laser(0.5)  # warm-up
+    ours: list[float] = []
+    peer: list[float] = []
+    name = "ir-sim"
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "scene.yaml"
+        if have("irsim"):
+            name = f"ir-sim {version('irsim')}".strip()
+            os.environ.setdefault("MPLBACKEND", "Agg")
+            path.write_text(_irsim_yaml(_scenario()), encoding="utf-8")
+            _peer(path, 0.5)
+        for _ in range(repeats):  # in turn: the same background load for both
+            ours.append(_ours_robot_laser(seconds) / seconds)
+            if have("irsim"):
+                peer.append(_peer(path, seconds)[1] / seconds)
+    o = statistics.median(ours)
+    pr = statistics.median(peer) if peer else None
+    measure = "robot + 1,081-beam laser at 40 Hz, CPU per simulated s"
+    print_table(
+        f"simulators side by side: 4 walls + 8 cylinders, {seconds:g} s simulated × {repeats}",
+        [Row(measure, 1e3 * o, None if pr is None else 1e3 * pr, "ms", name)],
+    )
+    check_target(
+        "robot + laser simulator ≥ 10× less CPU per simulated second than ir-sim",
+        "ir-sim missing"
+        if pr is None
+        else f"ours {1e3 * o:.1f} ms, ir-sim {1e3 * pr:.0f} ms ({pr / o:.1f}×)",
+        None if pr is None else pr >= 10.0 * o,
+        measure=measure,
     )
 
 

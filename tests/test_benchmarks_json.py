@@ -15,8 +15,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks import __main__ as runner  # noqa: E402
-from benchmarks import _harness  # noqa: E402
+from benchmarks import __main__ as runner
+from benchmarks import _harness
 
 KEYS = {"benchmark", "measure", "ours", "peer", "ratio", "unit", "target", "status"}
 
@@ -51,17 +51,24 @@ def _record() -> None:
 def test_rows_carry_targets_and_status(capsys: pytest.CaptureFixture[str]) -> None:
     _record()
     rows = _harness.json_rows()
-    assert all(KEYS <= set(r) for r in rows)
+    assert all(set(r) >= KEYS for r in rows)
     by = {(r["measure"]): r for r in rows}
     first = by["time per call"]
     assert first["benchmark"] == "demo"
-    assert first["ours"] == 2.0 and first["peer"] == 10.0 and first["ratio"] == 5.0
-    assert first["target"] == "5× faster than peerlib" and first["status"] == "PASS"
-    assert by["no peer here"]["target"] is None and by["no peer here"]["status"] == "n/a"
-    assert by["no peer here"]["peer"] is None and by["no peer here"]["ratio"] is None
-    assert by["missing peer"]["status"] == "n/a" and by["missing peer"]["target"] == "beats gonelib"
+    assert first["ours"] == 2.0
+    assert first["peer"] == 10.0
+    assert first["ratio"] == 5.0
+    assert first["target"] == "5× faster than peerlib"
+    assert first["status"] == "PASS"
+    assert by["no peer here"]["target"] is None
+    assert by["no peer here"]["status"] == "n/a"
+    assert by["no peer here"]["peer"] is None
+    assert by["no peer here"]["ratio"] is None
+    assert by["missing peer"]["status"] == "n/a"
+    assert by["missing peer"]["target"] == "beats gonelib"
     free = by["free-standing target"]
-    assert free["status"] == "MISS" and free["ours"] is None
+    assert free["status"] == "MISS"
+    assert free["ours"] is None
     assert len(rows) == 4
     capsys.readouterr()
 
@@ -72,7 +79,8 @@ def test_write_is_valid_json_and_atomic(tmp_path: Path, capsys: pytest.CaptureFi
     out.write_text("old", encoding="utf-8")
     _harness.write_json(out)
     data = json.loads(out.read_text(encoding="utf-8"))
-    assert isinstance(data, list) and len(data) == 4
+    assert isinstance(data, list)
+    assert len(data) == 4
     assert [p.name for p in tmp_path.iterdir()] == ["bench.json"]  # no temporary left
     capsys.readouterr()
 
@@ -81,7 +89,9 @@ def test_nan_becomes_null(capsys: pytest.CaptureFixture[str]) -> None:
     _harness.begin("demo")
     _harness.print_table("t", [_harness.Row("nan row", float("nan"), float("inf"), "s", "p")])
     row = _harness.json_rows()[0]
-    assert row["ours"] is None and row["peer"] is None and row["ratio"] is None
+    assert row["ours"] is None
+    assert row["peer"] is None
+    assert row["ratio"] is None
     json.dumps(_harness.json_rows(), allow_nan=False)
     capsys.readouterr()
 
@@ -93,7 +103,8 @@ def test_nan_becomes_null(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bad_usage_exits_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     assert runner.main(argv) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and err.count("\n") == 1
+    assert err.startswith("error: ")
+    assert err.count("\n") == 1
 
 
 def test_json_into_missing_folder_exits_2(

@@ -717,7 +717,9 @@ class LeadEKF:
         H[:, cols] = _EYE10[: e.size, : e.size] if H_small is None else H_small
         PHt, S, S_inv, d2 = innovation(P, H, R, e)
         if not math.isfinite(d2):
-            raise NotPositiveDefiniteError(f"{name}: innovation covariance is not positive definite")
+            raise NotPositiveDefiniteError(
+                f"{name}: innovation covariance is not positive definite"
+            )
         S0 = S - R
         reason = UpdateReason.ACCEPTED
         scale = 1.0

@@ -289,14 +289,18 @@ def joint_transforms(chain: DHChain, q: ArrayLike) -> FloatArray:
         ``[T_0, T_1, …, T_n]`` with ``T_0 = base`` and ``T_i = base A_1 ⋯ A_i``, shape
         (..., n+1, 4, 4).
     """
-    a = _check_q(chain, q)
-    if a.ndim == 1 and chain._all_revolute:
+    return _frames(chain, _check_q(chain, q))
+
+
+def _frames(chain: DHChain, q: FloatArray) -> FloatArray:
+    """:func:`joint_transforms` of checked joint values (the IK's inner loop calls it)."""
+    if q.ndim == 1 and chain._all_revolute:
         # one configuration of a revolute chain: one compiled call (2.7)
         frames: FloatArray = revolute_frames(
-            chain._theta, a, chain._lk0, chain._lkc, chain._lks, chain.base
+            chain._theta, q, chain._lk0, chain._lkc, chain._lks, chain.base
         )
         return frames
-    return _cumulative(chain, _link_matrices(chain, a))
+    return _cumulative(chain, _link_matrices(chain, q))
 
 
 def forward_kinematics(chain: DHChain, q: ArrayLike) -> FloatArray:

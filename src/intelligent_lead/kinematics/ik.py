@@ -31,9 +31,8 @@ from intelligent_lead.geometry.rotations import dcm_to_quat
 from intelligent_lead.kinematics.dh import (
     DHChain,
     _check_q,
-    _cumulative,
+    _frames,
     _jacobian_from_frames,
-    _link_matrices,
     chain_reach,
 )
 
@@ -175,7 +174,7 @@ def solve_ik(
     eye_n = _eye(chain.n_joints)
 
     def evaluate(q: FloatArray) -> tuple[FloatArray, FloatArray, float, float]:
-        frames = _cumulative(chain, _link_matrices(chain, q))
+        frames = _frames(chain, q)
         end = frames[chain.n_joints] @ chain.tool
         e_p = p_target - end[:3, 3]
         if r_target is None:

@@ -58,6 +58,9 @@ class Scheduler:
     def __init__(self) -> None:
         self._tasks: list[Task] = []
         self._period: list[Fraction] = []
+        # the period as an integer ratio num/den ns: floor(k · num / den) in integers is
+        # the Fraction's floor exactly, at a fraction of its cost per event
+        self._period_nd: list[tuple[int, int]] = []
         self._phase_ns: list[int] = []
         self._heap: list[tuple[int, int, int]] = []  # (tick_ns, order, k)
 
@@ -81,14 +84,17 @@ class Scheduler:
         task = Task(name, float(rate_hz), float(phase))
         order = len(self._tasks)
         self._tasks.append(task)
-        self._period.append(NS_PER_S / Fraction(str(rate_hz)))
+        period = NS_PER_S / Fraction(str(rate_hz))
+        self._period.append(period)
+        self._period_nd.append((period.numerator, period.denominator))
         phase_ns = round(Fraction(str(phase)) * NS_PER_S)
         self._phase_ns.append(phase_ns)
         heapq.heappush(self._heap, (phase_ns, order, 0))
         return task
 
     def _tick(self, order: int, k: int) -> int:
-        return self._phase_ns[order] + math.floor(k * self._period[order])
+        num, den = self._period_nd[order]
+        return self._phase_ns[order] + (k * num) // den
 
     def next_events(self, until: float) -> Iterator[Event]:
         """Events with ``t ≤ until`` (s) in time order, ties by registration order.
@@ -98,9 +104,11 @@ class Scheduler:
         if not math.isfinite(until):
             raise InvalidInputError(f"until must be finite, got {until}")
         limit = math.floor(Fraction(str(until)) * NS_PER_S)
-        while self._heap and self._heap[0][0] <= limit:
-            tick, order, k = heapq.heappop(self._heap)
-            heapq.heappush(self._heap, (self._tick(order, k + 1), order, k + 1))
+        heap = self._heap
+        while heap and heap[0][0] <= limit:
+            tick, order, k = heap[0]
+            num, den = self._period_nd[order]
+            heapq.heapreplace(heap, (self._phase_ns[order] + ((k + 1) * num) // den, order, k + 1))
             yield Event(tick, order, self._tasks[order], k)
 
 
