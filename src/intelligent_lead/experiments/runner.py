@@ -445,6 +445,7 @@ def simulate(
 
     plant = _HeldPlant(sim) if definition.hold_still else sim
     wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     try:
         run_closed_loop(
             plant,
@@ -457,6 +458,7 @@ def simulate(
         if writer is not None:
             writer.close()
     wall = time.perf_counter() - wall0
+    cpu = time.process_time() - cpu0
     trace = recorder.trace()
     st = sim.stats
     unrolled = tuple(scenario.waypoints) * scenario.laps
@@ -476,6 +478,7 @@ def simulate(
         min_user_clearance=st.min_user_clearance if user_active else math.nan,
         duration=float(trace.t[-1]) if len(trace) else 0.0,
         wall_time=wall,
+        cpu_time=cpu,
         stop_reason=definition.stop.value if fired_at else StopRule.DURATION.value,
         finished=bool(fired_at),
         gestures=gesture_windows(definition.gestures) if definition.gestures else (),

@@ -66,6 +66,8 @@ class RunContext:
         min_robot_clearance, min_user_clearance: over every physics step, m.
         duration: simulated seconds run.
         wall_time: seconds of wall time.
+        cpu_time: CPU seconds of this process over the same span (one core: the loop is
+            single-threaded; NaN when not measured).
         stop_reason: why the run ended ("goal", "script", "laps", "duration").
         finished: the mode's goal was done (waypoints, laps, script).
         gestures: (label, start, end, expect) windows of a gesture script (§5.1).
@@ -94,6 +96,7 @@ class RunContext:
     messages: dict[str, int] = field(default_factory=dict)
     dropped: dict[str, int] = field(default_factory=dict)
     desired_distance: float = DESIRED_DISTANCE
+    cpu_time: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -282,6 +285,13 @@ def run_document(
         "duration": ctx.duration,
         "wall_time": ctx.wall_time,
         "real_time_factor": ctx.duration / ctx.wall_time if ctx.wall_time > 0 else None,
+        # the same on CPU time: what one core gives, whatever else the machine runs
+        "cpu_time": ctx.cpu_time if math.isfinite(ctx.cpu_time) else None,
+        "real_time_factor_cpu": (
+            ctx.duration / ctx.cpu_time
+            if math.isfinite(ctx.cpu_time) and ctx.cpu_time > 0
+            else None
+        ),
         "stop_reason": ctx.stop_reason,
         "finished": ctx.finished,
         "desired_distance": ctx.desired_distance,

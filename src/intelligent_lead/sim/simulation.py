@@ -302,7 +302,7 @@ class Simulation:
         """Ground truth now."""
         robot = self.robot.pose
         radius = self.config.scenario.robot.footprint_radius
-        robot_clear = float(self.world.clearance(np.array([[robot.x, robot.y]]))[0]) - radius
+        robot_clear = self.world.clearance_at(robot.x, robot.y) - radius
         joints: dict[Joint, FloatArray] = {}
         wrist = None
         distance = math.nan
@@ -320,10 +320,7 @@ class Simulation:
             distance = float(np.linalg.norm(body) / 3.0)  # (4.9) on the truth
             pose = self.user.pose
             user_pos = (pose.x, pose.y)
-            user_clear = (
-                float(self.world.clearance(np.array([[pose.x, pose.y]]))[0])
-                - self.user.config.body_radius
-            )
+            user_clear = self.world.clearance_at(pose.x, pose.y) - self.user.config.body_radius
             speed = self.user.speed
             holding = self.user.holding
             q = self.arm.q if self.arm is not None else None
@@ -363,7 +360,7 @@ class Simulation:
         st = self.stats
         truth_robot = self.robot.pose
         radius = self.config.scenario.robot.footprint_radius
-        clear = float(self.world.clearance(np.array([[truth_robot.x, truth_robot.y]]))[0]) - radius
+        clear = self.world.clearance_at(truth_robot.x, truth_robot.y) - radius
         st.min_robot_clearance = min(st.min_robot_clearance, clear)
         hit = clear < 0.0
         if hit and not st.robot_in_collision:
@@ -371,10 +368,7 @@ class Simulation:
         st.robot_in_collision = hit
         if self.user is not None:
             pose = self.user.pose
-            uclear = (
-                float(self.world.clearance(np.array([[pose.x, pose.y]]))[0])
-                - self.user.config.body_radius
-            )
+            uclear = self.world.clearance_at(pose.x, pose.y) - self.user.config.body_radius
             # the user touching the robot's footprint counts too
             gap = (
                 math.hypot(pose.x - truth_robot.x, pose.y - truth_robot.y)

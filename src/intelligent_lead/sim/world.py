@@ -448,6 +448,12 @@ class World:
             best = np.minimum(best, self._grid_clearance(pts, outside=np.inf))
         return best
 
+    def clearance_at(self, x: float, y: float) -> float:
+        """:meth:`clearance` of one point (m), without building arrays where it can."""
+        if not self._box_c.shape[0] and self._sdf is None:
+            return self._clearance_one(x, y)
+        return float(self.clearance(np.array([[x, y]]))[0])
+
     def _clearance_one(self, px: float, py: float) -> float:
         """:meth:`clearance` of one point of a world of walls and cylinders, in floats."""
         if not (math.isfinite(px) and math.isfinite(py)):
