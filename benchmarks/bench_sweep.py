@@ -5,7 +5,12 @@ one random fault each) runs once per worker count into a fresh results file; the
 includes starting the pool (the ``spawn`` workers import the package), as a real sweep
 pays it too. The ratio 2-worker / 1-worker throughput is the scaling (ideal 2.0 on two
 free cores; the shared CI machine is noisy, so it is one measurement, not a median).
-Ray is not timed here (its start-up dominates a sweep this small); see docs/studies.md.
+The same sweep also runs through Ray (``RayBackend``, a local instance of 2 CPUs started
+by the sweep, its start-up included) when the ``[cluster]`` extra is installed. Runs per
+minute per core is the throughput divided by the workers. The time of a 1,000-run
+guide-dog sweep on 2 local workers is extrapolated from the 2-worker throughput, scaled
+from these 2-s runs to the guide-dog experiment's 23.4 simulated seconds (the per-run
+start-up then weighs less, so the figure is an upper bound).
 
 On a shared machine the ratio also measures how much CPU the others leave; the *worker
 busy fraction* (sum of the runs' own wall times / (workers × sweep wall time)) separates
@@ -17,19 +22,28 @@ CPU (other jobs on the machine), not the pool that lost time.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import time
 from pathlib import Path
 
-from benchmarks._harness import Row, check_target, pick, print_table
-from intelligent_lead.studies.backends import LocalBackend, SweepProgress, run_sweep
+from benchmarks._harness import Row, check_target, have, pick, print_table
+from intelligent_lead.studies.backends import (
+    Backend,
+    LocalBackend,
+    RayBackend,
+    SweepProgress,
+    run_sweep,
+)
 from intelligent_lead.studies.spec import parse_spec
 from intelligent_lead.studies.store import ResultStore
 
 RUNS = 12
 DURATION = 2.0
 SCALING_TARGET = 1.6
+GUIDE_DOG_SECONDS = 23.4
+"""Simulated seconds of one ``ilead run guide-dog`` (it ends at the goal)."""
 """Our reading of "close to linear" on 2 workers: at least 80 % parallel efficiency."""
 
 
@@ -47,7 +61,7 @@ def _spec() -> dict[str, object]:
     }
 
 
-def runs_per_minute(workers: int) -> tuple[float, float, float]:
+def runs_per_minute(workers: int, backend: Backend | None = None) -> tuple[float, float, float]:
     """(runs/min, worker busy fraction, mean wall s per run) of one sweep on ``workers``."""
     spec = parse_spec(_spec())
     busy: list[float] = []
@@ -58,7 +72,7 @@ def runs_per_minute(workers: int) -> tuple[float, float, float]:
 
     with tempfile.TemporaryDirectory() as tmp, ResultStore(Path(tmp) / "bench.sqlite") as store:
         t0 = time.perf_counter()
-        final = run_sweep(spec, store, LocalBackend(workers), progress=progress)
+        final = run_sweep(spec, store, backend or LocalBackend(workers), progress=progress)
         wall = time.perf_counter() - t0
     if final.errors:
         raise RuntimeError(f"{final.errors} benchmark runs failed")
@@ -71,6 +85,15 @@ def main() -> None:
     load = os.getloadavg()[0]
     one, busy1, run1 = runs_per_minute(1)
     two, busy2, run2 = runs_per_minute(2)
+    ray: float | None = None
+    ray_note = "the [cluster] extra (ray) is not installed"
+    if have("ray"):
+        try:
+            ray = runs_per_minute(2, RayBackend(workers=2))[0]
+            ray_note = "local Ray instance, 2 CPUs, start-up included"
+        except Exception as exc:  # Ray could not start here: reported, not estimated
+            ray_note = f"Ray failed: {type(exc).__name__}"
+    minutes_1000 = 1000.0 / two * (GUIDE_DOG_SECONDS / DURATION)
     print_table(
         f"sweep throughput ({_runs()} guide-dog runs of {DURATION} s, local process pool, "
         f"{os.cpu_count()} CPUs, load {load:.1f} before)",
@@ -78,6 +101,22 @@ def main() -> None:
             Row("runs per minute, 1 worker", one, None, "runs/min"),
             Row("runs per minute, 2 workers", two, None, "runs/min"),
             Row("scaling 2 workers / 1 worker (ideal 2)", two / one, None, "×"),
+            Row("runs per minute per core, 1 worker", one, None, "runs/min"),
+            Row("runs per minute per core, 2 workers", two / 2, None, "runs/min"),
+            Row(
+                "runs per minute, Ray, 2 workers",
+                ray if ray is not None else math.nan,
+                None,
+                "runs/min",
+                note=ray_note,
+            ),
+            Row(
+                "1,000-run guide-dog sweep on 2 local workers",
+                minutes_1000,
+                None,
+                "min",
+                note=f"extrapolated: {GUIDE_DOG_SECONDS:g} s runs from {DURATION:g} s runs",
+            ),
             Row("worker busy fraction, 1 worker", busy1, None, ""),
             Row("worker busy fraction, 2 workers", busy2, None, ""),
             Row("mean wall time of one run, 1 worker", run1, None, "s"),
