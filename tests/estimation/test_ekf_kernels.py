@@ -68,7 +68,8 @@ def test_innovation_flags_a_covariance_that_is_not_positive_definite(path: str) 
     H = np.eye(3)
     R = -2.0 * np.eye(3)  # S = −I
     _, _, Si, d2 = _call(innovation, path, P, H, R, np.ones(3))  # type: ignore[misc]
-    assert np.isnan(d2) and np.all(np.isnan(Si))
+    assert np.isnan(d2)
+    assert np.all(np.isnan(Si))
 
 
 @pytest.mark.parametrize("path", PATHS)
@@ -117,7 +118,8 @@ def test_jit_off_keeps_the_numpy_version(monkeypatch: pytest.MonkeyPatch) -> Non
 
     k = _jit.Kernel(loops, fallback)
     assert k.implementation == "not used yet"
-    assert k(1.0) == 2.0 and k(2.0) == 3.0
+    assert k(1.0) == 2.0
+    assert k(2.0) == 3.0
     assert calls == ["numpy", "numpy"]
     assert k.implementation.startswith("numpy")
     assert _jit.status()[k.name].startswith("numpy")
