@@ -14,7 +14,7 @@ import pytest
 import intelligent_lead
 
 LAYERS = [
-    ("errors", "messages"),
+    ("errors", "messages", "_jit"),
     ("geometry",),
     ("kinematics",),
     ("estimation",),
