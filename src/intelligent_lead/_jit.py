@@ -8,7 +8,7 @@ with a numpy implementation of the same maths:
 * nothing is imported or compiled at import time: the first call imports numba and
   compiles the loops with ``cache=True`` (the machine code is kept on disk, so only a
   cold first run pays the compile time, about a second per kernel);
-* without numba (it is an optional extra, ``pip install intelligent-lead[fast]``), or with
+* without numba (a core dependency, but an environment may lack it), or with
   ``ILEAD_JIT=0`` in the environment, or when compiling fails, the numpy version runs;
   the results agree to rounding (tests check both paths against each other and against
   independent references).

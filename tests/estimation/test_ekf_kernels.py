@@ -126,7 +126,7 @@ def test_jit_off_keeps_the_numpy_version(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def test_compiled_when_numba_is_there() -> None:
-    pytest.importorskip("numba", reason="numba (the [fast] extra) is not installed")
+    pytest.importorskip("numba", reason="numba is not installed")
     if not _jit.jit_enabled():
         pytest.skip("ILEAD_JIT=0 in the environment")
     P = np.eye(2)
