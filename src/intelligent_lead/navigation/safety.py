@@ -8,12 +8,18 @@ Stop conditions (:class:`~intelligent_lead.messages.StopReason`):
   or no valid O_D for ``user_lost_timeout`` s.
 * LEAD_RELEASED — the lead reports ``GateReason.LEAD_RELEASED`` or the force sensor says
   the handle is not held.
-* SENSOR_STALE — a source the mode needs is older than its maximum age (never seen = stale),
-  or the laser is *blind*: once a scan has shown the surroundings (at least
-  ``laser_min_valid_fraction`` of its beams with a valid echo), scans with fewer valid
-  echoes for longer than ``laser_blind_timeout`` count as a failed laser (a scanner that
-  returns nothing in a room is broken, not looking at free space). A robot that has never
-  seen a valid scan (an open field) is not stopped by this rule.
+* SENSOR_STALE — a source the mode needs is older than its maximum age (never seen = stale:
+  a laser that sends no frames), or the laser is *blind*. Blindness is what a covered,
+  dazzled or failed scanner reports, never the absence of echoes: a beam with no echo
+  (``inf``) is free space out to the sensor's range (a hall, a car park, outdoors). A scan
+  is *blind* when fewer than ``laser_min_valid_fraction`` of its beams are usable — a
+  usable beam is an echo within ``[range_min, range_max)`` or a clean no-echo; an error
+  code or a range below ``range_min`` (a Hokuyo reports its error codes 0–19 mm as
+  ranges under its minimum, REP 117's "too close to measure") is not. A scanner is also
+  blind when it repeats a bit-identical frame that holds echoes for longer than
+  ``laser_frozen_timeout`` (a real scan is never noise-free; a frame with no echo at
+  all, or only a handful, is legitimately the same each time, so it never counts as
+  frozen). Blind scans for longer than ``laser_blind_timeout`` stop the robot.
 * OBSTACLE_IN_STOP_ZONE — a laser point inside the robot's radius plus ``stop_margin``, or
   in the corridor ahead as long as the braking distance ``v²/(2 a)``.
 * USER_PATH_BLOCKED — the user's predicted path is obstructed. **Model** (the thesis has
@@ -41,9 +47,14 @@ late.
 **Turning while stopped** (:attr:`SafetyStatus.turn_limit`). A stop held *only* by
 OBSTACLE_IN_STOP_ZONE bounds the linear speed but allows turning in place at
 ``obstacle_turn_rate`` rad/s: a round robot turning on the spot sweeps no new floor, and a
-robot facing an obstacle must be able to turn away from it. Every other stop (user lost or
-too fast, lead released, stale sensors, the user's path blocked, operator) brings the yaw
-rate down with the same profile as the speed: the robot stands still.
+robot facing an obstacle must be able to turn away from it. With
+``obstacle_creep_speed`` > 0 it may also *creep* forward at that speed while every point
+inside the stop zone lies behind the robot's centre or farther to the side than its
+radius (the obstacle is beside or behind it, so driving on moves away from it): a
+robot stopped next to a wall can be steered out instead of standing for ever. Every
+other stop (user lost or too fast, lead released, stale sensors, the user's path
+blocked, operator) brings the yaw rate down with the same profile as the speed: the
+robot stands still.
 
 **Slowing for a stale pose** (:attr:`SafetyConfig.slow_sources`). A source listed there
 (by default the landmark camera: 10 Hz, slow after 0.2 s = two missed fixes) that is
@@ -94,6 +105,16 @@ FloatArray = NDArray[np.float64]
 _USER_MODES = frozenset({DriveMode.MOBILE_JOYSTICK, DriveMode.COLLABORATION, DriveMode.GUIDE_DOG})
 
 
+_CREEP_SIDE_MARGIN = 0.02
+"""Points this much farther to the side than the robot's radius never block a creep, m."""
+
+
+_FROZEN_MIN_ECHOES = 10
+"""Echoes a frame needs before its repetition means a frozen scanner: a handful of
+echoes (one distant pole) can repeat by chance at a scanner's 1 mm resolution, ten
+independent 1σ = 30 mm readings cannot."""
+
+
 STANDSTILL_EXEMPT = frozenset({StopReason.OBSTACLE_IN_STOP_ZONE})
 """Stop reasons that still allow turning in place (see the module docstring)."""
 
@@ -137,10 +158,14 @@ class SafetyConfig:
         slow_sources: per mode, source → age, s, beyond which the speed is limited to
             ``slow_speed`` (until the ``required_sources`` age stops the robot).
         slow_speed: that limit, m/s.
-        laser_min_valid_fraction: a scan with a smaller fraction of valid echoes (finite,
-            within [range_min, range_max)) over all its beams is *blind*.
-        laser_blind_timeout: blind scans for longer than this after a valid one → stale, s.
+        laser_min_valid_fraction: a scan with a smaller fraction of usable beams (an echo
+            in [range_min, range_max) or a no-echo ``inf``; not an error reading below
+            ``range_min``) over all its beams is *blind*.
+        laser_blind_timeout: blind scans for longer than this → stale, s.
+        laser_frozen_timeout: bit-identical frames with echoes for longer than this → blind, s.
         obstacle_turn_rate: |ω| allowed while only an obstacle holds the stop, rad/s.
+        obstacle_creep_speed: forward speed allowed while only an obstacle holds the stop
+            and nothing of it lies ahead of the robot's body, m/s (0: none).
         angular_deceleration: fall of the yaw-rate bound during the other stops, rad/s².
         user_modes: modes that need a user (USER_LOST, LEAD_RELEASED, USER_PATH_BLOCKED).
         speed_check_modes: modes where USER_TOO_FAST applies.
@@ -175,7 +200,9 @@ class SafetyConfig:
     slow_speed: float = 0.3
     laser_min_valid_fraction: float = 0.1
     laser_blind_timeout: float = 0.05
+    laser_frozen_timeout: float = 0.25
     obstacle_turn_rate: float = 0.5
+    obstacle_creep_speed: float = 0.0
     angular_deceleration: float = 3.0
 
     def __post_init__(self) -> None:
@@ -198,7 +225,9 @@ class SafetyConfig:
             "slow_speed",
             "stop_lead_time",
             "laser_blind_timeout",
+            "laser_frozen_timeout",
             "obstacle_turn_rate",
+            "obstacle_creep_speed",
             "user_speed_window",
         ):
             v = float(getattr(self, name))
@@ -292,7 +321,9 @@ class SafetySupervisor:
         self._invalid_since: float | None = None
         self._profile: tuple[float, float, float] | None = None
         self._laser_good_t: float | None = None
-        self._laser_blind_since: float | None = None
+        self._laser_is_blind = False
+        self._laser_frozen_since: float | None = None
+        self._last_ranges: FloatArray | None = None
         self._last_scan_t = -math.inf
         self._pose = np.zeros(3)
         self._track: list[tuple[float, float, float]] = []
@@ -407,10 +438,11 @@ class SafetySupervisor:
             and (inputs.last_seen.get(src) is None or t - inputs.last_seen[src] > age)
         )
         if self._laser_blind(inputs.scan) and Source.LASER in cfg.required_sources.get(mode, {}):
-            stale.append("laser (no echoes)")
+            stale.append("laser (blind)")
         if stale:
             raw[StopReason.SENSOR_STALE] = "stale: " + ", ".join(sorted(stale))
 
+        creep_ok = True
         pts = (
             self._scan_points(inputs.scan, inputs.laser_pose_in_base)
             if inputs.scan is not None
@@ -427,6 +459,14 @@ class SafetySupervisor:
             )
             if np.any(circle | ahead):
                 raw[StopReason.OBSTACLE_IN_STOP_ZONE] = "obstacle in the stop zone"
+            # driving straight on sweeps the corridor |y| < robot_radius ahead of the centre
+            creep_ok = not bool(
+                np.any(
+                    (circle | ahead)
+                    & (pts[:, 0] > 0.0)
+                    & (np.abs(pts[:, 1]) < cfg.robot_radius + _CREEP_SIDE_MARGIN)
+                )
+            )
         if mode in cfg.user_modes and valid and lead is not None:
             corridor = self.user_corridor(lead.user_distance)
             hit = False
@@ -474,6 +514,8 @@ class SafetySupervisor:
             limit = max(0.0, v0 - fall)
             if self._held <= STANDSTILL_EXEMPT:
                 turn_limit = cfg.obstacle_turn_rate
+                if creep_ok and cfg.obstacle_creep_speed > 0.0:
+                    limit = max(limit, cfg.obstacle_creep_speed)
             else:
                 turn_limit = max(0.0, w0 - cfg.angular_deceleration * (t - t0))
         else:
@@ -486,7 +528,7 @@ class SafetySupervisor:
         )
 
     def _laser_blind(self, scan: LaserScan | None) -> bool:
-        """Track valid scans; True while the laser is blind past its timeout (see module)."""
+        """Track the scans; True while the laser is blind past its timeout (see module)."""
         cfg = self.config
         if scan is None:
             return False
@@ -494,16 +536,31 @@ class SafetySupervisor:
             self._last_scan_t = scan.t
             r = scan.ranges
             n = r.size
-            ok = int(
-                np.count_nonzero(np.isfinite(r) & (r >= scan.range_min) & (r < scan.range_max))
+            # ranges are never NaN or negative (LaserScan checks); below range_min is an
+            # error code, inf a clean no-echo
+            usable = int(np.count_nonzero(r >= scan.range_min))
+            echoes = int(np.count_nonzero(np.isfinite(r) & (r >= scan.range_min)))
+            previous = self._last_ranges
+            if (
+                echoes >= _FROZEN_MIN_ECHOES
+                and previous is not None
+                and np.array_equal(previous, r)
+            ):
+                if self._laser_frozen_since is None:
+                    self._laser_frozen_since = scan.t
+            else:
+                self._laser_frozen_since = None
+            self._last_ranges = r
+            frozen = (
+                self._laser_frozen_since is not None
+                and scan.t - self._laser_frozen_since > cfg.laser_frozen_timeout
             )
-            if n and ok >= cfg.laser_min_valid_fraction * n and ok > 0:
+            self._laser_is_blind = not (n and usable >= cfg.laser_min_valid_fraction * n) or frozen
+            if not self._laser_is_blind or self._laser_good_t is None:
+                # a scanner blind from its first frame: the timeout runs from that frame
                 self._laser_good_t = scan.t
-                self._laser_blind_since = None
-            elif self._laser_blind_since is None:
-                self._laser_blind_since = scan.t
         return (
-            self._laser_good_t is not None
-            and self._laser_blind_since is not None
+            self._laser_is_blind
+            and self._laser_good_t is not None
             and self._last_scan_t - self._laser_good_t > cfg.laser_blind_timeout
         )
