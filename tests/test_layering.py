@@ -139,8 +139,10 @@ def test_no_import_cycles() -> None:
         for nxt in sorted(graph[node]):
             if state.get(nxt) == 1:
                 cycle = [*stack[stack.index(nxt) :], nxt]
-                # a package __init__ re-exporting its own submodules is not a cycle
-                if not all(c.startswith(cycle[0]) or cycle[0].startswith(c) for c in cycle):
+                # a package __init__ re-exporting its own submodules is not a cycle (found
+                # from whichever member the search entered first)
+                root = min(cycle, key=len)
+                if not all(c == root or c.startswith(root + ".") for c in cycle):
                     raise AssertionError("import cycle: " + " -> ".join(cycle))
             elif state.get(nxt) is None:
                 dfs(nxt)

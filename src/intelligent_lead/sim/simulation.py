@@ -210,6 +210,7 @@ class Simulation:
         self._clock = Scheduler()
         self._physics = self._clock.add("physics", config.physics_rate_hz)
         self._tasks: dict[str, Callable[[float], InputMessage | None]] = {}
+        self._imu_state_t = -math.inf
         self.link_imu: LinkImuChain | None = None
         if self.user is not None and scenario.robot.lead is LeadKind.LINK_ANGLE:
             # the link-angle lead: AHRS units instead of the encoders and the handle IMU
@@ -401,8 +402,14 @@ class Simulation:
 
     def _measure_imu(self, t: float) -> InputMessage | None:
         assert self.arm is not None
+        # Differentiate the poses at the times of the physics states they belong to: at
+        # 100 Hz on 250 Hz physics those are 8 and 12 ms apart in turn, and taking them
+        # as 10 ms apart adds an alternating ±40 /s × speed to the acceleration.
+        if self.t <= self._imu_state_t:
+            return None
+        self._imu_state_t = self.t
         pose = self.arm.handle_pose_world(self.robot.lead_base_pose_world())
-        return self.imu.measure_pose(t, pose)
+        return self.imu.measure_pose(self.t, pose)
 
     def _link_imu_task(self, unit: int) -> Callable[[float], InputMessage | None]:
         def measure(t: float) -> InputMessage | None:
