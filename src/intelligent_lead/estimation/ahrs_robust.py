@@ -6,7 +6,8 @@ recordings both are wrong for long stretches: a moving handle accelerates, and t
 near motors and steel is bent. This filter keeps three estimates apart, in the manner of
 Laidig & Seel, "VQF: Highly accurate IMU orientation estimation with bias estimation and
 magnetic disturbance rejection", *Information Fusion* 91, 2023 (the design and its
-published default parameters; the code here is our own):
+published default parameters, except a shorter inclination time constant for fast
+rotation; the code here is our own):
 
 1. **Strapdown integration** of the bias-corrected gyro into an almost-inertial frame I
    (exact rotation over each step).
@@ -76,9 +77,11 @@ class RobustAHRSConfig:
 
     Attributes:
         frame: navigation frame of the output, ``Frame.NED`` or ``Frame.ENU``.
-        tau_acc: time constant of the inclination correction, s (3 s: long enough to
-            average a person's or a handle's accelerations out, short enough to follow
-            the bias drift of a MEMS gyro).
+        tau_acc: time constant of the inclination correction, s (2 s: long enough to
+            average a person's or a handle's accelerations out, short enough to hold the
+            gyro's rate-proportional errors in fast rotation: a MEMS gyro's scale-factor
+            and axis-misalignment errors of 0.2–0.5 % drift the tilt by 1–2 °/s at
+            400 °/s, a hundred times its bias; VQF's published value is 3 s).
         tau_mag: time constant of the heading correction, s.
         estimate_bias: estimate the gyro bias (in motion and at rest).
         rest_bias: use rest phases for the bias (only with ``estimate_bias``).
@@ -119,7 +122,7 @@ class RobustAHRSConfig:
     """
 
     frame: Frame = Frame.NED
-    tau_acc: float = 3.0
+    tau_acc: float = 2.0
     tau_mag: float = 9.0
     estimate_bias: bool = True
     rest_bias: bool = True
