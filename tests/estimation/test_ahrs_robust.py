@@ -180,13 +180,13 @@ def test_bad_input() -> None:
 
 # ---- real recordings (BROAD development trials, ../shared/data/broad-dev) ----
 
-# measured total RMS (deg) with the defaults: 02 1.27, 08 3.45, 15 2.51, 30 1.80; the
-# bounds sit a little above
+# measured total RMS (deg) with the defaults: 02 1.24, 08 2.64, 15 2.51, 30 1.74; the
+# bounds sit a little above (and below the ahrs.Madgwick figures 1.67 / 3.07 / 8.69 / 7.13)
 _BROAD_BOUNDS = {
-    "02_undisturbed_slow_rotation_B": 1.40,
-    "08_undisturbed_fast_rotation_with_breaks_A": 3.75,
+    "02_undisturbed_slow_rotation_B": 1.35,
+    "08_undisturbed_fast_rotation_with_breaks_A": 2.90,
     "15_undisturbed_fast_translation_A": 2.75,
-    "30_disturbed_stationary_magnet_C": 2.00,
+    "30_disturbed_stationary_magnet_C": 1.90,
 }
 
 

@@ -62,7 +62,11 @@ P_GYRO_VAR = 34  # gyro white-noise variance per sample, (rad/s)²
 P_ACC_ATT_VAR = 35  # tilt variance floor the accelerometer correction holds, rad²
 P_MAG_ATT_VAR = 36  # heading variance floor the magnetometer correction holds, rad²
 P_MAG_LATENCY = 37  # s
-N_PARAMS = 38
+P_ACC_TAU = 38  # time constant of the inclination low-pass without rotation, s
+P_ACC_RATE_REF = 39  # rate that halves it without acceleration, rad/s (0: fixed)
+P_K_ADAPT = 40  # per-sample gain of the rate and acceleration smoothers that set it
+P_ACC_ACCEL_REF = 41  # acceleration that halves the rate's effect, m/s²
+N_PARAMS = 42
 
 # ---- state layout ----
 S_QGYR = 0  # 4
@@ -70,29 +74,31 @@ S_QACC = 4  # 4
 S_DELTA = 8  # heading offset, rad
 S_BIAS = 9  # 3, rad/s, body
 S_P = 12  # 9, bias covariance (row major)
-S_ALP = 21  # 3 channels × 2 filter states
-S_RLP = 27  # 9 channels × 2
-S_BLP = 45  # 3 channels × 2 (the vertical one unused: its pseudo-measurement is zero)
-S_GLP = 51  # 3 channels × 2, rest detector gyro
-S_RESTALP = 57  # 3 channels × 2, rest detector accelerometer
-S_REST_T = 63  # time the rest conditions have held, s
-S_COUNT = 64  # samples processed
-S_MAG_COUNT = 65  # magnetometer updates applied (initial averaging)
-S_M_NORM = 66  # smoothed field norm
-S_M_DIP = 67  # smoothed dip angle, rad
-S_REF_NORM = 68
-S_REF_DIP = 69
-S_CAND_NORM = 70
-S_CAND_DIP = 71
-S_CAND_T = 72
-S_UNDIST_T = 73
-S_REJECT_T = 74
-S_DISTURBED = 75
-S_REF_CONFIRMED = 76
-S_MAG_SEEN = 77
-S_ATT_VAR = 78  # 3: variances of the attitude error about E x, y (tilt) and z (heading)
-S_ATT_CROSS = 81  # 3: covariance of each attitude error with the bias error about it
-N_STATE = 84
+S_ALP = 21  # 3 channels × 4 filter states (direct form I: last two inputs and outputs)
+S_RLP = 33  # 9 channels × 4
+S_BLP = 69  # 2 channels × 4 (the vertical one needs none: its pseudo-measurement is zero)
+S_GLP = 77  # 3 channels × 2, rest detector gyro
+S_RESTALP = 83  # 3 channels × 2, rest detector accelerometer
+S_REST_T = 89  # time the rest conditions have held, s
+S_COUNT = 90  # samples processed
+S_MAG_COUNT = 91  # magnetometer updates applied (initial averaging)
+S_M_NORM = 92  # smoothed field norm
+S_M_DIP = 93  # smoothed dip angle, rad
+S_REF_NORM = 94
+S_REF_DIP = 95
+S_CAND_NORM = 96
+S_CAND_DIP = 97
+S_CAND_T = 98
+S_UNDIST_T = 99
+S_REJECT_T = 100
+S_DISTURBED = 101
+S_REF_CONFIRMED = 102
+S_MAG_SEEN = 103
+S_ATT_VAR = 104  # 3: variances of the attitude error about E x, y (tilt) and z (heading)
+S_ATT_CROSS = 107  # 3: covariance of each attitude error with the bias error about it
+S_RATE_LP = 110  # smoothed rotation rate (sets the inclination time constant), rad/s
+S_ACC_DEV = 111  # smoothed non-gravitational specific force in I (the same), m/s²
+N_STATE = 112
 
 FLAG_REST = 1
 FLAG_MAG_USED = 2
@@ -166,6 +172,40 @@ def _lowpass(
     s[i] = 2.0 * b0 * x - a1 * y + s[i + 1]
     s[i + 1] = b0 * x - a2 * y
     return y
+
+
+@numba.njit(cache=True)
+def _lowpass_df1(
+    s: FloatArray, i: int, x: float, b0: float, a1: float, a2: float, count: float, n_init: float
+) -> float:
+    """:func:`_lowpass` in direct form I (states: the last two inputs and outputs).
+
+    Its states are signal values, not coefficient-weighted sums, so the coefficients may
+    change from one sample to the next without a jump in the output (the DC gain
+    ``4 b0 / (1 + a1 + a2)`` is one for every cut-off); the inclination filter's time
+    constant varies with the rotation rate.
+    """
+    if count < n_init:
+        mean: float = s[i] + (x - s[i]) / (count + 1.0)
+        s[i] = mean
+        if count + 1.0 >= n_init:
+            s[i + 1] = s[i + 2] = s[i + 3] = mean
+        return mean
+    y: float = b0 * (x + 2.0 * s[i] + s[i + 1]) - a1 * s[i + 2] - a2 * s[i + 3]
+    s[i + 1] = s[i]
+    s[i] = x
+    s[i + 3] = s[i + 2]
+    s[i + 2] = y
+    return y
+
+
+@numba.njit(cache=True)
+def _butterworth(tau: float, ts: float) -> tuple[float, float, float]:
+    """``(b0, a1, a2)`` of the 2nd-order Butterworth low-pass that settles like ``tau``."""
+    fc = math.sqrt(2.0) / (2.0 * math.pi * tau)
+    k = math.tan(math.pi * min(fc * ts, 0.49))
+    norm = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)
+    return k * k * norm, 2.0 * (k * k - 1.0) * norm, (1.0 - math.sqrt(2.0) * k + k * k) * norm
 
 
 @numba.njit(cache=True)
@@ -443,9 +483,20 @@ def run(
         a1 = p[P_ACC_A1]
         a2 = p[P_ACC_A2]
         na = p[P_ACC_NINIT]
-        alp0 = _lowpass(s, S_ALP, ai[0], b0, a1, a2, count, na)
-        alp1 = _lowpass(s, S_ALP + 2, ai[1], b0, a1, a2, count, na)
-        alp2 = _lowpass(s, S_ALP + 4, ai[2], b0, a1, a2, count, na)
+        # The time constant is a trade: gyro integration errors in fast rotation (scale
+        # factor and axis misalignment, a fraction of a percent of the rate) against the
+        # non-gravitational acceleration the low-pass must average out. It shortens with
+        # the rotation rate, unless the sensor also accelerates (shaking, translation).
+        s[S_RATE_LP] += p[P_K_ADAPT] * (wn - s[S_RATE_LP])
+        if p[P_ACC_RATE_REF] > 0.0:
+            r = s[S_RATE_LP] / p[P_ACC_RATE_REF] / (1.0 + s[S_ACC_DEV] / p[P_ACC_ACCEL_REF])
+            b0, a1, a2 = _butterworth(p[P_ACC_TAU] / (1.0 + r), ts)
+        alp0 = _lowpass_df1(s, S_ALP, ai[0], b0, a1, a2, count, na)
+        alp1 = _lowpass_df1(s, S_ALP + 4, ai[1], b0, a1, a2, count, na)
+        alp2 = _lowpass_df1(s, S_ALP + 8, ai[2], b0, a1, a2, count, na)
+        # what the low-pass removes: the non-gravitational part of the specific force
+        dev = math.sqrt((ai[0] - alp0) ** 2 + (ai[1] - alp1) ** 2 + (ai[2] - alp2) ** 2)
+        s[S_ACC_DEV] += p[P_K_ADAPT] * (dev - s[S_ACC_DEV])
         _rot(s, S_QACC, h)
         ae0, ae1, ae2 = _apply(h, alp0, alp1, alp2)
         an = math.sqrt(ae0 * ae0 + ae1 * ae1 + ae2 * ae2)
@@ -487,10 +538,10 @@ def run(
         for i in range(3):
             s[S_P + 4 * i] += p[P_BIAS_V]
         for i in range(9):
-            rlp[i] = _lowpass(s, S_RLP + 2 * i, m6[i], b0, a1, a2, count, na)
+            rlp[i] = _lowpass_df1(s, S_RLP + 4 * i, m6[i], b0, a1, a2, count, na)
         rb = _apply(m6, s[S_BIAS], s[S_BIAS + 1], s[S_BIAS + 2])
-        blp0 = _lowpass(s, S_BLP, rb[0], b0, a1, a2, count, na)
-        blp1 = _lowpass(s, S_BLP + 2, rb[1], b0, a1, a2, count, na)
+        blp0 = _lowpass_df1(s, S_BLP, rb[0], b0, a1, a2, count, na)
+        blp1 = _lowpass_df1(s, S_BLP + 4, rb[1], b0, a1, a2, count, na)
         clip = p[P_BIAS_CLIP]
         if rest and p[P_REST_BIAS] != 0.0:
             for i in range(9):

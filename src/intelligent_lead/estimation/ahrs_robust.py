@@ -6,8 +6,7 @@ recordings both are wrong for long stretches: a moving handle accelerates, and t
 near motors and steel is bent. This filter keeps three estimates apart, in the manner of
 Laidig & Seel, "VQF: Highly accurate IMU orientation estimation with bias estimation and
 magnetic disturbance rejection", *Information Fusion* 91, 2023 (the design and its
-published default parameters, except a shorter inclination time constant for fast
-rotation; the code here is our own):
+published default parameters; the code here is our own):
 
 1. **Strapdown integration** of the bias-corrected gyro into an almost-inertial frame I
    (exact rotation over each step).
@@ -15,7 +14,9 @@ rotation; the code here is our own):
    (2nd-order Butterworth, time constant ``tau_acc``). A handle's velocity stays bounded,
    so its acceleration averages out in I over a few seconds while gravity does not; the
    correction then levels the filtered vector fully each sample. No accelerometer
-   threshold is needed for "dynamic" phases: they are filtered, not gated.
+   threshold is needed for "dynamic" phases: they are filtered, not gated. The time
+   constant shortens in fast rotation without acceleration (the gyro's scale-factor and
+   misalignment errors grow with the rate) and stays long while the sensor accelerates.
 3. **Heading** as a one-dimensional offset about the vertical, corrected by the
    magnetometer with a first-order gain (time constant ``tau_mag``), so a disturbed field
    can only ever move the heading, never the inclination.
@@ -77,11 +78,20 @@ class RobustAHRSConfig:
 
     Attributes:
         frame: navigation frame of the output, ``Frame.NED`` or ``Frame.ENU``.
-        tau_acc: time constant of the inclination correction, s (2 s: long enough to
-            average a person's or a handle's accelerations out, short enough to hold the
-            gyro's rate-proportional errors in fast rotation: a MEMS gyro's scale-factor
-            and axis-misalignment errors of 0.2–0.5 % drift the tilt by 1–2 °/s at
-            400 °/s, a hundred times its bias; VQF's published value is 3 s).
+        tau_acc: time constant of the inclination correction without rotation, s (3 s,
+            VQF's value: long enough to average a person's or a handle's accelerations
+            out, short enough to follow the bias drift of a MEMS gyro).
+        tau_acc_rate_ref: rotation rate that halves ``tau_acc`` when the sensor does not
+            accelerate, rad/s (100 °/s): ``τ = tau_acc / (1 + (ω / ω_ref) / (1 + a /
+            a_ref))``. A MEMS gyro's scale-factor and axis-misalignment errors (0.2–0.5 %,
+            measured on BROAD's IMU against its optical truth) drift the tilt by 1–2 °/s
+            at 400 °/s, a hundred times its bias, so fast rotation needs a faster
+            correction. 0 keeps ``tau_acc`` fixed.
+        tau_acc_accel_ref: non-gravitational acceleration that halves the rate's effect,
+            m/s² (1 m/s²): when the sensor shakes or translates while it turns, the
+            accelerations the low-pass must average out keep the time constant long.
+            ``a`` is what the low-pass removes from the specific force in I (smoothed).
+        tau_acc_adapt_time: smoothing time of ``ω`` and ``a`` above, s.
         tau_mag: time constant of the heading correction, s.
         estimate_bias: estimate the gyro bias (in motion and at rest).
         rest_bias: use rest phases for the bias (only with ``estimate_bias``).
@@ -122,7 +132,10 @@ class RobustAHRSConfig:
     """
 
     frame: Frame = Frame.NED
-    tau_acc: float = 2.0
+    tau_acc: float = 3.0
+    tau_acc_rate_ref: float = math.radians(100.0)
+    tau_acc_accel_ref: float = 1.0
+    tau_acc_adapt_time: float = 3.0
     tau_mag: float = 9.0
     estimate_bias: bool = True
     rest_bias: bool = True
@@ -159,6 +172,8 @@ class RobustAHRSConfig:
             raise ConfigurationError(f"AHRS frame must be ned or enu, got {self.frame}")
         for name in (
             "tau_acc",
+            "tau_acc_accel_ref",
+            "tau_acc_adapt_time",
             "tau_mag",
             "bias_sigma_init",
             "bias_forgetting_time",
@@ -187,6 +202,10 @@ class RobustAHRSConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigurationError(f"{name} must be positive and finite, got {value}")
+        if not (math.isfinite(self.tau_acc_rate_ref) and self.tau_acc_rate_ref >= 0):
+            raise ConfigurationError(
+                f"tau_acc_rate_ref must be ≥ 0 (0: fixed), got {self.tau_acc_rate_ref}"
+            )
         if not math.isfinite(self.declination):
             raise ConfigurationError("declination must be finite")
         if not (math.isfinite(self.mag_latency) and self.mag_latency >= 0):
@@ -282,6 +301,10 @@ def _params(cfg: RobustAHRSConfig, ts: float) -> FloatArray:
     p[k.P_ACC_ATT_VAR] = cfg.tilt_floor**2
     p[k.P_MAG_ATT_VAR] = cfg.heading_floor**2
     p[k.P_MAG_LATENCY] = cfg.mag_latency
+    p[k.P_ACC_TAU] = cfg.tau_acc
+    p[k.P_ACC_RATE_REF] = cfg.tau_acc_rate_ref
+    p[k.P_K_ADAPT] = _gain(cfg.tau_acc_adapt_time, ts)
+    p[k.P_ACC_ACCEL_REF] = cfg.tau_acc_accel_ref
     return p
 
 
