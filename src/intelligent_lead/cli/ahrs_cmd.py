@@ -64,7 +64,9 @@ def ahrs(
         10, "--align-samples", help="thesis model: samples for the alignment."
     ),
     tau_acc: float = typer.Option(
-        3.0, "--tau-acc", help="robust model: inclination correction time constant, s."
+        3.0,
+        "--tau-acc",
+        help="robust model: inclination correction time constant without rotation, s.",
     ),
     tau_mag: float = typer.Option(
         9.0, "--tau-mag", help="robust model: heading correction time constant, s."
