@@ -140,7 +140,8 @@ def test_no_import_cycles() -> None:
             if state.get(nxt) == 1:
                 cycle = [*stack[stack.index(nxt) :], nxt]
                 # a package __init__ re-exporting its own submodules is not a cycle
-                if not all(c.startswith(cycle[0]) or cycle[0].startswith(c) for c in cycle):
+                # (whichever node the search entered the cycle at)
+                if not any(all(c.startswith(p) for c in cycle) for p in cycle):
                     raise AssertionError("import cycle: " + " -> ".join(cycle))
             elif state.get(nxt) is None:
                 dfs(nxt)

@@ -1,4 +1,4 @@
-"""``ilead run``: the thesis's chapter-5 experiments in simulation (issue #8, docs/experiments.md).
+"""``ilead run``: the thesis's chapter-5 experiments in simulation.
 
 ``ilead run EXPERIMENT [--out DIR] [--seed N] [--scenario FILE] [--ablation NAME]`` runs one
 experiment (or ``all``) into DIR (default ``runs/<experiment>-<timestamp>``): the MCAP log,

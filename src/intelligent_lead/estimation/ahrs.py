@@ -1,8 +1,8 @@
-"""Quaternion EKF attitude and heading reference system (thesis §2.4, Fig. 2.7; digest §4).
+"""Quaternion EKF attitude and heading reference system (thesis §2.4, Fig. 2.7).
 
 State ``q`` (optionally ``[q, b_g]`` with a gyro bias b_g, rad/s). Time update from the
 gyro with the quaternion kinematics (2.6), integrated exactly for a constant rate over the
-step; covariance with ``Φ = ∂q⁺/∂q`` (the discrete transition, digest §7 erratum).
+step; covariance with ``Φ = ∂q⁺/∂q`` (the discrete transition, docs/errata.md E7).
 Measurement: Euler angles "S2E" from the accelerometer (2.12–2.13) and the magnetometer's
 tilt-compensated yaw (**erratum of (2.15)** followed: ``ψ = atan2(−Y, X)`` instead of the
 acos form), output matrix ∂(φ, θ, ψ)/∂q (2.10–2.11). The yaw innovation is wrapped to

@@ -1,8 +1,8 @@
 """Extended Kalman filter steps: pure functions on a Gaussian plus a thin stateful wrapper.
 
-Thesis §3.3 (standard steps, digest §7): ``e = z − h(x)``, ``K = P Hᵀ (H P Hᵀ + R)⁻¹``,
-``x += K e`` and, in the Joseph form preferred by the digest,
-``P = (I − K H) P (I − K H)ᵀ + K R Kᵀ``. **Erratum followed** (digest §7): the thesis
+Thesis §3.3 (standard steps): ``e = z − h(x)``, ``K = P Hᵀ (H P Hᵀ + R)⁻¹``,
+``x += K e`` and, in the Joseph form (docs/errata.md E8),
+``P = (I − K H) P (I − K H)ᵀ + K R Kᵀ``. **Erratum followed** (docs/errata.md E7): the thesis
 writes ``P = A P Aᵀ + Q`` with the *continuous* Jacobian A; the covariance step needs the
 discrete transition ``Φ = I + A dt`` (first order) or ``Φ = expm(A dt)``;
 :func:`discretize` gives the exact pair ``(Φ, Q_d)`` by Van Loan's method.
@@ -320,7 +320,7 @@ def update(
     wrap: tuple[int, ...] = (),
     name: str = "",
 ) -> tuple[GaussianState, UpdateReport]:
-    """Measurement update in Joseph form (thesis §3.3 standard steps, digest §7).
+    """Measurement update in Joseph form (thesis §3.3 standard steps, docs/errata.md E8).
 
     Args:
         state: prior belief.
@@ -472,7 +472,7 @@ def discretize(A: ArrayLike, Q_c: ArrayLike, dt: float) -> tuple[FloatArray, Flo
     """Exact discretisation of ``x' = A x + w``, ``E[w wᵀ] = Q_c δ(t)`` (Van Loan 1978).
 
     Builds ``M = [[−A, Q_c], [0, Aᵀ]] dt``; with ``E = expm(M)``, ``Φ = E₂₂ᵀ`` and
-    ``Q_d = Φ E₁₂``. Used instead of the thesis's ``P = A P Aᵀ + Q`` (digest §7 erratum).
+    ``Q_d = Φ E₁₂``. Used instead of the thesis's ``P = A P Aᵀ + Q`` (docs/errata.md E7).
 
     Args:
         A: continuous system matrix (n, n), 1/s.

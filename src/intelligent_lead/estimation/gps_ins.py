@@ -1,6 +1,6 @@
 """Loosely coupled GPS/INS: NED strapdown mechanisation and an error-state EKF.
 
-Thesis §3.2 (digest §6); the derivation of the system matrix is in ``docs/gps-ins.md``.
+Thesis §3.2; the derivation of the system matrix is in ``docs/gps-ins.md``.
 
 *Mechanisation* (total state, :class:`InsState`): geodetic position ``[φ, λ, h]`` (rad,
 rad, m), NED velocity (m/s), attitude quaternion ``q`` of the body (FRD) in NED so that
@@ -19,9 +19,9 @@ by default, thesis (3.23) on request).
 *true − estimate*, the attitude error by ``C_b^n,true = (I + [ψ×]) C_b^n,est``. Its system
 matrix is thesis (3.32) ``F = [[F_rr, F_rv, 0], [F_vr, F_vv, −S(f^n)], [F_ρr, F_ρv,
 −S(ω_in^n)]]`` extended by the bias columns, derived from (3.21)–(3.30) including the
-derivatives of the radii of curvature (the source's blocks are garbled; digest §6) and
+derivatives of the radii of curvature (the source's blocks are garbled; docs/errata.md E6) and
 checked against finite differences in the tests. Time update: ``Φ = I + F dt + ½(F dt)²``
-(digest §7 erratum: never ``A P Aᵀ``), ``P = Φ P Φᵀ + Q_d`` via
+(docs/errata.md E7: never ``A P Aᵀ``), ``P = Φ P Φᵀ + Q_d`` via
 :func:`intelligent_lead.estimation.ekf.predict`; measurement update in Joseph form via
 :func:`intelligent_lead.estimation.ekf.update` (with its optional chi-square gate). After
 each accepted GPS update the error is added to the nominal state and reset to zero.

@@ -4,7 +4,7 @@ Initial alignment (documented in ``docs/gps-ins.md``): the position (and velocit
 given) comes from the first GPS fix whose DOP passes the filter's threshold; roll and pitch
 from accelerometer levelling (thesis (2.13)) over the first ``duration`` seconds of IMU
 data, during which the IMU must be static; the heading from the magnetometer
-(tilt-compensated form of (2.15), digest §4 erratum, plus a declination) when one is
+(tilt-compensated form of (2.15), docs/errata.md E3, plus a declination) when one is
 logged, else from a given yaw (default 0 with a wide initial variance). The filter starts
 at the time of the first usable fix inside the IMU log's time span (earlier fixes are
 ignored) and processes the IMU samples after it; a fix that falls inside an
@@ -77,7 +77,7 @@ class GpsInsTrack:
 
 
 def magnetic_heading(mag: ArrayLike, roll: float, pitch: float) -> float:
-    """Tilt-compensated magnetic heading (digest §4 erratum of thesis (2.15)), rad.
+    """Tilt-compensated magnetic heading (docs/errata.md E3, thesis (2.15)), rad.
 
     ``X = h_x cθ + h_y sφ sθ + h_z cφ sθ``, ``Y = h_y cφ − h_z sφ``, ``ψ = atan2(−Y, X)``.
     """

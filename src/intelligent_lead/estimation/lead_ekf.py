@@ -1,4 +1,4 @@
-"""The Intelligent Lead's serial-link/INS EKF (thesis §3.3, (3.34)–(3.45); digest §7).
+"""The Intelligent Lead's serial-link/INS EKF (thesis §3.3, (3.34)–(3.45)).
 
 State ``x = [p_n, v_b, q]`` (3.40), 10 values: the handle (wrist) position in ``lead_base``
 (m), its velocity in the handle-IMU frame ``lead_sensor`` (m/s) and the attitude ``q`` of
@@ -12,14 +12,14 @@ lead_model` derives the compensated IMU inputs), :meth:`~LeadEKF.set_base_motion
 non-inertial with its own process noise.
 
 Time update at the IMU's rate: (3.34) ``p' = C_b^n v``, (3.38) ``v' = f + C_n^b g_n − ω × v``,
-(3.39) ``q' = ½ q ⊗ [0, ω]``; Jacobian A of (3.42/3.44). **Erratum followed** (digest §7):
+(3.39) ``q' = ½ q ⊗ [0, ω]``; Jacobian A of (3.42/3.44). **Erratum followed** (docs/errata.md E7):
 the covariance uses the discrete ``Φ = I + A dt`` (its quaternion block exactly
 ``∂(q ⊗ δq)/∂q``), not the continuous A.
 
 Measurement updates:
 
 (a) joint angles → forward kinematics (2.7) of the chain (``THESIS_LEAD`` by default): the
-    handle position, ``R = J_v Σ_θ J_vᵀ + σ_floor² I`` (digest §8), and (optionally, the
+    handle position, ``R = J_v Σ_θ J_vᵀ + σ_floor² I`` (docs/errata.md E9), and (optionally, the
     Euler row of (3.43)) the handle attitude. The attitude is measured as a quaternion,
     not as Euler angles, so the update has no gimbal lock; its R is the FK's angular
     error ``J_ω Σ_θ J_ωᵀ + σ_floor² I`` mapped by ``½ Ξ(q)``. The manipulability

@@ -1,4 +1,4 @@
-"""Quality indices: how much to trust one measurement update (thesis §3.4, digest §8).
+"""Quality indices: how much to trust one measurement update (thesis §3.4).
 
 One interface for every index the thesis names: the serial link's measure of
 manipulability (MOM, (3.46)), the force sensor's attachment, GPS dilution of precision
@@ -9,7 +9,7 @@ multiplied by a weight ≥ 1, or drop it.
 For an index where *higher is better* (MOM, feature counts) the policy drops below
 ``drop_below`` and inflates R between ``drop_below`` and ``full_trust_at`` as
 ``(full_trust_at / value)^exponent``; for *lower is better* (DOP, matching error) the
-roles mirror. The thesis's remark "higher MOM, lower accuracy" is not followed (digest §8):
+roles mirror. The thesis's remark "higher MOM, lower accuracy" is not followed (docs/errata.md E9):
 the encoder error already maps through J in ``R = J Σ_θ Jᵀ``, so MOM is used only to gate
 near singular (stretched) poses.
 """

@@ -1,4 +1,4 @@
-"""The thesis's claims tested by ablation (issue #8): ``ilead run guide-dog --ablation NAME``.
+"""The thesis's claims tested by ablation: ``ilead run guide-dog --ablation NAME``.
 
 ``roughness`` — *fusion under a shaking base* (§1, §3.3). The floor roughness of the
     scenario is swept smooth → rough (``TerrainConfig.roughness`` 0, 1, 2, 4, 8; 1 = 3 mm

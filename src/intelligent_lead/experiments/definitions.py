@@ -1,4 +1,4 @@
-"""The thesis's chapter-5 experiments as data (digest §12).
+"""The thesis's chapter-5 experiments as data (thesis ch. 5).
 
 Each :class:`ExperimentDefinition` says which shipped scenario it runs, in which drive mode,
 with which user behaviour, how it ends (:class:`StopRule`), how many seeded runs it makes
@@ -294,8 +294,9 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
             "The thesis gives the points, not the walls: the room is placed so that the "
             "user fits behind the start and the robot can pass O1 on its west side (see the "
             "comment in sim/scenarios/guide_dog.toml).",
-            "O2 is not legible in the thesis; it is placed at (3.2, 2.2), clear of every leg.",
-            "The via point (1.0, 2.5) follows the digest's erratum (printed once as (2.5, 1.0)).",
+            "O2 is not legible in the thesis (docs/errata.md E12); it is placed at (3.2, 2.2), "
+            "clear of every leg.",
+            "The via point (1.0, 2.5) follows docs/errata.md E11 (printed once as (2.5, 1.0)).",
         ),
     ),
 }

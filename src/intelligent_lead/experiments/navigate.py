@@ -1,6 +1,6 @@
 """Offline navigation on a known map: plan, then drive the simulated robot to a goal.
 
-The ``ilead navigate`` tool (issue 6, *Offline navigation tool*). A ROS ``map_server``
+The ``ilead navigate`` tool. A ROS ``map_server``
 map becomes both the simulated world (:meth:`~intelligent_lead.sim.world.World.from_occupancy`)
 and the planner's map. The robot (:class:`~intelligent_lead.sim.robot.DiffDriveRobot`) drives
 with no user in AUTONOMOUS mode (thesis Fig. 5.13) under the same on-board software as the

@@ -80,7 +80,7 @@ from intelligent_lead.experiments.robustness import run_robustness_experiment  #
 register(
     ExperimentEntry(
         "robustness",
-        "every named fault injected mid-run into short guide-dog runs (issue 10)",
+        "every named fault injected mid-run into short guide-dog runs",
         run_robustness_experiment,
     )
 )

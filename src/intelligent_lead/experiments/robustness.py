@@ -1,4 +1,4 @@
-"""Robustness of the guide-dog system to named faults (issue 10), and one faulted run.
+"""Robustness of the guide-dog system to named faults, and one faulted run.
 
 :func:`run_guide_dog` is one short closed-loop guide-dog run (thesis §5.5 scenario, the
 simulator of ``sim.simulation`` driven by ``runtime.system.GuideRobotSystem`` through

@@ -1,6 +1,6 @@
 """Geodesy on a reference ellipsoid: LLH ↔ ECEF ↔ NED/ENU, radii of curvature, gravity.
 
-Thesis §3.2 (digest §6). Every conversion takes an :class:`Ellipsoid` value (WGS-84 by
+Thesis §3.2. Every conversion takes an :class:`Ellipsoid` value (WGS-84 by
 default), as pymap3d does. Angles are radians, lengths metres. Point arrays have the
 coordinates on the last axis (``(..., 3)``) and are batched over the leading axes:
 
@@ -21,7 +21,7 @@ Normal gravity comes in two models (:class:`GravityModel`):
   ``γ(φ, h) = γ(φ) [1 − (2/a)(1 + f + m − 2f sin²φ) h + (3/a²) h²]`` (NIMA TR8350.2 (4-3)
   with γ(φ) as the factor of both terms), ``m = ω² a² b / GM``.
 - ``THESIS_SERIES``: thesis (3.23), the series in sin²φ with the thesis's γ_a = 9.780327
-  and its height correction including the h² term that the source lost (digest §6); it
+  and its height correction including the h² term that the source lost (docs/errata.md E5); it
   agrees with ``SOMIGLIANA`` to 3.1e-6 m/s² (2.5e-6 on the ground).
 """
 
@@ -435,7 +435,7 @@ def thesis_series_gravity(
     ellipsoid: Ellipsoid = WGS84,
     equatorial_gravity: float = THESIS_EQUATORIAL_GRAVITY,
 ) -> FloatArray:
-    """Normal gravity by the series of thesis (3.23), with the height terms (digest §6).
+    """Normal gravity by the series of thesis (3.23), with the height terms (docs/errata.md E5).
 
     ``γ(φ) = γ_a [1 + (f2 + f4) sin²φ − ¼ f4 sin²2φ]`` with
     ``f2 = −f + 5/2 m + ½ f² − 26/7 f m + 15/4 m²``, ``f4 = −½ f² + 5/2 f m`` and m from

@@ -7,7 +7,7 @@ roll/pitch/yaw ``(φ, θ, ψ)`` about x/y/z give
 
 which maps navigation-frame vectors into the body frame; ``C_b^n = (C_n^b)ᵀ`` (3.5). It is
 singular at ``θ = ±90°`` (gimbal lock). The quaternion form is thesis (2.17) and the
-quaternion→Euler formulas are those of the digest's Fig. 2.3. The other conventions of
+quaternion→Euler formulas are those of thesis Fig. 2.3. The other conventions of
 thesis Tables 2.1–2.2 are in :mod:`intelligent_lead.geometry.conventions`.
 
 Correspondence with SciPy (``scipy.spatial.transform.Rotation``; its quaternions are
@@ -20,8 +20,8 @@ scalar-last):
 counter-clockwise about the axis); the passive basic matrices of (2.1) are their
 transposes. Every function broadcasts over leading axes; angles are radians.
 
-Errata followed (``shared/reference/thesis-digest.md`` §2): the source prints some
-matrices garbled; the closed forms of the digest are used and tested entry by entry.
+Errata followed (docs/errata.md E13): the source prints some
+matrices garbled; the closed forms are used and tested entry by entry.
 """
 
 from __future__ import annotations
@@ -328,7 +328,7 @@ def _dcm_to_quat_one(c: FloatArray) -> FloatArray:
 
 
 def quat_to_euler(q: ArrayLike) -> FloatArray:
-    """Roll/pitch/yaw of an attitude quaternion (digest Fig. 2.3), shape (..., 3).
+    """Roll/pitch/yaw of an attitude quaternion (thesis Fig. 2.3), shape (..., 3).
 
     ``φ = atan2(2(q0q1+q2q3), 1−2(q1²+q2²))``, ``θ = asin(2(q0q2−q1q3))`` (evaluated as
     an atan2 for accuracy near ±90°), ``ψ = atan2(2(q0q3+q1q2), 1−2(q2²+q3²))``; gimbal

@@ -1,6 +1,6 @@
 """Denavit–Hartenberg serial chains: forward kinematics, Jacobian, manipulability.
 
-Thesis §2.3 (Fig. 2.1, (2.7)–(2.9)) and §3.4 ((3.46)). Two conventions (digest §2):
+Thesis §2.3 (Fig. 2.1, (2.7)–(2.9)) and §3.4 ((3.46)). Two conventions (thesis §2.1–2.2):
 
 * **standard** (Fu et al., the thesis's choice):
   ``A_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)``; joint i turns about ``z_{i−1}``;
@@ -10,7 +10,7 @@ Thesis §2.3 (Fig. 2.1, (2.7)–(2.9)) and §3.4 ((3.46)). Two conventions (dige
 The chain's pose is ``T = base · A_1(q_1) ⋯ A_n(q_n) · tool`` (2.7): it maps points of the
 tool frame into the base frame. Lengths are metres, angles radians. Every function is
 vectorised over the leading axes of ``q`` (``q`` of shape (..., n)). Errata followed: the
-source writes atan in (2.9); atan2 is used (digest §3).
+source writes atan in (2.9); atan2 is used (docs/errata.md E1).
 
 Correspondence with Robotics Toolbox for Python (``roboticstoolbox``): a ``DHLink`` with
 ``joint_type=REVOLUTE`` is ``RevoluteDH(d=d, a=a, alpha=alpha, offset=theta+offset)``

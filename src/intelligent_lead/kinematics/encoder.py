@@ -4,7 +4,7 @@ Magnetic absolute encoders with 4096 counts per revolution (0.088°) and a 4 ms 
 period (250 Hz); no homing. Count 0 is joint angle 0; counts wrap around at one
 revolution, so ``counts_per_rev − 1`` is one step *below* zero. The quantisation error
 is uniform over one step, hence a standard deviation of ``step/√12`` per joint, which maps
-to the handle through the position Jacobian: ``Σ_p = J_v Σ_θ J_vᵀ`` (digest §8, the
+to the handle through the position Jacobian: ``Σ_p = J_v Σ_θ J_vᵀ`` (docs/errata.md E9, the
 principled weight ``R = J Σ_θ Jᵀ``).
 """
 

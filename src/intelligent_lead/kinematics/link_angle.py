@@ -6,11 +6,11 @@ navigation (here: the lead's base) frame; link k points along its body x axis wi
 
     ``P = p_0 + Σ_k C_b^n(Q_k) [d_k, 0, 0]ᵀ``   (2.16).
 
-**Erratum** (digest §3): the source writes ``C_b^i`` in (2.16) but prints ``C_i^b`` in
+**Erratum** (docs/errata.md E2): the source writes ``C_b^i`` in (2.16) but prints ``C_i^b`` in
 (2.17); the sum needs the body→navigation matrix, the *transpose* of (2.17), which is what
 :func:`~intelligent_lead.geometry.quaternion.quat_rotate` applies.
 
-With spherical joints (three for the thesis's 9-axis version, digest §8) the chain is a
+With spherical joints (three for the thesis's 9-axis version) the chain is a
 redundant arm whose joint rates are the *relative* angular velocities ``ω_j`` of link j
 with respect to link j−1 (navigation frame); :func:`spherical_chain_jacobian` maps them
 to the end's velocity and angular velocity, for the measure of manipulability (3.46).

@@ -10,7 +10,7 @@ Generalised position ``P = [p; ρ]`` (inertial position in m, NASA-airplane Eule
 * (3.15) attitude by quaternion, ``q' = ½ q ⊗ [0, ω]`` (no singularity), used for
   propagation; Euler angles are only an output;
 * (3.18) ``p'' = C_b^n Σf / m`` (inertial acceleration);
-* (3.19) ``ρ'' = R ω' + R' ω`` — **erratum** (digest §5): the source drops ``R' ω``;
+* (3.19) ``ρ'' = R ω' + R' ω`` — **erratum** (docs/errata.md E4): the source drops ``R' ω``;
   :func:`euler_acceleration` keeps it.
 
 :func:`propagate` integrates the body under a constant body-frame wrench (plus an

@@ -1,4 +1,4 @@
-"""Analytic joint trajectories of the thesis's first experiment (§5.1, digest §12.1).
+"""Analytic joint trajectories of the thesis's first experiment (§5.1).
 
 The robot stands still; the user, upright 0.8 m behind the lead base and facing +y, gives
 the four commands of Fig. 4.1 with the handle (push forward, pull back, wrist left, wrist

@@ -2,7 +2,7 @@
 
 Inputs are points in ``lead_base`` (x right, y forward, z up, metres): the fused wrist
 ``p_H``, the skeleton's left and right shoulders ``p_SL``, ``p_SR`` and torso ``p_T``. The
-user stands behind the robot and faces forward (+y). Equations (thesis-digest §9):
+user stands behind the robot and faces forward (+y). Equations (thesis §4.1):
 
 - (4.1) ``D_SH = ‖p_H − p_S‖`` with ``p_S`` the shoulder of the arm that holds the lead;
 - (4.2) elbow flexion ``θ_E = π − acos((L_UA² + L_LA² − D_SH²) / (2 L_UA L_LA))`` (the

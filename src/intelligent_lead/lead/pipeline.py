@@ -6,7 +6,7 @@ interleaving, it keeps
 
 - the fused wrist in a wrist estimator (by default the lead EKF of
   :mod:`intelligent_lead.estimation.lead_ekf`): IMU time updates, the serial link's forward
-  kinematics as a position update, and the shoulder-range update of digest §7(b) — the
+  kinematics as a position update, and the shoulder-range update of thesis §3.3(b) — the
   arm-side shoulder from the skeleton with ``D_SH`` predicted from the *previous* elbow
   angle θ_E (4.2), after which θ_E is re-estimated from that shoulder and the fused wrist;
 - the body (shoulders, torso) from the skeleton, with a body model (offsets of the body
@@ -165,7 +165,7 @@ class LeadPipelineConfig:
         wrist_coast: the wrist stays usable this long after the last accepted
             forward-kinematics update (IMU-only coasting).
         skeleton_std: 1-σ per axis of the skeleton's joints.
-        shoulder_range_update: use the skeleton shoulder as a range update (digest §7(b)).
+        shoulder_range_update: use the skeleton shoulder as a range update (thesis §3.3(b)).
         complete_missing_joint: when one of the shoulders and torso is not seen, move the
             last full body model rigidly with the two that are (instead of DEGRADED).
         range_std: 1-σ of D_SH predicted from the previous θ_E.
@@ -554,7 +554,7 @@ class LeadPipeline:
                 core.range_accepted += 1
             else:
                 core.range_rejected += 1
-        # re-estimate θ_E from this shoulder and the fused wrist (digest §7(b))
+        # re-estimate θ_E from this shoulder and the fused wrist (thesis §3.3(b))
         distance = float(np.linalg.norm(core.estimator.wrist_position - shoulder))  # (4.1)
         core.theta_e_prev = elbow_angle(distance, cfg.arms)[0]  # (4.2)
 

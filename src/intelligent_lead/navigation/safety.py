@@ -3,7 +3,7 @@
 Stop conditions (:class:`~intelligent_lead.messages.StopReason`):
 
 * USER_TOO_FAST — the user's walking speed ``u = v − dO_D/dt`` (filtered) exceeds
-  ``max_user_speed`` (1 m/s in the thesis's guide mode, digest §10).
+  ``max_user_speed`` (1 m/s in the thesis's guide mode).
 * USER_LOST — ``UserState.NO_USER`` (at once: the lead pipeline applied its own timeout),
   or no valid O_D for ``user_lost_timeout`` s.
 * LEAD_RELEASED — the lead reports ``GateReason.LEAD_RELEASED`` or the force sensor says

@@ -1,6 +1,6 @@
 """VFH+ obstacle avoidance (Ulrich & Borenstein, ICRA 1998) as used by thesis §4.2.
 
-Stages (digest §10), each a pure function on arrays so that it can be tested and plotted:
+Stages (thesis §4.2), each a pure function on arrays so that it can be tested and plotted:
 
 1. **Certainty grid** of the active window: ``window_cells`` × ``window_cells`` cells
    (33 × 33 of 0.1 m in the thesis), world-axis aligned, centred on the robot's cell and
@@ -24,7 +24,7 @@ Stages (digest §10), each a pure function on arrays so that it can be tested an
 Sectors are numbered counter-clockwise in the **world** frame: sector ``k`` is the direction
 ``k α`` with ``α = 2π/sectors``. Errata followed: the thesis prints θ_i for both the target
 and the current heading in the cost; the three references are target, current heading,
-previous choice (digest §10). The thesis labels the wide-valley candidates ``c_l = k_r +
+previous choice (thesis §4.2). The thesis labels the wide-valley candidates ``c_l = k_r +
 S_max/2``, ``c_r = k_l − S_max/2``; the set is the same, we name them after the border they
 hug. The robot sits at the centre of its window cell (quantisation ≤ ``resolution/√2``), as
 in VFH+. Speed reduction follows VFH (Borenstein & Koren 1991): ``1 − min(H^p_c, h_m)/h_m``,

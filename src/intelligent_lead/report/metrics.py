@@ -5,7 +5,7 @@ Pure functions on arrays (no drawing, no simulator): each takes time series of a
 NaN samples (no user, no pose, no output) are left out of every statistic; a statistic of
 nothing is NaN, and :func:`to_jsonable` writes it as ``null``.
 
-What is measured (digest §12):
+What is measured:
 
 * user distance: mean/max/min/std of the true O_D (4.9), of the reported O_D and of the
   estimation error O_D − truth (thesis Figs. 5.7, 5.9, 5.12 report mean/max/min);

@@ -1,4 +1,4 @@
-"""The thesis's measured numbers and the project's targets (digest §12).
+"""The thesis's measured numbers and the project's targets.
 
 Values printed in Cho (2013), chapter 5: user distance mean/max/min of the guide-dog
 emulation (§5.5, Fig. 5.12), of the collaboration run (§5.4) and the mean of the joystick

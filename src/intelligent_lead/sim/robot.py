@@ -1,6 +1,6 @@
 """Differential-drive guide robot with wheel servos, slip and a shaking base.
 
-Thesis §4.3 (digest §11): two driven 13-inch wheels (Mitsubishi 400 W AC servos behind a
+Thesis §4.3: two driven 13-inch wheels (Mitsubishi 400 W AC servos behind a
 10:1 bevel gearbox, driven by a TMS320F2811 servo controller) and two casters; the robot
 is about 0.8 m across. The description (wheel base, limits, mounts of the laser, the
 landmark camera, the skeleton camera and the lead base) is data: a TOML file in

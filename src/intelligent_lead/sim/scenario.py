@@ -1,6 +1,6 @@
 """Scenarios as data: TOML files describing the room, obstacles, landmarks and routes.
 
-The shipped layouts (``sim/scenarios/*.toml``) are the thesis's experiments (digest §12):
+The shipped layouts (``sim/scenarios/*.toml``) are the thesis's experiments (thesis ch. 5):
 ``room_6x6`` (the bare 6 m × 6 m room), ``sensor_outputs`` (5.1), ``obstacle_avoidance``
 (5.2), ``joystick`` (5.3), ``collaboration`` (5.4) and ``guide_dog`` (5.5). Each file says
 which numbers come from the thesis and which were chosen.

@@ -1,4 +1,4 @@
-"""MAE2-A2-like absolute joint encoders of the lead (thesis §2.3, digest §3).
+"""MAE2-A2-like absolute joint encoders of the lead (thesis §2.3).
 
 US Digital MAE2-A2: magnetic absolute encoder, 12 bit (4096 counts per revolution,
 0.088°), PWM period 4 ms (250 Hz); no homing. The model reads the true joint angles q of

@@ -1,4 +1,4 @@
-"""Force sensor at the lead's base: is the user holding the lead? (thesis §3.4, digest §8).
+"""Force sensor at the lead's base: is the user holding the lead? (thesis §3.4).
 
 The thesis puts a force sensor at the base of the link; below a threshold the link is
 taken as released and its measurements are dropped. Model: while the user holds the

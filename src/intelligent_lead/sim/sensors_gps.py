@@ -1,4 +1,4 @@
-"""Optional GPS receiver for outdoor studies (thesis §3.2 GPS/INS, digest §6).
+"""Optional GPS receiver for outdoor studies (thesis §3.2 GPS/INS).
 
 The robot's world frame is taken as a local ENU frame (x east, y north, z up) about a
 reference point; a fix converts the antenna's world position to WGS-84 latitude, longitude

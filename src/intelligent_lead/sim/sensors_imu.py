@@ -1,4 +1,4 @@
-"""Xsens MTi-like handle IMU (thesis §1, §3.3; digest §1, §7).
+"""Xsens MTi-like handle IMU (thesis §1, §3.3).
 
 The IMU sits at the lead's sensor frame S (the handle, last frame of thesis Table 2.4) and
 samples at 100 Hz. From the handle's true pose trajectory in ``world`` (z up, gravity

@@ -1,4 +1,4 @@
-"""StarGazer-like ceiling-landmark localiser (thesis §4.3, digest §11–§12).
+"""StarGazer-like ceiling-landmark localiser (thesis §4.3).
 
 The Hagisonic StarGazer projects infrared light up, a camera on the robot reads the id of
 a retro-reflective landmark on the ceiling and reports the robot's pose relative to it. The

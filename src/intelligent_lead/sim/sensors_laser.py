@@ -1,4 +1,4 @@
-"""Hokuyo UTM-30LX-like scanning laser (thesis §4.3, digest §11).
+"""Hokuyo UTM-30LX-like scanning laser (thesis §4.3).
 
 Defaults and their source (Hokuyo UTM-30LX datasheet as quoted by the thesis §4.3):
 

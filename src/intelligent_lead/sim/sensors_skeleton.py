@@ -1,4 +1,4 @@
-"""Kinect + OpenNI-like skeleton camera (thesis §4.3, digest §11).
+"""Kinect + OpenNI-like skeleton camera (thesis §4.3).
 
 The thesis's robot carries a Kinect facing the user; OpenNI's skeleton tracker reports
 head, shoulders, torso (and more). It loses the user at close range and outside its field
@@ -7,9 +7,9 @@ of view (about 57° × 43°), for example after a sharp turn of the robot (thesi
 Model (defaults and sources):
 
 * 30 Hz frames (Kinect v1 depth stream);
-* field of view 57° horizontal × 43° vertical (Kinect v1 depth camera, digest §11);
+* field of view 57° horizontal × 43° vertical (Kinect v1 depth camera);
   a joint is reported only inside it and between ``min_range`` (0.7 m, assumed: the
-  digest gives 0.5–0.8 m) and ``max_range`` (4 m) of depth;
+  thesis gives 0.5–0.8 m) and ``max_range`` (4 m) of depth;
 * joint noise per axis, isotropic, ``σ(z) = noise_floor + noise_quadratic · z²`` with z the
   depth in m: 3 mm + 1.5 mm·z² (Khoshelham & Elberink, *Sensors* 12(2), 2012: the
   Kinect's depth error grows with the square of the distance, ≈ 1.5 mm·z² random error;

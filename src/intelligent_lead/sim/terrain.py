@@ -1,7 +1,7 @@
 """Ground roughness: roll, pitch and heave of the robot base along its path.
 
 The thesis notes that the ceiling-landmark localiser fails or jumps when the robot tilts
-(digest §11, events "E1"/"D1") and that the laser and the lead ride on the same shaking
+(thesis §4.3, events "E1"/"D1") and that the laser and the lead ride on the same shaking
 base. We model the floor as a band-limited random field sampled along the distance
 travelled ``s``: each of roll, pitch and heave is a sum of sinusoids
 

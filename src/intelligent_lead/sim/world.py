@@ -1,6 +1,6 @@
 """The simulated room: walls, cylinders, rotated boxes and an optional occupancy grid.
 
-Thesis §5 (digest §12): a 6 m × 6 m room with 0.5 m cylinders and clutter (chairs, desks).
+Thesis §5 (thesis ch. 5): a 6 m × 6 m room with 0.5 m cylinders and clutter (chairs, desks).
 Everything is in the ``world`` frame (origin at the room corner on the floor, z up).
 
 The hot path is :meth:`World.ray_cast`, called by the laser model for 1,081 beams at

@@ -1,4 +1,4 @@
-"""Parameter sweeps over the closed-loop simulation (issue 10).
+"""Parameter sweeps over the closed-loop simulation.
 
 * :mod:`.spec` — sweep specs (TOML) and their deterministic expansion into runs;
 * :mod:`.runner` — one run as a pure function ``run_one(RunSpec) -> RunResult``;

@@ -34,7 +34,7 @@ __all__ = [
 ]
 
 LATENCY_TARGET = 0.5
-"""Stop-latency target, s (issue 10)."""
+"""Stop-latency target, s."""
 
 
 @dataclass(frozen=True, slots=True)
