@@ -1,1 +1,25 @@
-"""estimation."""
+"""estimation: filters and their checks.
+
+Modules: :mod:`~intelligent_lead.estimation.ekf` (generic EKF steps),
+:mod:`~intelligent_lead.estimation.ahrs` (quaternion AHRS),
+:mod:`~intelligent_lead.estimation.gps_ins` and
+:mod:`~intelligent_lead.estimation.gps_ins_run` (GPS/INS),
+:mod:`~intelligent_lead.estimation.lead_ekf` (the lead's serial-link/INS EKF),
+:mod:`~intelligent_lead.estimation.quality` (quality indices),
+:mod:`~intelligent_lead.estimation.consistency` (NEES/NIS), and the open-loop data
+generators of the estimation benchmarks (``ahrs_sim``, ``ins_sim``, ``lead_sim``).
+"""
+
+__all__ = [
+    "ahrs",
+    "ahrs_sim",
+    "consistency",
+    "ekf",
+    "gps_ins",
+    "gps_ins_run",
+    "ins_sim",
+    "lead_ekf",
+    "lead_sim",
+    "quality",
+]
+"""The public modules (imported on use, not here: each pulls only what it needs)."""

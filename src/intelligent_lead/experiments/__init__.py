@@ -1,1 +1,23 @@
-"""experiments."""
+"""experiments: the thesis's chapter-5 experiments, their ablations and the fault study.
+
+Modules: :mod:`~intelligent_lead.experiments.definitions` (the experiments as data),
+:mod:`~intelligent_lead.experiments.runner` (one simulated run),
+:mod:`~intelligent_lead.experiments.single`, :mod:`~intelligent_lead.experiments.comparison`,
+:mod:`~intelligent_lead.experiments.ablations`, :mod:`~intelligent_lead.experiments.robustness`,
+:mod:`~intelligent_lead.experiments.navigate` (``ilead navigate``),
+:mod:`~intelligent_lead.experiments.registry` (``ilead run`` names) and
+:mod:`~intelligent_lead.experiments.result`. See ``docs/experiments.md``.
+"""
+
+__all__ = [
+    "ablations",
+    "comparison",
+    "definitions",
+    "navigate",
+    "registry",
+    "result",
+    "robustness",
+    "runner",
+    "single",
+]
+"""The public modules (imported on use, not here: each pulls only what it needs)."""

@@ -7,3 +7,12 @@ Tables 2.1–2.2), :mod:`~intelligent_lead.geometry.transforms` (homogeneous tra
 :mod:`~intelligent_lead.geometry.geodesy` (WGS-84). Imports nothing of ours above
 ``errors``/``messages``.
 """
+
+__all__ = [
+    "conventions",
+    "geodesy",
+    "quaternion",
+    "rotations",
+    "transforms",
+]
+"""The public modules (imported on use, not here: each pulls only what it needs)."""

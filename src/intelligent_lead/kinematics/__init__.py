@@ -6,3 +6,13 @@ Modules: :mod:`~intelligent_lead.kinematics.dh`, :mod:`~intelligent_lead.kinemat
 :mod:`~intelligent_lead.kinematics.link_angle` ((2.16)), and
 :mod:`~intelligent_lead.kinematics.rigid_body` (§3.1). Lengths are metres.
 """
+
+__all__ = [
+    "dh",
+    "encoder",
+    "ik",
+    "lead_arm",
+    "link_angle",
+    "rigid_body",
+]
+"""The public modules (imported on use, not here: each pulls only what it needs)."""

@@ -9,3 +9,13 @@
 See ``docs/studies.md``. The robustness study is
 :mod:`intelligent_lead.experiments.robustness`.
 """
+
+__all__ = [
+    "backends",
+    "plots",
+    "report",
+    "runner",
+    "spec",
+    "store",
+]
+"""The public modules (imported on use, not here: each pulls only what it needs)."""
