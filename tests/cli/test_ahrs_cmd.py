@@ -5,25 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pytest
 import typer
 from typer.testing import CliRunner
 
-from intelligent_lead.cli import ahrs_cmd
 from intelligent_lead.estimation.ahrs_sim import simulate_imu_csv
 from intelligent_lead.geometry.quaternion import quat_angle_between
-
-
-@pytest.fixture
-def app() -> typer.Typer:
-    a = typer.Typer()
-    ahrs_cmd.register(a)
-
-    @a.callback()
-    def _root() -> None:
-        """Test root."""
-
-    return a
 
 
 def test_round_trip(tmp_path: Path, app: typer.Typer) -> None:

@@ -7,27 +7,13 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import pytest
 import typer
 from typer.testing import CliRunner
 
-from intelligent_lead.cli import log_cmd
 from intelligent_lead.io.bag import LogWriter
 from intelligent_lead.messages import DriveMode, EncoderReading, ImuSample
 from intelligent_lead.runtime.replay import RunMetadata, write_run_metadata
 from intelligent_lead.runtime.system import SystemConfig
-
-
-@pytest.fixture
-def app() -> typer.Typer:
-    a = typer.Typer()
-    log_cmd.register(a)
-
-    @a.callback()
-    def _root() -> None:
-        """Test root."""
-
-    return a
 
 
 def _write(path: Path, *, metadata: bool) -> None:

@@ -9,7 +9,6 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from intelligent_lead.cli import replay_cmd
 from intelligent_lead.io.bag import LogReader, LogWriter
 from intelligent_lead.messages import WheelCommand
 from intelligent_lead.runtime.loop import ControlClock, run_closed_loop
@@ -22,18 +21,6 @@ from intelligent_lead.runtime.replay import (
 from intelligent_lead.runtime.system import GuideRobotSystem
 from intelligent_lead.sim.scenario import load_scenario
 from intelligent_lead.sim.simulation import Simulation, SimulationConfig
-
-
-@pytest.fixture
-def app() -> typer.Typer:
-    a = typer.Typer()
-    replay_cmd.register(a)
-
-    @a.callback()
-    def _root() -> None:
-        """Test root."""
-
-    return a
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
 from intelligent_lead.cli import gps_ins_cmd
+from intelligent_lead.cli.main import app
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation.gps_ins import GpsInsConfig, ImuNoise, InsState
 from intelligent_lead.estimation.gps_ins_run import (
@@ -33,17 +33,6 @@ def run() -> InsRun:
     truth0 = InsState(LLH0, np.zeros(3), euler_to_quat(0.01, -0.02, YAW))
     motion = VehicleMotion(cruise_speed=5.0, static_time=5.0)
     return simulate_ins(truth0, motion, 60.0, 10.0, ImuNoise(), GpsErrorModel(), rng)
-
-
-def _app() -> typer.Typer:
-    app = typer.Typer()
-    gps_ins_cmd.register(app)
-
-    @app.callback()
-    def _root() -> None:
-        """Test app."""
-
-    return app
 
 
 def _write_logs(tmp_path: Path, run: InsRun, *, mag: bool) -> tuple[Path, Path]:
@@ -72,7 +61,7 @@ def _write_logs(tmp_path: Path, run: InsRun, *, mag: bool) -> tuple[Path, Path]:
 def test_cli_tracks_the_simulated_vehicle(tmp_path: Path, run: InsRun) -> None:
     imu, gps = _write_logs(tmp_path, run, mag=True)
     out = tmp_path / "out.csv"
-    result = CliRunner().invoke(_app(), ["gps-ins", str(imu), str(gps), "-o", str(out)])
+    result = CliRunner().invoke(app, ["gps-ins", str(imu), str(gps), "-o", str(out)])
     assert result.exit_code == 0, result.output
     header = out.read_text().splitlines()[0].split(",")
     assert header == list(gps_ins_cmd.OUTPUT_COLUMNS)
@@ -138,9 +127,7 @@ def test_cli_bad_input_exits_2(
     gps = tmp_path / "gps.csv"
     imu.write_text(imu_text or "t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n")
     gps.write_text(gps_text or "t,lat,lon,height\n0,37,127,10\n")
-    result = CliRunner().invoke(
-        _app(), ["gps-ins", str(imu), str(gps), "-o", str(tmp_path / "o.csv")]
-    )
+    result = CliRunner().invoke(app, ["gps-ins", str(imu), str(gps), "-o", str(tmp_path / "o.csv")])
     assert result.exit_code == 2
     assert re.search(message, result.output), result.output
 

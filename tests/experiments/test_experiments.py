@@ -9,7 +9,6 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from intelligent_lead.cli import run_cmd
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.experiments.definitions import DEFINITIONS, gesture_windows
 from intelligent_lead.experiments.registry import EXPERIMENTS, run_experiment
@@ -19,18 +18,6 @@ from intelligent_lead.runtime.system import MODE_INPUTS
 from intelligent_lead.sim.scenario import _scenario_dir, load_scenario
 from intelligent_lead.sim.simulation import Simulation, SimulationConfig
 from intelligent_lead.sim.user import UserBehaviour, experiment_5_1_script
-
-
-@pytest.fixture
-def app() -> typer.Typer:
-    a = typer.Typer()
-    run_cmd.register(a)
-
-    @a.callback()
-    def _root() -> None:
-        """Test root."""
-
-    return a
 
 
 def test_registry_names_and_scenarios() -> None:

@@ -2,25 +2,13 @@
 
 from __future__ import annotations
 
-import typer
 from typer.testing import CliRunner
 
-from intelligent_lead.cli import kinematics_cmd
-
-
-def _app() -> typer.Typer:
-    app = typer.Typer()
-    kinematics_cmd.register(app)
-
-    @app.callback()
-    def _root() -> None:
-        """Test root so that ``kinematics`` is a subcommand."""
-
-    return app
+from intelligent_lead.cli.main import app
 
 
 def test_default_pose_matches_reference() -> None:
-    result = CliRunner().invoke(_app(), ["kinematics"])
+    result = CliRunner().invoke(app, ["kinematics"])
     assert result.exit_code == 0, result.output
     # Robotics Toolbox for Python 1.5.0 values at q = (0.1, …, 0.8) (tests/kinematics/test_dh.py)
     assert "+347.995 mm" in result.output
@@ -30,15 +18,15 @@ def test_default_pose_matches_reference() -> None:
 
 
 def test_modified_at_zero() -> None:
-    result = CliRunner().invoke(_app(), ["kinematics", "--joints", "0,0,0,0,0,0,0,0", "--modified"])
+    result = CliRunner().invoke(app, ["kinematics", "--joints", "0,0,0,0,0,0,0,0", "--modified"])
     assert result.exit_code == 0, result.output
     assert "+660.000 mm" in result.output
     assert "modified" in result.output
 
 
 def test_bad_joints_exit_2() -> None:
-    result = CliRunner().invoke(_app(), ["kinematics", "--joints", "1,2"])
+    result = CliRunner().invoke(app, ["kinematics", "--joints", "1,2"])
     assert result.exit_code == 2
     assert "needs 8 values" in result.output
-    result = CliRunner().invoke(_app(), ["kinematics", "--joints", "a,b,c,d,e,f,g,h"])
+    result = CliRunner().invoke(app, ["kinematics", "--joints", "a,b,c,d,e,f,g,h"])
     assert result.exit_code == 2

@@ -7,10 +7,9 @@ import math
 
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
-from intelligent_lead.cli.lead_cmd import register
+from intelligent_lead.cli.main import app
 from intelligent_lead.kinematics.dh import forward_kinematics
 from intelligent_lead.kinematics.encoder import angles_to_counts
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
@@ -23,19 +22,8 @@ from intelligent_lead.lead.offline import OUTPUT_COLUMNS
 from intelligent_lead.lead.outputs import Handedness
 
 
-def _app() -> typer.Typer:
-    app = typer.Typer()
-    register(app)
-
-    @app.command()
-    def _other() -> None:  # a second command keeps "lead" a subcommand
-        """Unused."""
-
-    return app
-
-
 def _run(*args: str):
-    return CliRunner().invoke(_app(), ["lead", *args])
+    return CliRunner().invoke(app, ["lead", *args])
 
 
 def _read(path):

@@ -9,20 +9,6 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from intelligent_lead.cli import live_cmd
-
-
-@pytest.fixture
-def app() -> typer.Typer:
-    a = typer.Typer()
-    live_cmd.register(a)
-
-    @a.callback()
-    def _root() -> None:
-        """Test root."""
-
-    return a
-
 
 @pytest.mark.parametrize(
     ("args", "message"),
