@@ -6,6 +6,7 @@ Modules: :mod:`~intelligent_lead.estimation.ekf` (generic EKF steps),
 :mod:`~intelligent_lead.estimation.gps_ins_run` (GPS/INS),
 :mod:`~intelligent_lead.estimation.lead_ekf` (the lead's serial-link/INS EKF),
 :mod:`~intelligent_lead.estimation.quality` (quality indices),
+:mod:`~intelligent_lead.estimation.pose_ekf` (the robot's odometry + landmark pose EKF),
 :mod:`~intelligent_lead.estimation.consistency` (NEES/NIS), and the open-loop data
 generators of the estimation benchmarks (``ahrs_sim``, ``ins_sim``, ``lead_sim``).
 """
@@ -20,6 +21,7 @@ __all__ = [
     "ins_sim",
     "lead_ekf",
     "lead_sim",
+    "pose_ekf",
     "quality",
 ]
 """The public modules (imported on use, not here: each pulls only what it needs)."""

@@ -29,12 +29,12 @@ from collections.abc import Iterable, Mapping
 from typing import Any, TypeVar
 
 from intelligent_lead.errors import ConfigurationError
+from intelligent_lead.estimation.pose_ekf import LocalisationConfig
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.navigation.control import ControllerConfig, DiffDriveKinematics
 from intelligent_lead.navigation.occupancy import OccupancyGrid
 from intelligent_lead.navigation.safety import SafetyConfig
 from intelligent_lead.navigation.vfh import VFHConfig
-from intelligent_lead.runtime.localisation import LocalisationConfig
 from intelligent_lead.runtime.system import (
     MODE_INPUTS,
     SystemConfig,
@@ -245,7 +245,7 @@ def scenario_system_config(
 
     The scenario gives the robot, the waypoints and laps; when the mode uses the pose and
     ``plan_routes`` is set, the room's map (rasterised from the world) plans the legs
-    between the waypoints (see :mod:`intelligent_lead.runtime.route`).
+    between the waypoints (see :mod:`intelligent_lead.navigation.route`).
 
     Args:
         scenario: a loaded scenario.
@@ -253,7 +253,7 @@ def scenario_system_config(
         overrides: see :func:`build_system_config`.
         plan_routes: plan legs on the known map.
     """
-    from intelligent_lead.runtime.route import rasterize
+    from intelligent_lead.navigation.route import rasterize
 
     chosen = mode or default_mode(scenario)
     grid = (

@@ -23,6 +23,7 @@ import numpy as np
 
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.estimation.lead_ekf import LeadEKFConfig
+from intelligent_lead.estimation.pose_ekf import LocalisationConfig, PoseTracker
 from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
 from intelligent_lead.lead.pipeline import LeadPipeline, LeadPipelineConfig
 from intelligent_lead.messages import (
@@ -55,6 +56,7 @@ from intelligent_lead.navigation.control import (
     target_direction,
 )
 from intelligent_lead.navigation.occupancy import OccupancyGrid
+from intelligent_lead.navigation.route import RouteTracker, plan_route
 from intelligent_lead.navigation.safety import (
     SafetyConfig,
     SafetyInputs,
@@ -63,8 +65,6 @@ from intelligent_lead.navigation.safety import (
 )
 from intelligent_lead.navigation.vfh import VFHConfig, VFHPlus, VFHResult
 from intelligent_lead.navigation.waypoints import WaypointTracker
-from intelligent_lead.runtime.localisation import LocalisationConfig, PoseTracker
-from intelligent_lead.runtime.route import RouteTracker, plan_route
 
 __all__ = [
     "MODE_INPUTS",
@@ -173,7 +173,7 @@ class SystemConfig:
         localisation: the pose tracker.
         laser_pose_in_base: (x, y, yaw) of the scan plane in base_link, m and rad.
         route_map: a known map of the area; when given, the legs between the waypoints
-            are planned on it (see :mod:`intelligent_lead.runtime.route`).
+            are planned on it (see :mod:`intelligent_lead.navigation.route`).
         route_inflation: obstacle growth for that planning, m (robot radius + margin).
         corner_radius: reach radius of the planned corners, m.
     """

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from intelligent_lead.errors import ConfigurationError
+from intelligent_lead.estimation.pose_ekf import LocalisationConfig, PoseTracker
 from intelligent_lead.messages import LandmarkFix, WheelOdometry
-from intelligent_lead.runtime.localisation import LocalisationConfig, PoseTracker
 
 
 def _drive(
