@@ -1,6 +1,7 @@
 """io: logs and devices.
 
-Modules: :mod:`~intelligent_lead.io.bag` (MCAP logs), :mod:`~intelligent_lead.io.ros_convert`
+Modules: :mod:`~intelligent_lead.io.bag` (MCAP logs), :mod:`~intelligent_lead.io.config_json`
+(configuration dataclasses ⇄ JSON), :mod:`~intelligent_lead.io.ros_convert`
 and :mod:`~intelligent_lead.io.msgdefs` (ROS 2 message conversion),
 :mod:`~intelligent_lead.io.serial_port` (serial ports; ``[drivers]`` extra) and the
 :mod:`~intelligent_lead.io.drivers` package.
@@ -8,6 +9,7 @@ and :mod:`~intelligent_lead.io.msgdefs` (ROS 2 message conversion),
 
 __all__ = [
     "bag",
+    "config_json",
     "drivers",
     "msgdefs",
     "ros_convert",
