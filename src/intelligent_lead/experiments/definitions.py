@@ -26,7 +26,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
-from types import MappingProxyType
 
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.navigation.control import PDGains
@@ -112,7 +111,7 @@ class ExperimentDefinition:
     stop: StopRule = StopRule.GOAL
     runs: int = 1
     hold_still: bool = False
-    overrides: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
+    overrides: Mapping[str, object] = field(default_factory=dict)
     settle: float = 0.0
     max_duration: float | None = None
     user: UserConfig | None = None
@@ -162,7 +161,7 @@ def gesture_windows(
 
 _SCRIPT = experiment_5_1_script()
 
-_GUIDE_OVERRIDES: Mapping[str, object] = MappingProxyType(
+_GUIDE_OVERRIDES: Mapping[str, object] = dict(
     {
         "controller.max_angular": 0.6,
         "controller.heading_gains": PDGains(1.0, 0.05),
@@ -223,7 +222,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         with_user=False,
         stop=StopRule.GOAL,
         runs=2,
-        overrides=MappingProxyType(
+        overrides=dict(
             {
                 "controller.feedforward": False,
                 "controller.cruise_speed": 0.3,

@@ -43,7 +43,6 @@ from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -118,7 +117,7 @@ class GuideDogRunConfig:
     sensors: SensorSuite = field(default_factory=SensorSuite)
     roughness: float | None = None
     cylinders: tuple[Cylinder, ...] = ()
-    overrides: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
+    overrides: Mapping[str, object] = field(default_factory=dict)
     stop_speed: float = 0.05
     slow_speed: float = 0.31
     recovery_tolerance: float = 0.05

@@ -179,7 +179,88 @@ class DeviceClockMapper:
 FrameT = TypeVar("FrameT")
 
 
-class SyncFrameDecoder(ABC, Generic[FrameT]):
+class FrameDecoder(ABC, Generic[FrameT]):
+    """The frame-sync base of every driver decoder: bytes in, frames out, drops counted.
+
+    Holds the receive buffer and the :class:`DecoderStats` counters; :meth:`feed` never
+    raises on input. Subclasses decide where a frame starts and ends: a sync word and a
+    length (:class:`SyncFrameDecoder`: Xsens, servo), start and end bytes
+    (:class:`DelimitedFrameDecoder`: StarGazer) or a terminator (the Hokuyo SCIP decoder).
+    """
+
+    def __init__(self) -> None:
+        self._buffer = bytearray()
+        self._stats = StatsCounter()
+
+    @property
+    def stats(self) -> DecoderStats:
+        """Counters so far."""
+        return self._stats.snapshot()
+
+    def _drop(self, n: int) -> None:
+        """Remove ``n`` bytes from the buffer's head, counted as discarded."""
+        self._stats.bytes_discarded += n
+        del self._buffer[:n]
+
+    @abstractmethod
+    def feed(self, data: bytes) -> list[FrameT]:
+        """Add received bytes; return the frames they complete."""
+
+
+class DelimitedFrameDecoder(FrameDecoder[FrameT]):
+    """Frames between a ``start`` and an ``end`` byte (text protocols).
+
+    Bytes before a ``start`` are a resync; a second ``start`` before the ``end`` cuts the
+    first frame short (truncated); a frame longer than ``max_frame`` without its ``end`` is
+    malformed. Subclasses parse the body (None: malformed).
+    """
+
+    start: bytes = b""
+    end: bytes = b""
+    max_frame: int = 256
+
+    @abstractmethod
+    def _parse(self, body: bytes) -> FrameT | None:
+        """The frame of the bytes between start and end (None: malformed)."""
+
+    def feed(self, data: bytes) -> list[FrameT]:
+        """Add received bytes; return the frames they complete."""
+        s = self._stats
+        buf = self._buffer
+        buf.extend(data)
+        out: list[FrameT] = []
+        while buf:
+            begin = buf.find(self.start)
+            if begin < 0:
+                s.resyncs += 1
+                self._drop(len(buf))
+                break
+            if begin > 0:
+                s.resyncs += 1
+                self._drop(begin)
+            end = buf.find(self.end, 1)
+            restart = buf.find(self.start, 1)
+            if restart > 0 and (end < 0 or restart < end):
+                s.truncated += 1
+                self._drop(restart)
+                continue
+            if end < 0:
+                if len(buf) > self.max_frame:
+                    s.malformed += 1
+                    self._drop(len(buf))
+                break
+            frame = self._parse(bytes(buf[1:end]))
+            if frame is None:
+                s.malformed += 1
+                s.bytes_discarded += end + 1
+            else:
+                s.frames_ok += 1
+                out.append(frame)
+            del buf[: end + 1]
+        return out
+
+
+class SyncFrameDecoder(FrameDecoder[FrameT]):
     """Incremental decoder of binary frames that start with ``sync`` and end in a check.
 
     Never raises on input; every drop is counted in :attr:`stats`. A failed check drops
@@ -193,14 +274,8 @@ class SyncFrameDecoder(ABC, Generic[FrameT]):
     sync: bytes = b""
 
     def __init__(self) -> None:
-        self._buffer = bytearray()
-        self._stats = StatsCounter()
+        super().__init__()
         self._quiet = 0  # bytes at the buffer's head inside a span already counted bad
-
-    @property
-    def stats(self) -> DecoderStats:
-        """Counters so far."""
-        return self._stats.snapshot()
 
     @abstractmethod
     def _frame_length(self) -> int | None:

@@ -37,8 +37,8 @@ from intelligent_lead.io.drivers._common import (
     Clock,
     DecoderStats,
     DeviceClockMapper,
+    FrameDecoder,
     MonotonicClock,
-    StatsCounter,
     read_available,
 )
 from intelligent_lead.io.drivers._device import SerialDevice
@@ -186,21 +186,13 @@ def _is_echo(line: bytes) -> bool:
     return any(r.fullmatch(line) for r in (_SCAN_ECHO, _SINGLE_ECHO, _OTHER_ECHO))
 
 
-class ScipDecoder:
+class ScipDecoder(FrameDecoder[ScipResponse]):
     """Incremental SCIP 2.0 reply decoder (bytes in, :class:`ScipResponse` out).
 
     Never raises on input: a reply with a bad checksum, a cut-off reply or garbage is
-    dropped and counted, and decoding resumes at the next echoed command.
+    dropped and counted, and decoding resumes at the next echoed command. A reply ends in
+    an empty line (the terminator: two line feeds).
     """
-
-    def __init__(self) -> None:
-        self._buffer = bytearray()
-        self._stats = StatsCounter()
-
-    @property
-    def stats(self) -> DecoderStats:
-        """Counters so far."""
-        return self._stats.snapshot()
 
     def feed(self, data: bytes) -> list[ScipResponse]:
         """Add received bytes; return the replies completed by them."""

@@ -29,8 +29,8 @@ from intelligent_lead.errors import DeviceError
 from intelligent_lead.io.drivers._common import (
     Clock,
     DecoderStats,
+    DelimitedFrameDecoder,
     MonotonicClock,
-    StatsCounter,
     read_available,
 )
 from intelligent_lead.io.drivers._device import SerialDevice
@@ -132,57 +132,16 @@ def _parse_body(body: bytes) -> StarGazerFrame | None:
     return None
 
 
-class StarGazerDecoder:
-    """Incremental StarGazer frame decoder; never raises on input (drops are counted)."""
+class StarGazerDecoder(DelimitedFrameDecoder[StarGazerFrame]):
+    """Incremental StarGazer frame decoder (``~`` … `` ` ``); never raises on input (drops
+    are counted)."""
 
-    def __init__(self) -> None:
-        self._buffer = bytearray()
-        self._stats = StatsCounter()
+    start = b"~"
+    end = b"`"
+    max_frame = _MAX_FRAME
 
-    @property
-    def stats(self) -> DecoderStats:
-        """Counters so far."""
-        return self._stats.snapshot()
-
-    def feed(self, data: bytes) -> list[StarGazerFrame]:
-        """Add received bytes; return the frames they complete."""
-        s = self._stats
-        buf = self._buffer
-        buf.extend(data)
-        out: list[StarGazerFrame] = []
-        while buf:
-            start = buf.find(b"~")
-            if start < 0:
-                s.resyncs += 1
-                s.bytes_discarded += len(buf)
-                buf.clear()
-                break
-            if start > 0:
-                s.resyncs += 1
-                s.bytes_discarded += start
-                del buf[:start]
-            end = buf.find(b"`", 1)
-            restart = buf.find(b"~", 1)
-            if restart > 0 and (end < 0 or restart < end):
-                s.truncated += 1
-                s.bytes_discarded += restart
-                del buf[:restart]
-                continue
-            if end < 0:
-                if len(buf) > _MAX_FRAME:
-                    s.malformed += 1
-                    s.bytes_discarded += len(buf)
-                    buf.clear()
-                break
-            frame = _parse_body(bytes(buf[1:end]))
-            if frame is None:
-                s.malformed += 1
-                s.bytes_discarded += end + 1
-            else:
-                s.frames_ok += 1
-                out.append(frame)
-            del buf[: end + 1]
-        return out
+    def _parse(self, body: bytes) -> StarGazerFrame | None:
+        return _parse_body(body)
 
 
 @dataclass(frozen=True, slots=True)
