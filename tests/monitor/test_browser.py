@@ -19,6 +19,9 @@ from typing import Any
 
 import pytest
 
+pytest.importorskip("starlette", reason="the monitor's server needs the [monitor] extra")
+pytest.importorskip("uvicorn", reason="the monitor's server needs the [monitor] extra")
+
 from intelligent_lead.monitor.app import ServerThread
 from intelligent_lead.monitor.sources import ReplayConfig, ReplaySource
 from tests.monitor.conftest import RecordedRun

@@ -8,6 +8,9 @@ import warnings
 
 import pytest
 
+pytest.importorskip("starlette", reason="the monitor's server needs the [monitor] extra")
+pytest.importorskip("httpx", reason="starlette's TestClient needs httpx (dev extra)")
+
 with warnings.catch_warnings():
     # starlette ≥ 1.x prefers httpx2 for its TestClient; the dev extra installs httpx, which
     # it still supports with this deprecation notice
