@@ -30,7 +30,6 @@ from intelligent_lead.estimation.gps_ins import (
     position_error_scale,
     transport_rate_ned,
 )
-from intelligent_lead.estimation.ins_sim import GpsErrorModel, VehicleMotion, simulate_ins
 from intelligent_lead.geometry.geodesy import (
     WGS84,
     GravityModel,
@@ -46,6 +45,7 @@ from intelligent_lead.geometry.quaternion import (
 )
 from intelligent_lead.geometry.rotations import euler_to_quat, quat_to_dcm, quat_to_euler
 from intelligent_lead.messages import GpsFix
+from tests.estimation.ins_sim import GpsErrorModel, VehicleMotion, simulate_ins
 
 LLH0 = np.array([math.radians(37.45), math.radians(126.95), 40.0])
 

@@ -19,9 +19,9 @@ from intelligent_lead.estimation.gps_ins_run import (
     magnetic_heading,
     run_gps_ins,
 )
-from intelligent_lead.estimation.ins_sim import GpsErrorModel, InsRun, VehicleMotion, simulate_ins
 from intelligent_lead.geometry.geodesy import llh_to_ned
 from intelligent_lead.geometry.rotations import euler_to_quat, quat_to_dcm, quat_to_euler
+from tests.estimation.ins_sim import GpsErrorModel, InsRun, VehicleMotion, simulate_ins
 
 LLH0 = np.array([math.radians(37.45), math.radians(126.95), 40.0])
 YAW = 0.6

@@ -9,9 +9,9 @@ import pytest
 
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation.gps_ins import ImuNoise, InsState
-from intelligent_lead.estimation.ins_sim import GpsErrorModel, VehicleMotion, simulate_ins
 from intelligent_lead.geometry.geodesy import normal_gravity
 from intelligent_lead.geometry.rotations import euler_to_quat, quat_to_euler
+from tests.estimation.ins_sim import GpsErrorModel, VehicleMotion, simulate_ins
 
 LLH0 = np.array([math.radians(37.45), math.radians(126.95), 40.0])
 

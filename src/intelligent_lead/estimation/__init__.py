@@ -8,7 +8,7 @@ Modules: :mod:`~intelligent_lead.estimation.ekf` (generic EKF steps),
 :mod:`~intelligent_lead.estimation.quality` (quality indices),
 :mod:`~intelligent_lead.estimation.pose_ekf` (the robot's odometry + landmark pose EKF),
 :mod:`~intelligent_lead.estimation.consistency` (NEES/NIS), and the open-loop data
-generators of the estimation benchmarks (``ahrs_sim``, ``ins_sim``, ``lead_sim``).
+generators of the AHRS demo and the estimation benchmarks (``ahrs_sim``, ``lead_sim``).
 """
 
 __all__ = [
@@ -18,7 +18,6 @@ __all__ = [
     "ekf",
     "gps_ins",
     "gps_ins_run",
-    "ins_sim",
     "lead_ekf",
     "lead_sim",
     "pose_ekf",
