@@ -3,7 +3,8 @@
 Modules: :mod:`~intelligent_lead.experiments.definitions` (the experiments as data),
 :mod:`~intelligent_lead.experiments.runner` (one simulated run),
 :mod:`~intelligent_lead.experiments.single`, :mod:`~intelligent_lead.experiments.comparison`,
-:mod:`~intelligent_lead.experiments.ablations`, :mod:`~intelligent_lead.experiments.robustness`,
+:mod:`~intelligent_lead.experiments.ablations`, :mod:`~intelligent_lead.experiments.robustness`
+(the fault study; its runs in :mod:`~intelligent_lead.experiments.faulted_run`),
 :mod:`~intelligent_lead.experiments.navigate` (``ilead navigate``),
 :mod:`~intelligent_lead.experiments.registry` (``ilead run`` names) and
 :mod:`~intelligent_lead.experiments.result`. See ``docs/experiments.md``.
@@ -13,6 +14,7 @@ __all__ = [
     "ablations",
     "comparison",
     "definitions",
+    "faulted_run",
     "navigate",
     "registry",
     "result",
