@@ -2,6 +2,7 @@
 
 Modules: :mod:`~intelligent_lead.estimation.ekf` (generic EKF steps),
 :mod:`~intelligent_lead.estimation.ahrs` (quaternion AHRS),
+:mod:`~intelligent_lead.estimation.ahrs_robust` (the robust AHRS),
 :mod:`~intelligent_lead.estimation.gps_ins` and
 :mod:`~intelligent_lead.estimation.gps_ins_run` (GPS/INS),
 :mod:`~intelligent_lead.estimation.lead_ekf` (the lead's serial-link/INS EKF),
@@ -13,6 +14,7 @@ generators of the AHRS demo and the estimation benchmarks (``ahrs_sim``, ``lead_
 
 __all__ = [
     "ahrs",
+    "ahrs_robust",
     "ahrs_sim",
     "consistency",
     "ekf",
