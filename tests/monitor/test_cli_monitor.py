@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+pytest.importorskip("starlette", reason="ilead monitor needs the [monitor] extra")
+
 from intelligent_lead.cli import monitor_cmd
 from intelligent_lead.cli.main import app
 
