@@ -1,5 +1,5 @@
 """The lead EKF's models: forward kinematics, the (3.34)/(3.38)/(3.39) dynamics and the
-moving base (thesis §3.3, digest §7).
+moving base (thesis §3.3, docs/errata.md E7).
 
 The thesis treats ``lead_base`` as locally inertial. On a guide robot it is not: the
 robot drives, turns and shakes under the lead, and the handle IMU feels all of it. Here
@@ -285,7 +285,7 @@ def propagate_step(
     base: BaseMotion | None,
     var_base: float,
 ) -> tuple[FloatArray, FloatArray]:
-    """One Euler step of (3.34), (3.38), (3.39) and ``P = Φ P Φᵀ + Q_d`` (digest §7 erratum).
+    """One Euler step of (3.34), (3.38), (3.39) and ``P = Φ P Φᵀ + Q_d`` (docs/errata.md E7).
 
     Plain-float assembly of Φ, Q_d and f(x): the same model as :func:`lead_dynamics` and
     :func:`lead_jacobian` (a test checks them against each other), in a few numpy calls

@@ -1,4 +1,4 @@
-"""The link-angle version of the lead as an estimator (thesis §2.4, (2.16); digest §3, §8).
+"""The link-angle version of the lead as an estimator (thesis §2.4, (2.16); docs/errata.md E2, E9).
 
 Each of the K links carries an AHRS unit (gyro, accelerometer, magnetometer; the
 project's :class:`~intelligent_lead.estimation.ahrs.QuaternionAHRS`) and the handle its

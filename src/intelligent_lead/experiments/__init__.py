@@ -12,9 +12,12 @@ Modules: :mod:`~intelligent_lead.experiments.definitions` (the experiments as da
 
 __all__ = [
     "ablations",
+    "camera_ablation",
     "comparison",
     "definitions",
     "faulted_run",
+    "fusion",
+    "fusion_study",
     "navigate",
     "registry",
     "result",

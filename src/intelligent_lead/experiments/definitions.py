@@ -179,7 +179,7 @@ _PAN_CAMERA = SkeletonCameraConfig(mount=PanMountConfig())
 """The user-steered experiments keep the user in view with a pan mount under the skeleton
 camera (the thesis's future work, §6.3); ``--ablation camera-mount`` compares it with the
 fixed camera."""
-_CREEP = MappingProxyType({"safety.obstacle_creep_speed": 0.1})
+_CREEP: Mapping[str, object] = {"safety.obstacle_creep_speed": 0.1}
 """Where the user steers, a robot stopped beside an obstacle may creep on at 0.1 m/s (the
 supervisor's ``obstacle_creep_speed``) while the user steers it away."""
 _COLLABORATING_USER = UserConfig(leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0))
@@ -267,7 +267,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.COLLABORATION,
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.GOAL,
-        overrides=MappingProxyType(merge_overrides(_GUIDE_OVERRIDES, _CREEP)),
+        overrides=merge_overrides(_GUIDE_OVERRIDES, _CREEP),
         user=_COLLABORATING_USER,
         skeleton=_PAN_CAMERA,
         notes=(

@@ -11,6 +11,7 @@ __all__ = [
     "bag",
     "config_json",
     "drivers",
+    "foxglove",
     "msgdefs",
     "ros_convert",
     "serial_port",

@@ -12,6 +12,7 @@ their kind (the pose EKF in :mod:`~intelligent_lead.estimation.pose_ekf`, route 
 __all__ = [
     "configure",
     "live",
+    "live_session",
     "loop",
     "replay",
     "system",

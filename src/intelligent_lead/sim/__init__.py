@@ -9,9 +9,12 @@ and :mod:`~intelligent_lead.sim.urdf`. See ``docs/simulator.md``.
 """
 
 __all__ = [
+    "camera_mount",
     "clock",
     "faults",
     "handle",
+    "iso8608",
+    "lead_ride",
     "robot",
     "scenario",
     "sensors_encoders",
@@ -27,6 +30,11 @@ __all__ = [
     "truth",
     "urdf",
     "user",
+    "user_body",
+    "user_config",
+    "user_gestures",
+    "user_leader",
+    "user_track",
     "world",
 ]
 """The public modules (imported on use, not here: each pulls only what it needs)."""

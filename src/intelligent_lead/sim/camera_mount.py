@@ -1,7 +1,7 @@
 """A pan (and tilt) mount under the skeleton camera that keeps the user's torso in view.
 
 The thesis's Kinect sees about 57° × 43°, a third of a person's view, and loses the user
-when the robot turns sharply; its future work (§6.3, digest §13) proposes a pan/tilt unit
+when the robot turns sharply; its future work (§6.3) proposes a pan/tilt unit
 with face tracking. This is that unit, modelled as a servo that turns the camera about its
 own z (pan) and y (tilt) axes:
 
