@@ -4,6 +4,7 @@ registered by :mod:`~intelligent_lead.cli.main`."""
 __all__ = [
     "ahrs_cmd",
     "gps_ins_cmd",
+    "guard",
     "kinematics_cmd",
     "lead_cmd",
     "live_cmd",
@@ -14,5 +15,6 @@ __all__ = [
     "replay_cmd",
     "run_cmd",
     "sweep_cmd",
+    "validate",
 ]
 """The public modules (imported on use, not here: each pulls only what it needs)."""

@@ -19,6 +19,7 @@ __all__ = [
     "base_motion",
     "consistency",
     "ekf",
+    "ekf_kernels",
     "gps_ins",
     "gps_ins_run",
     "lead_config",

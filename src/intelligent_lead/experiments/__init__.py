@@ -19,6 +19,8 @@ __all__ = [
     "fusion",
     "fusion_study",
     "navigate",
+    "navigate_bench",
+    "navigate_plant",
     "registry",
     "result",
     "robustness",

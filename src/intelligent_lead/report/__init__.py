@@ -6,6 +6,7 @@ __all__ = [
     "markdown",
     "metrics",
     "plots",
+    "progress",
     "reference",
     "summary",
     "trace",
