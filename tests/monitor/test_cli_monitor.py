@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+pytest.importorskip("starlette", reason="ilead monitor needs the [monitor] extra")
+
 from intelligent_lead.cli import monitor_cmd
 from intelligent_lead.cli.main import app
 
@@ -39,7 +41,7 @@ def test_unknown_scenario_and_bad_speed() -> None:
     assert "error:" in result.output
     result = runner.invoke(app, ["monitor", "--speed", "0"])
     assert result.exit_code == 2
-    assert "speed must be in" in result.output
+    assert "--speed must be" in result.output
     result = runner.invoke(app, ["monitor", "--port", "70000"])
     assert result.exit_code == 2
     assert "--port" in result.output

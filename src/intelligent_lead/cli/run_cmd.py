@@ -1,4 +1,4 @@
-"""``ilead run``: the thesis's chapter-5 experiments in simulation (issue #8, docs/experiments.md).
+"""``ilead run``: the thesis's chapter-5 experiments in simulation.
 
 ``ilead run EXPERIMENT [--out DIR] [--seed N] [--scenario FILE] [--ablation NAME]`` runs one
 experiment (or ``all``) into DIR (default ``runs/<experiment>-<timestamp>``): the MCAP log,
@@ -36,7 +36,9 @@ def run(
         None, "--scenario", help="Scenario TOML replacing the experiment's shipped one."
     ),
     ablation: str | None = typer.Option(
-        None, "--ablation", help="roughness | dropout | manipulability (instead of the run)."
+        None,
+        "--ablation",
+        help="roughness | dropout | manipulability | camera-mount (instead of the run).",
     ),
     max_duration: float | None = typer.Option(
         None, "--max-duration", help="Cap on each run's simulated time, s (smoke runs)."

@@ -1,4 +1,4 @@
-"""The thesis's claims tested by ablation (issue #8): ``ilead run guide-dog --ablation NAME``.
+"""The thesis's claims tested by ablation: ``ilead run guide-dog --ablation NAME``.
 
 ``roughness`` — *fusion under a shaking base* (§1, §3.3). The floor roughness of the
     scenario is swept smooth → rough (``TerrainConfig.roughness`` 0, 1, 2, 4, 8; 1 = 3 mm
@@ -40,8 +40,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.estimation.lead_ekf import LeadEKFConfig, wrist_kinematics
 from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
+from intelligent_lead.experiments.camera_ablation import run_camera_mount
 from intelligent_lead.experiments.definitions import ExperimentDefinition
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
 from intelligent_lead.experiments.runner import (
@@ -283,7 +285,7 @@ def _finish(
             "",
         ]
     )
-    (out / "report.md").write_text(text, encoding="utf-8")
+    write_text_atomic(out / "report.md", text, encoding="utf-8")
     return ExperimentResult(
         name=f"{definition.name}/{name}",
         out_dir=out,
@@ -731,6 +733,11 @@ ABLATIONS: dict[str, AblationEntry] = {
         "manipulability",
         "FK updates weighted / gated / not by manipulability",
         run_manipulability,
+    ),
+    "camera-mount": AblationEntry(
+        "camera-mount",
+        "the skeleton camera fixed vs on a pan mount that keeps the user in view",
+        run_camera_mount,
     ),
 }
 """Ablation studies by name."""

@@ -1,4 +1,4 @@
-"""The thesis's chapter-5 experiments as data (digest §12, issue #8).
+"""The thesis's chapter-5 experiments as data (thesis ch. 5).
 
 Each :class:`ExperimentDefinition` says which shipped scenario it runs, in which drive mode,
 with which user behaviour, how it ends (:class:`StopRule`), how many seeded runs it makes
@@ -26,7 +26,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
-from types import MappingProxyType
 
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.navigation.control import PDGains
@@ -36,8 +35,17 @@ from intelligent_lead.runtime.configure import (
     scenario_system_config,
 )
 from intelligent_lead.runtime.system import SystemConfig
+from intelligent_lead.sim.camera_mount import PanMountConfig
 from intelligent_lead.sim.scenario import Scenario
-from intelligent_lead.sim.user import GestureSegment, UserBehaviour, experiment_5_1_script
+from intelligent_lead.sim.sensors_skeleton import SkeletonCameraConfig
+from intelligent_lead.sim.simulation import SensorSuite
+from intelligent_lead.sim.user import (
+    GestureSegment,
+    LeaderConfig,
+    UserBehaviour,
+    UserConfig,
+    experiment_5_1_script,
+)
 
 __all__ = [
     "DEFINITIONS",
@@ -86,6 +94,9 @@ class ExperimentDefinition:
             estimated pose; the metrics judge against the configuration's tolerance.
         settle: seconds run on after the stop rule fired (the robot comes to rest), s.
         max_duration: cap on the scenario's duration, s (None: the scenario's).
+        user: the simulated user (None: the defaults with the scenario's speed limit).
+        skeleton: the skeleton camera (None: the default fixed camera); the user-steered
+            experiments put it on a pan mount that keeps the user in view.
         notes: how this set-up differs from the thesis's (printed in the report).
     """
 
@@ -100,10 +111,18 @@ class ExperimentDefinition:
     stop: StopRule = StopRule.GOAL
     runs: int = 1
     hold_still: bool = False
-    overrides: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
+    overrides: Mapping[str, object] = field(default_factory=dict)
     settle: float = 0.0
     max_duration: float | None = None
+    user: UserConfig | None = None
+    skeleton: SkeletonCameraConfig | None = None
     notes: tuple[str, ...] = ()
+
+    def sensor_suite(self) -> SensorSuite:
+        """The simulated sensors of this experiment (the skeleton camera may differ)."""
+        if self.skeleton is None:
+            return SensorSuite()
+        return SensorSuite(skeleton=self.skeleton)
 
     def script_end(self) -> float:
         """End of the gesture script, s (0 without one)."""
@@ -142,7 +161,7 @@ def gesture_windows(
 
 _SCRIPT = experiment_5_1_script()
 
-_GUIDE_OVERRIDES: Mapping[str, object] = MappingProxyType(
+_GUIDE_OVERRIDES: Mapping[str, object] = dict(
     {
         "controller.max_angular": 0.6,
         "controller.heading_gains": PDGains(1.0, 0.05),
@@ -156,6 +175,16 @@ _GUIDE_OVERRIDES: Mapping[str, object] = MappingProxyType(
 lose the user → NO_USER → stop); accelerating at most 0.4 m/s² and not slowing in turns
 keeps the follower's distance within ±0.05 m of 0.8 m (the user has a reaction delay);
 a reach radius of 0.08 m brings the robot within the 0.15 m target on its estimated pose."""
+_PAN_CAMERA = SkeletonCameraConfig(mount=PanMountConfig())
+"""The user-steered experiments keep the user in view with a pan mount under the skeleton
+camera (the thesis's future work, §6.3); ``--ablation camera-mount`` compares it with the
+fixed camera."""
+_CREEP: Mapping[str, object] = {"safety.obstacle_creep_speed": 0.1}
+"""Where the user steers, a robot stopped beside an obstacle may creep on at 0.1 m/s (the
+supervisor's ``obstacle_creep_speed``) while the user steers it away."""
+_COLLABORATING_USER = UserConfig(leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0))
+"""In collaboration the robot drives to each point itself: the person aims it at the point
+(no corner cutting) and moves on only once it is there."""
 _COMMON = (
     "Robot, user and sensors are simulated (sim.*): the user is a kinematic walker with a "
     "reaction delay holding the handle, not a person; the thesis's hardware numbers set "
@@ -193,7 +222,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         with_user=False,
         stop=StopRule.GOAL,
         runs=2,
-        overrides=MappingProxyType(
+        overrides=dict(
             {
                 "controller.feedforward": False,
                 "controller.cruise_speed": 0.3,
@@ -218,11 +247,16 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.LAPS,
         settle=2.0,
+        skeleton=_PAN_CAMERA,
+        overrides=_CREEP,
         notes=(
             *_COMMON,
-            "The simulated user steers toward the route points with the Fig. 4.1 gestures in "
-            "proportion to its speed and heading errors (passing each point within 0.5 m); "
-            "the thesis's user steered by floor marks from behind the robot.",
+            "The simulated user walks behind the robot and steers it with the Fig. 4.1 "
+            "gestures: it watches the robot (0.35 s visuomotor delay), aims it 0.9 m ahead "
+            "along the route and around the cylinders, and pushes for the lap's pace; the "
+            "thesis's user steered by floor marks from behind the robot.",
+            "The skeleton camera sits on a pan mount that tracks the torso (thesis §6.3 "
+            "future work); the thesis's camera was fixed.",
         ),
     ),
     "collaboration": ExperimentDefinition(
@@ -233,11 +267,16 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.COLLABORATION,
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.GOAL,
-        overrides=_GUIDE_OVERRIDES,
+        overrides=merge_overrides(_GUIDE_OVERRIDES, _CREEP),
+        user=_COLLABORATING_USER,
+        skeleton=_PAN_CAMERA,
         notes=(
             *_COMMON,
-            "The user walks the same route as the robot's waypoints (one lap, 120 s) and "
-            "gestures toward it; the thesis's user gave commands at will.",
+            "The user knows the robot's route (one lap, 120 s), watches the robot and "
+            "corrects it toward each point with the Fig. 4.1 gestures; the thesis's user "
+            "gave commands at will.",
+            "The skeleton camera sits on a pan mount that tracks the torso (thesis §6.3 "
+            "future work); the thesis's camera was fixed.",
         ),
     ),
     "guide-dog": ExperimentDefinition(
@@ -254,8 +293,9 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
             "The thesis gives the points, not the walls: the room is placed so that the "
             "user fits behind the start and the robot can pass O1 on its west side (see the "
             "comment in sim/scenarios/guide_dog.toml).",
-            "O2 is not legible in the thesis; it is placed at (3.2, 2.2), clear of every leg.",
-            "The via point (1.0, 2.5) follows the digest's erratum (printed once as (2.5, 1.0)).",
+            "O2 is not legible in the thesis (docs/errata.md E12); it is placed at (3.2, 2.2), "
+            "clear of every leg.",
+            "The via point (1.0, 2.5) follows docs/errata.md E11 (printed once as (2.5, 1.0)).",
         ),
     ),
 }

@@ -1,6 +1,6 @@
 """Denavit–Hartenberg serial chains: forward kinematics, Jacobian, manipulability.
 
-Thesis §2.3 (Fig. 2.1, (2.7)–(2.9)) and §3.4 ((3.46)). Two conventions (digest §2):
+Thesis §2.3 (Fig. 2.1, (2.7)–(2.9)) and §3.4 ((3.46)). Two conventions (thesis §2.1–2.2):
 
 * **standard** (Fu et al., the thesis's choice):
   ``A_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)``; joint i turns about ``z_{i−1}``;
@@ -10,7 +10,7 @@ Thesis §2.3 (Fig. 2.1, (2.7)–(2.9)) and §3.4 ((3.46)). Two conventions (dige
 The chain's pose is ``T = base · A_1(q_1) ⋯ A_n(q_n) · tool`` (2.7): it maps points of the
 tool frame into the base frame. Lengths are metres, angles radians. Every function is
 vectorised over the leading axes of ``q`` (``q`` of shape (..., n)). Errata followed: the
-source writes atan in (2.9); atan2 is used (digest §3).
+source writes atan in (2.9); atan2 is used (docs/errata.md E1).
 
 Correspondence with Robotics Toolbox for Python (``roboticstoolbox``): a ``DHLink`` with
 ``joint_type=REVOLUTE`` is ``RevoluteDH(d=d, a=a, alpha=alpha, offset=theta+offset)``
@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
 from intelligent_lead.geometry.rotations import dcm_to_euler
+from intelligent_lead.kinematics._fk_kernels import revolute_frames
 
 __all__ = [
     "DHChain",
@@ -288,7 +289,18 @@ def joint_transforms(chain: DHChain, q: ArrayLike) -> FloatArray:
         ``[T_0, T_1, …, T_n]`` with ``T_0 = base`` and ``T_i = base A_1 ⋯ A_i``, shape
         (..., n+1, 4, 4).
     """
-    return _cumulative(chain, _link_matrices(chain, _check_q(chain, q)))
+    return _frames(chain, _check_q(chain, q))
+
+
+def _frames(chain: DHChain, q: FloatArray) -> FloatArray:
+    """:func:`joint_transforms` of checked joint values (the IK's inner loop calls it)."""
+    if q.ndim == 1 and chain._all_revolute:
+        # one configuration of a revolute chain: one compiled call (2.7)
+        frames: FloatArray = revolute_frames(
+            chain._theta, q, chain._lk0, chain._lkc, chain._lks, chain.base
+        )
+        return frames
+    return _cumulative(chain, _link_matrices(chain, q))
 
 
 def forward_kinematics(chain: DHChain, q: ArrayLike) -> FloatArray:
@@ -302,6 +314,10 @@ def forward_kinematics(chain: DHChain, q: ArrayLike) -> FloatArray:
         ``T``, shape (..., 4, 4); the position (2.8) is ``T[..., :3, 3]`` in metres.
     """
     a = _check_q(chain, q)
+    if a.ndim == 1 and chain._all_revolute:
+        end = revolute_frames(chain._theta, a, chain._lk0, chain._lkc, chain._lks, chain.base)
+        fk: FloatArray = end[-1] @ chain.tool  # (2.7)
+        return fk
     links = _link_matrices(chain, a)
     if a.ndim == 1:
         t1 = chain.base

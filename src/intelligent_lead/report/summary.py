@@ -27,19 +27,23 @@ from intelligent_lead.report.metrics import (
     gate_check,
     gesture_checks,
     path_metrics,
+    route_fraction_covered,
+    stop_time_fraction,
     summary_stats,
     time_fraction,
     to_jsonable,
     waypoint_results,
 )
+from intelligent_lead.report.progress import StallSummary, route_remaining, stalls
 from intelligent_lead.report.reference import (
     DESIRED_DISTANCE,
-    DISTANCE_MEAN_TOLERANCE,
+    ROUTE_CORRIDOR,
     ThesisReference,
 )
 from intelligent_lead.report.trace import RunTrace
 
 __all__ = [
+    "STALL_LIMIT",
     "RunContext",
     "RunMetrics",
     "TargetCheck",
@@ -66,6 +70,8 @@ class RunContext:
         min_robot_clearance, min_user_clearance: over every physics step, m.
         duration: simulated seconds run.
         wall_time: seconds of wall time.
+        cpu_time: CPU seconds of this process over the same span (one core: the loop is
+            single-threaded; NaN when not measured).
         stop_reason: why the run ended ("goal", "script", "laps", "duration").
         finished: the mode's goal was done (waypoints, laps, script).
         gestures: (label, start, end, expect) windows of a gesture script (§5.1).
@@ -94,6 +100,7 @@ class RunContext:
     messages: dict[str, int] = field(default_factory=dict)
     dropped: dict[str, int] = field(default_factory=dict)
     desired_distance: float = DESIRED_DISTANCE
+    cpu_time: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,6 +120,18 @@ class RunMetrics:
     gate: GateCheck | None
     gesture: list[GestureCheck]
     localisation_error: Stats | None
+    stop_time_fraction: float = math.nan
+    route_fraction: float | None = None
+    longest_stall: float = 0.0
+    """The longest stretch without progress along the route, s (0 without a route)."""
+    stall: StallSummary | None = None
+    """Stretches without progress along the waypoint route (None without waypoints; see
+    :func:`~intelligent_lead.report.progress.stalls`)."""
+
+
+STALL_LIMIT = 5.0
+"""s: the longest stretch without progress an autonomous waypoint run may have (the robot
+must not dither in front of an obstacle)."""
 
 
 def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
@@ -125,7 +144,19 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
         if context.waypoints
         else []
     )
+    stall = None
+    if wp:
+        remaining = route_remaining(
+            t, trace.robot_x, trace.robot_y, context.waypoints, [w.time for w in wp]
+        )
+        stall = stalls(t.tolist(), remaining.tolist())
     est_error = np.hypot(trace.est_x - trace.robot_x, trace.est_y - trace.robot_y)
+    route_fraction = None
+    if context.waypoints and len(t):
+        start = (float(trace.robot_x[0]), float(trace.robot_y[0]))
+        route_fraction = route_fraction_covered(
+            trace.robot_x, trace.robot_y, [start, *context.waypoints], corridor=ROUTE_CORRIDOR
+        )
     wrist_error = np.linalg.norm(trace.wrist_fused - trace.wrist_true, axis=1)
     return RunMetrics(
         context=context,
@@ -162,6 +193,10 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
             else []
         ),
         localisation_error=summary_stats(est_error) if np.any(np.isfinite(est_error)) else None,
+        stop_time_fraction=stop_time_fraction(t, trace.stopped),
+        route_fraction=route_fraction,
+        longest_stall=stall.longest if stall is not None else 0.0,
+        stall=stall,
     )
 
 
@@ -200,26 +235,28 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
     d = metrics.user_distance
     if reference.distance_target and reference.distance is not None and d is not None:
         off = abs(d.mean - ctx.desired_distance)
+        tol = reference.distance_tolerance
         checks.append(
             TargetCheck(
                 "distance_mean",
-                f"|mean distance − {ctx.desired_distance:g}| ≤ {DISTANCE_MEAN_TOLERANCE} m",
+                f"|mean distance − {ctx.desired_distance:g}| ≤ {tol} m",
                 off,
-                DISTANCE_MEAN_TOLERANCE,
-                bool(off <= DISTANCE_MEAN_TOLERANCE),
+                tol,
+                bool(off <= tol),
             )
         )
-        spread = d.max - d.min
         limit = reference.distance.spread
-        checks.append(
-            TargetCheck(
-                "distance_spread",
-                f"max − min ≤ {limit:.4f} m (thesis)",
-                spread,
-                limit,
-                bool(spread <= limit + 1e-12),
+        if math.isfinite(limit):
+            spread = d.max - d.min
+            checks.append(
+                TargetCheck(
+                    "distance_spread",
+                    f"max − min ≤ {limit:.4f} m (thesis)",
+                    spread,
+                    limit,
+                    bool(spread <= limit + 1e-12),
+                )
             )
-        )
     if reference.waypoint_target and metrics.waypoints:
         worst = max(
             (w.error for w in metrics.waypoints if math.isfinite(w.error)), default=math.inf
@@ -231,6 +268,39 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
                 worst,
                 ctx.reach_radius,
                 bool(worst <= ctx.reach_radius),
+            )
+        )
+    if reference.max_stop_fraction is not None:
+        limit = reference.max_stop_fraction
+        frac = metrics.stop_time_fraction
+        checks.append(
+            TargetCheck(
+                "stop_time_fraction",
+                f"at most {limit:.0%} of the run under a safety stop",
+                frac,
+                limit,
+                bool(math.isfinite(frac) and frac <= limit),
+            )
+        )
+    if reference.must_finish:
+        checks.append(
+            TargetCheck(
+                "finished",
+                "the run reached its natural end (route or laps done), not the time cap",
+                float(ctx.finished),
+                1.0,
+                ctx.finished,
+            )
+        )
+    if metrics.stall is not None and metrics.user_distance is None:
+        longest = metrics.stall.longest
+        checks.append(
+            TargetCheck(
+                "no_stall",
+                f"no stretch over {STALL_LIMIT:g} s without progress along the route",
+                longest,
+                STALL_LIMIT,
+                bool(longest <= STALL_LIMIT),
             )
         )
     if metrics.gate is not None and ctx.gestures:
@@ -282,6 +352,13 @@ def run_document(
         "duration": ctx.duration,
         "wall_time": ctx.wall_time,
         "real_time_factor": ctx.duration / ctx.wall_time if ctx.wall_time > 0 else None,
+        # the same on CPU time: what one core gives, whatever else the machine runs
+        "cpu_time": ctx.cpu_time if math.isfinite(ctx.cpu_time) else None,
+        "real_time_factor_cpu": (
+            ctx.duration / ctx.cpu_time
+            if math.isfinite(ctx.cpu_time) and ctx.cpu_time > 0
+            else None
+        ),
         "stop_reason": ctx.stop_reason,
         "finished": ctx.finished,
         "desired_distance": ctx.desired_distance,
@@ -297,6 +374,7 @@ def run_document(
             "user_min": to_jsonable(ctx.min_user_clearance),
         },
         "waypoints": [to_jsonable(w) for w in metrics.waypoints],
+        "stall": None if metrics.stall is None else to_jsonable(metrics.stall),
         "goal_error": to_jsonable(metrics.waypoints[-1].error) if metrics.waypoints else None,
         "path": to_jsonable(metrics.path),
         "user_effort": {
@@ -304,6 +382,9 @@ def run_document(
             "turn_command": to_jsonable(metrics.turn_command_effort),
         },
         "safety": {"stop_time": metrics.stop_time, "events": ctx.safety_events},
+        "stop_time_fraction": to_jsonable(metrics.stop_time_fraction),
+        "route_fraction_covered": to_jsonable(metrics.route_fraction),
+        "longest_stall": metrics.longest_stall,
         "gate": None if metrics.gate is None else to_jsonable(metrics.gate),
         "gestures": [to_jsonable(g) for g in metrics.gesture],
         "messages": dict(ctx.messages),
