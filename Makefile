@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= runs/guide-dog-$(shell date +%Y%m%d-%H%M%S)
 
-.PHONY: run test lint typecheck unit bench clean browser
+.PHONY: run test lint typecheck unit study bench clean browser
 
 $(BIN)/activate:
 	$(PY) -m venv $(VENV)
@@ -35,8 +35,13 @@ browser:
 	  && (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null) \
 	  || echo "chromium not installed: the browser test will be skipped"; }
 
+# The long studies (every BARN world, the whole generated family) are marked `study`:
+# CI runs a sample of each (the `slow` tests), `make study` runs them all.
 unit: $(VENV)/.dev browser
-	$(BIN)/python -m pytest -q -p no:cacheprovider
+	$(BIN)/python -m pytest -q -p no:cacheprovider -m "not study"
+
+study: $(VENV)/.dev
+	$(BIN)/python -m pytest -q -p no:cacheprovider -m study
 
 test: lint typecheck unit
 

@@ -77,7 +77,7 @@ def test_family_sample(name: str, tmp_path: Path) -> None:
     assert data["collisions"] == 0
 
 
-@pytest.mark.slow
+@pytest.mark.study
 @needs_dev
 def test_every_development_world() -> None:
     rows = run_benchmark(dev_cases(DEV), workers=2)
@@ -85,7 +85,7 @@ def test_every_development_world() -> None:
     assert sum(r.success for r in rows) >= 0.95 * len(rows)
 
 
-@pytest.mark.slow
+@pytest.mark.study
 def test_whole_family() -> None:
     rows = run_benchmark(family_cases(), workers=2)
     assert sum(r.collisions for r in rows) == 0
