@@ -1,4 +1,4 @@
-"""The thesis's chapter-5 experiments as data (digest §12).
+"""The thesis's chapter-5 experiments as data (thesis ch. 5).
 
 Each :class:`ExperimentDefinition` says which shipped scenario it runs, in which drive mode,
 with which user behaviour, how it ends (:class:`StopRule`), how many seeded runs it makes
@@ -26,7 +26,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
-from types import MappingProxyType
 
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.navigation.control import PDGains
@@ -112,7 +111,7 @@ class ExperimentDefinition:
     stop: StopRule = StopRule.GOAL
     runs: int = 1
     hold_still: bool = False
-    overrides: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
+    overrides: Mapping[str, object] = field(default_factory=dict)
     settle: float = 0.0
     max_duration: float | None = None
     user: UserConfig | None = None
@@ -162,7 +161,7 @@ def gesture_windows(
 
 _SCRIPT = experiment_5_1_script()
 
-_GUIDE_OVERRIDES: Mapping[str, object] = MappingProxyType(
+_GUIDE_OVERRIDES: Mapping[str, object] = dict(
     {
         "controller.max_angular": 0.6,
         "controller.heading_gains": PDGains(1.0, 0.05),
@@ -180,7 +179,7 @@ _PAN_CAMERA = SkeletonCameraConfig(mount=PanMountConfig())
 """The user-steered experiments keep the user in view with a pan mount under the skeleton
 camera (the thesis's future work, §6.3); ``--ablation camera-mount`` compares it with the
 fixed camera."""
-_CREEP = MappingProxyType({"safety.obstacle_creep_speed": 0.1})
+_CREEP: Mapping[str, object] = {"safety.obstacle_creep_speed": 0.1}
 """Where the user steers, a robot stopped beside an obstacle may creep on at 0.1 m/s (the
 supervisor's ``obstacle_creep_speed``) while the user steers it away."""
 _COLLABORATING_USER = UserConfig(leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0))
@@ -223,7 +222,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         with_user=False,
         stop=StopRule.GOAL,
         runs=2,
-        overrides=MappingProxyType(
+        overrides=dict(
             {
                 "controller.feedforward": False,
                 "controller.cruise_speed": 0.3,
@@ -268,7 +267,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.COLLABORATION,
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.GOAL,
-        overrides=MappingProxyType(merge_overrides(_GUIDE_OVERRIDES, _CREEP)),
+        overrides=merge_overrides(_GUIDE_OVERRIDES, _CREEP),
         user=_COLLABORATING_USER,
         skeleton=_PAN_CAMERA,
         notes=(
@@ -294,8 +293,9 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
             "The thesis gives the points, not the walls: the room is placed so that the "
             "user fits behind the start and the robot can pass O1 on its west side (see the "
             "comment in sim/scenarios/guide_dog.toml).",
-            "O2 is not legible in the thesis; it is placed at (3.2, 2.2), clear of every leg.",
-            "The via point (1.0, 2.5) follows the digest's erratum (printed once as (2.5, 1.0)).",
+            "O2 is not legible in the thesis (docs/errata.md E12); it is placed at (3.2, 2.2), "
+            "clear of every leg.",
+            "The via point (1.0, 2.5) follows docs/errata.md E11 (printed once as (2.5, 1.0)).",
         ),
     ),
 }

@@ -1,4 +1,4 @@
-"""Parameter sweeps over the closed-loop simulation (issue 10).
+"""Parameter sweeps over the closed-loop simulation.
 
 * :mod:`.spec` — sweep specs (TOML) and their deterministic expansion into runs;
 * :mod:`.runner` — one run as a pure function ``run_one(RunSpec) -> RunResult``;
@@ -9,3 +9,13 @@
 See ``docs/studies.md``. The robustness study is
 :mod:`intelligent_lead.experiments.robustness`.
 """
+
+__all__ = [
+    "backends",
+    "plots",
+    "report",
+    "runner",
+    "spec",
+    "store",
+]
+"""The public modules (imported on use, not here: each pulls only what it needs)."""
