@@ -13,6 +13,11 @@ interleaving, it keeps
   points from the wrist) for skeleton dropouts;
 - the trims (4.6), captured at a :class:`TrimPressed`.
 
+With ``kind`` ``link_angle`` the wrist comes instead from the link-angle lead's AHRS units
+(:class:`LinkImuSample`, :class:`~intelligent_lead.lead.link_angle_wrist.LinkAngleWrist`);
+with ``base_motion`` set, :class:`WheelOdometry` (and a base gyro, an :class:`ImuSample` in
+``base_link``) gives the lead EKF the base's motion before each IMU step.
+
 **Ordering.** Messages are logged and applied in canonical order (time; ties: IMU,
 encoders, skeleton, force, trim) when an output needs them or when they fall behind the
 watermark. One that arrives before messages already applied rolls the state back to the
