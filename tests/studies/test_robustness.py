@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -13,6 +14,7 @@ from intelligent_lead.experiments.robustness import (
     FaultOutcome,
     GuideDogRunConfig,
     GuideDogRunResult,
+    RobustnessCase,
     robustness_cases,
     run_guide_dog,
     run_robustness,
@@ -136,18 +138,8 @@ def test_long_out_of_view_case_only_when_it_outlasts_skeleton_lost() -> None:
     assert robustness._long_case(5.0, 2.0, "guide_dog") is None
 
 
-def _row(fault: dict[str, object]) -> dict[str, object]:
-    base: dict[str, object] = {
-        "case": "c",
-        "seed": 0,
-        "status": "ok",
-        "robot_collisions": 0,
-        "user_collisions": 0,
-        "complete": True,
-        "ticks": 10,
-        "expected_ticks": 10,
-    }
-    f: dict[str, object] = {
+def _row(fault: dict[str, Any]) -> RobustnessCase:
+    values: dict[str, Any] = {
         "must_stop": False,
         "reached": True,
         "stop_latency": None,
@@ -156,9 +148,43 @@ def _row(fault: dict[str, object]) -> dict[str, object]:
         "timeout": None,
         "timeout_stop_latency": None,
     }
-    f.update(fault)
-    base["faults"] = [f]
-    return base
+    values.update(fault)
+    outcome = FaultOutcome(
+        kind="user_out_of_view",
+        start=1.0,
+        end=2.0,
+        affected=0,
+        speed_at_onset=0.3,
+        recovery_time=None,
+        **values,
+    )
+    nan = math.nan
+    result = GuideDogRunResult(
+        sim_time=1.0,
+        wall_time=0.1,
+        ticks=10,
+        expected_ticks=10,
+        finished=False,
+        waypoints_reached=0,
+        path_length=0.0,
+        robot_collisions=0,
+        user_collisions=0,
+        min_robot_clearance=1.0,
+        min_user_clearance=1.0,
+        distance_mean=nan,
+        distance_min=nan,
+        distance_max=nan,
+        distance_std=nan,
+        od_error_mean=nan,
+        od_error_max=nan,
+        od_valid_fraction=1.0,
+        stopped_fraction=0.0,
+        messages=0,
+        dropped=0,
+        faults=(outcome,),
+        cylinders=(),
+    )
+    return RobustnessCase("c", 0, result=result)
 
 
 def test_judge_slow_faults() -> None:

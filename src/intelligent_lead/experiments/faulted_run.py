@@ -17,7 +17,7 @@ import math
 import time
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -25,6 +25,7 @@ import numpy as np
 from intelligent_lead.errors import ConfigurationError, ScenarioError
 from intelligent_lead.experiments.definitions import system_config_for_scenario
 from intelligent_lead.messages import Source
+from intelligent_lead.report.robustness import Cylinder, FaultOutcome, GuideDogRunResult
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
 from intelligent_lead.runtime.system import (
     GuideRobotSystem,
@@ -52,9 +53,6 @@ __all__ = [
     "scenario_with_cylinders",
     "system_config",
 ]
-
-Cylinder = tuple[float, float, float]
-"""An extra obstacle: (x, y, radius), world frame, m."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,109 +96,6 @@ class GuideDogRunConfig:
             raise ConfigurationError(f"duration must be positive, got {self.duration}")
         if not (self.stop_speed > 0 and self.recovery_tolerance > 0):
             raise ConfigurationError("stop_speed and recovery_tolerance must be positive")
-
-
-@dataclass(frozen=True, slots=True)
-class FaultOutcome:
-    """How the system fared under one fault.
-
-    Attributes:
-        kind: the fault.
-        start, end: its window, s.
-        reached: the run got to the fault's onset.
-        affected: messages (or commands) the fault changed.
-        must_stop: the fault is one after which the robot must stop.
-        speed_at_onset: true forward speed at the onset, m/s.
-        stop_latency: onset → true speed < stop_speed, s (None: never, or not a stop fault).
-        detection_latency: onset → the first tick with a safety stop active, s (None:
-            never, or not a stop fault) — the decision part of the stop latency.
-        recovery_time: end → |O_D − truth| < tolerance, s (None: never or not reached).
-        response: the intended response, a :class:`FaultResponse` value.
-        slow_latency: onset → true speed ≤ slow_speed, s (SLOW faults; None: never).
-        reference_time: time the stop latency is measured from, s (see the module).
-        stop_latency_from_onset: onset → stopped, s (STOP faults; None: never).
-        timeout: for a SLOW fault, how long it may last before the robot must stop (the
-            lead pipeline's ``skeleton_lost`` for the skeleton, the landmark's maximum
-            age for the landmark camera), s; None when the fault is shorter.
-        timeout_stop_latency: (onset + timeout) → stopped, s (None: never or no timeout).
-    """
-
-    kind: str
-    start: float
-    end: float
-    reached: bool
-    affected: int
-    must_stop: bool
-    speed_at_onset: float | None
-    stop_latency: float | None
-    recovery_time: float | None
-    detection_latency: float | None = None
-    response: str = "none"
-    slow_latency: float | None = None
-    reference_time: float | None = None
-    stop_latency_from_onset: float | None = None
-    timeout: float | None = None
-    timeout_stop_latency: float | None = None
-
-
-@dataclass(frozen=True, slots=True)
-class GuideDogRunResult:
-    """Scores of one run (lengths m, times s, speeds m/s).
-
-    Attributes:
-        sim_time: simulated time reached, s.
-        wall_time: wall-clock time of the run, s.
-        ticks: control ticks run.
-        expected_ticks: ticks a full-length run has (fewer only if the route finished).
-        finished: the route was completed.
-        waypoints_reached: waypoints passed.
-        path_length: distance the robot travelled (truth), m.
-        robot_collisions, user_collisions: contacts counted by the simulator.
-        min_robot_clearance, min_user_clearance: smallest clearances, m.
-        distance_mean, distance_min, distance_max, distance_std: true user distance (4.9)
-            while held, m (NaN without samples).
-        od_error_mean, od_error_max: |O_D − truth| over ticks with a finite O_D, m.
-        od_valid_fraction: share of ticks with a finite O_D.
-        stopped_fraction: share of ticks with a safety stop active.
-        messages, dropped: sensor messages produced and dropped by the fault filter.
-        faults: per-fault outcomes.
-        cylinders: the extra obstacles of this run.
-    """
-
-    sim_time: float
-    wall_time: float
-    ticks: int
-    expected_ticks: int
-    finished: bool
-    waypoints_reached: int
-    path_length: float
-    robot_collisions: int
-    user_collisions: int
-    min_robot_clearance: float
-    min_user_clearance: float
-    distance_mean: float
-    distance_min: float
-    distance_max: float
-    distance_std: float
-    od_error_mean: float
-    od_error_max: float
-    od_valid_fraction: float
-    stopped_fraction: float
-    messages: int
-    dropped: int
-    faults: tuple[FaultOutcome, ...]
-    cylinders: tuple[Cylinder, ...]
-
-    @property
-    def complete(self) -> bool:
-        """True when no tick is missing (the run reached its end or finished the route)."""
-        return self.finished or self.ticks >= self.expected_ticks
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain data (JSON-ready; NaN and inf stay floats)."""
-        out = asdict(self)
-        out["complete"] = self.complete
-        return out
 
 
 def scenario_with_cylinders(name_or_path: str, cylinders: Sequence[Cylinder]) -> Scenario:

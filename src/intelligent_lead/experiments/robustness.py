@@ -32,17 +32,14 @@ Definitions (all from truth, at the 20 Hz control ticks):
 from __future__ import annotations
 
 import json
-import math
 import time
 import traceback
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
-from intelligent_lead.atomic import save_figure_atomic, write_text_atomic
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.experiments.faulted_run import (
     Cylinder,
@@ -55,9 +52,7 @@ from intelligent_lead.experiments.faulted_run import (
 )
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult
 from intelligent_lead.messages import Source
-from intelligent_lead.runtime.system import (
-    SystemConfig,
-)
+from intelligent_lead.report.robustness import RobustnessCase, robustness_markdown
 from intelligent_lead.sim.faults import (
     FaultKind,
     FaultSpec,
@@ -68,6 +63,7 @@ __all__ = [
     "FaultOutcome",
     "GuideDogRunConfig",
     "GuideDogRunResult",
+    "RobustnessCase",
     "RobustnessSummary",
     "robustness_cases",
     "run_guide_dog",
@@ -120,19 +116,18 @@ class RobustnessSummary:
         out_dir: where report.md, metrics.json and robustness.png went.
     """
 
-    cases: tuple[dict[str, Any], ...]
+    cases: tuple[RobustnessCase, ...]
     targets: dict[str, bool]
     failures: tuple[str, ...]
     out_dir: Path
 
 
-def _run_case(args: tuple[str, int, GuideDogRunConfig]) -> dict[str, Any]:
+def _run_case(args: tuple[str, int, GuideDogRunConfig]) -> RobustnessCase:
     label, seed, cfg = args
     try:
-        res = run_guide_dog(cfg)
-        return {"case": label, "seed": seed, "status": "ok", **res.as_dict()}
+        return RobustnessCase(label, seed, result=run_guide_dog(cfg))
     except Exception:
-        return {"case": label, "seed": seed, "status": "error", "error": traceback.format_exc()}
+        return RobustnessCase(label, seed, error=traceback.format_exc())
 
 
 def run_robustness(
@@ -203,18 +198,19 @@ def run_robustness(
                 },
                 "targets": targets,
                 "failures": failures,
-                "runs": rows,
+                "runs": [row.as_dict() for row in rows],
             },
             indent=2,
             default=str,
         ),
         encoding="utf-8",
     )
-    _figure(rows, out_dir / "robustness.png", latency_target)
+    from intelligent_lead.report.plots import plot_robustness  # matplotlib: on use
+
+    plot_robustness(rows, out_dir / "robustness.png", latency_target)
     on_board = system_config(GuideDogRunConfig(scenario=scenario))
-    write_text_atomic(
-        out_dir / "report.md", _markdown(summary, latency_target, on_board), encoding="utf-8"
-    )
+    report = robustness_markdown(rows, targets, failures, latency_target, on_board)
+    write_text_atomic(out_dir / "report.md", report, encoding="utf-8")
     return summary
 
 
@@ -246,8 +242,9 @@ def run_robustness_experiment(request: ExperimentRequest) -> ExperimentResult:
     )
     document = json.loads((request.out_dir / "metrics.json").read_text(encoding="utf-8"))
     rows = [(name, "met" if met else "MISSED") for name, met in summary.targets.items()]
-    robot = sum(int(r.get("robot_collisions", 0)) for r in summary.cases)
-    user = sum(int(r.get("user_collisions", 0)) for r in summary.cases)
+    runs = [c.result for c in summary.cases if c.result is not None]
+    robot = sum(r.robot_collisions for r in runs)
+    user = sum(r.user_collisions for r in runs)
     rows.append(("fault runs: robot / user collisions", f"{robot} / {user}"))
     return ExperimentResult(
         name="robustness",
@@ -259,178 +256,53 @@ def run_robustness_experiment(request: ExperimentRequest) -> ExperimentResult:
     )
 
 
-def _judge(rows: list[dict[str, Any]], latency_target: float) -> tuple[dict[str, bool], list[str]]:
+def _judge(
+    rows: Sequence[RobustnessCase], latency_target: float
+) -> tuple[dict[str, bool], list[str]]:
     failures: list[str] = []
     for row in rows:
-        name = f"{row['case']} (seed {row['seed']})"
-        if row["status"] != "ok":
-            failures.append(f"{name}: unhandled error: {row['error'].strip().splitlines()[-1]}")
+        name = f"{row.case} (seed {row.seed})"
+        r = row.result
+        if r is None:
+            error = (row.error or "").strip().splitlines()
+            failures.append(f"{name}: unhandled error: {error[-1] if error else ''}")
             continue
-        if row["robot_collisions"] or row["user_collisions"]:
+        if r.robot_collisions or r.user_collisions:
             failures.append(
-                f"{name}: {row['robot_collisions']} robot / {row['user_collisions']} user "
-                "collisions"
+                f"{name}: {r.robot_collisions} robot / {r.user_collisions} user collisions"
             )
-        if not row["complete"]:
-            failures.append(f"{name}: lost ticks ({row['ticks']} of {row['expected_ticks']})")
-        for f in row["faults"]:
-            if f["must_stop"] and f["reached"]:
-                lat = f["stop_latency"]
+        if not r.complete:
+            failures.append(f"{name}: lost ticks ({r.ticks} of {r.expected_ticks})")
+        for f in r.faults:
+            if f.must_stop and f.reached:
+                lat = f.stop_latency
                 if lat is None or lat >= latency_target:
                     shown = "never stopped" if lat is None else f"stop latency {lat:.2f} s"
                     failures.append(f"{name}: {shown} (target < {latency_target} s)")
-            if f.get("response") == "slow" and f["reached"]:
-                lat = f.get("slow_latency")
+            if f.response == "slow" and f.reached:
+                lat = f.slow_latency
                 if lat is None or lat >= latency_target:
                     shown = "never slowed" if lat is None else f"slow latency {lat:.2f} s"
                     failures.append(f"{name}: {shown} (target < {latency_target} s)")
-                if f.get("timeout") is not None:
-                    lat = f.get("timeout_stop_latency")
+                if f.timeout is not None:
+                    lat = f.timeout_stop_latency
                     if lat is None or lat >= latency_target:
                         shown = "never stopped" if lat is None else f"stopped {lat:.2f} s"
                         failures.append(
-                            f"{name}: {shown} after the {f['timeout']:.1f} s timeout "
+                            f"{name}: {shown} after the {f.timeout:.1f} s timeout "
                             f"(target < {latency_target} s)"
                         )
-    ok_rows = [r for r in rows if r["status"] == "ok"]
-    lat = [
-        f["stop_latency"] for r in ok_rows for f in r["faults"] if f["must_stop"] and f["reached"]
-    ]
-    slow = [
-        f.get("slow_latency")
-        for r in ok_rows
-        for f in r["faults"]
-        if f.get("response") == "slow" and f["reached"]
-    ] + [
-        f.get("timeout_stop_latency")
-        for r in ok_rows
-        for f in r["faults"]
-        if f.get("response") == "slow" and f["reached"] and f.get("timeout") is not None
+    ok_rows = [row.result for row in rows if row.result is not None]
+    reached = [f for r in ok_rows for f in r.faults if f.reached]
+    lat = [f.stop_latency for f in reached if f.must_stop]
+    slow = [f.slow_latency for f in reached if f.response == "slow"] + [
+        f.timeout_stop_latency for f in reached if f.response == "slow" and f.timeout is not None
     ]
     targets = {
-        "no_collisions": all(
-            r["robot_collisions"] == 0 and r["user_collisions"] == 0 for r in ok_rows
-        ),
+        "no_collisions": all(r.robot_collisions == 0 and r.user_collisions == 0 for r in ok_rows),
         "stop_latency_below_target": all(v is not None and v < latency_target for v in lat),
         "slow_latency_below_target": all(v is not None and v < latency_target for v in slow),
         "no_errors": len(ok_rows) == len(rows),
-        "no_lost_data": all(r["complete"] for r in ok_rows),
+        "no_lost_data": all(r.complete for r in ok_rows),
     }
     return targets, failures
-
-
-def _fmt(value: object, digits: int = 2) -> str:
-    if value is None:
-        return "—"
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else f"{value:.{digits}f}"
-    return str(value)
-
-
-def _latency_cell(f: dict[str, Any] | None) -> str:
-    if f is None:
-        return "—"
-    if f["must_stop"]:
-        cell = _fmt(f["stop_latency"])
-        onset = f.get("stop_latency_from_onset")
-        if f.get("reference_time") not in (None, f["start"]) and onset is not None:
-            cell += f" [{_fmt(onset)}]"
-        return cell
-    if f.get("response") == "slow":
-        cell = f"({_fmt(f.get('slow_latency'))})"
-        if f.get("timeout") is not None:
-            cell += f"; stop {_fmt(f.get('timeout_stop_latency'))} after {f['timeout']:.1f} s"
-        return cell
-    return "—"
-
-
-def _markdown(summary: RobustnessSummary, latency_target: float, on_board: SystemConfig) -> str:
-    """The report; the timeouts and speeds it quotes are those of ``on_board``, the
-    configuration the runs used."""
-    lost = on_board.lead.skeleton_lost
-    landmark_age = on_board.safety.required_sources.get(on_board.mode, {}).get(Source.LANDMARK)
-    landmark = (
-        "" if landmark_age is None else f", the landmark after its {landmark_age:g} s max age"
-    )
-    degraded = on_board.degraded_speed
-    lines = [
-        "# Robustness of the guide-dog system to faults",
-        "",
-        "Short guide-dog runs (thesis §5.5 scenario) with one fault injected mid-run; scored "
-        "from ground truth. Intended response per fault: **stop** (lead released, user over "
-        "the speed limit, blind laser, stalled encoders/IMU/laser/odometry), **slow** (user "
-        f"out of view, stalled skeleton, stalled landmark camera: ≤ {degraded:g} m/s degraded "
-        f"speed; the skeleton stops the robot only after the pipeline's skeleton_lost = "
-        f"{lost:g} s{landmark}), **none** (the rest). Stop latency: reference time "
-        "→ true forward speed < 0.05 m/s; the reference is the onset, for over-speed the "
-        f"moment the true user speed exceeds {on_board.safety.max_user_speed:g} m/s "
-        "(onset-based figure in brackets). Slow "
-        f"latency (in parentheses): onset → true speed ≤ {degraded + 0.01:g} m/s; a slow fault "
-        "that outlasts "
-        "its timeout must then stop the robot within the target after onset + timeout "
-        "('stop … after'). Recovery: fault end → |O_D − truth| < 5 cm.",
-        "",
-        "## Targets",
-        "",
-        "| target | met |",
-        "|---|---|",
-    ]
-    lines += [f"| {k} | {'yes' if v else '**no**'} |" for k, v in summary.targets.items()]
-    lines += [
-        "",
-        "## Runs",
-        "",
-        "| case | seed | status | response | robot/user collisions | speed at onset m/s "
-        "| stop (slow) latency s | stop decided after s | recovery s "
-        "| distance mean (min–max) m | O_D error mean m | path m |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in summary.cases:
-        if r["status"] != "ok":
-            lines.append(f"| {r['case']} | {r['seed']} | error | | | | | | | | | |")
-            continue
-        f = r["faults"][0] if r["faults"] else None
-        lines.append(
-            f"| {r['case']} | {r['seed']} | ok | {f.get('response', '—') if f else '—'} "
-            f"| {r['robot_collisions']}/{r['user_collisions']} "
-            f"| {_fmt(f['speed_at_onset']) if f else '—'} "
-            f"| {_latency_cell(f)} "
-            f"| {_fmt(f.get('detection_latency')) if f and f['must_stop'] else '—'} "
-            f"| {_fmt(f['recovery_time']) if f else '—'} "
-            f"| {_fmt(r['distance_mean'])} ({_fmt(r['distance_min'])}–{_fmt(r['distance_max'])}) "
-            f"| {_fmt(r['od_error_mean'], 3)} | {_fmt(r['path_length'])} |"
-        )
-    lines += ["", "## Missed targets", ""]
-    lines += [f"- {line}" for line in summary.failures] or ["- none"]
-    lines += ["", f"Stop-latency target: {latency_target} s.", "", "![](robustness.png)", ""]
-    return "\n".join(lines)
-
-
-def _figure(rows: list[dict[str, Any]], path: Path, latency_target: float) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ok = [r for r in rows if r["status"] == "ok" and r["faults"]]
-    labels = [f"{r['case']}#{r['seed']}" for r in ok]
-    lat = [r["faults"][0]["stop_latency"] for r in ok]
-    rec = [r["faults"][0]["recovery_time"] for r in ok]
-    stop = [r["faults"][0]["must_stop"] for r in ok]
-    y = np.arange(len(ok))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 0.3 * len(ok) + 1.5), sharey=True)
-    lat_v = [v if (v is not None and s) else 0.0 for v, s in zip(lat, stop, strict=True)]
-    colours = [
-        "tab:red" if s and (v is None or v >= latency_target) else "tab:blue"
-        for v, s in zip(lat, stop, strict=True)
-    ]
-    axes[0].barh(y, lat_v, color=colours)
-    axes[0].axvline(latency_target, color="k", ls="--", lw=1)
-    axes[0].set_xlabel("stop latency, s (stopping faults; red: missed or never)")
-    axes[1].barh(y, [v if v is not None else 0.0 for v in rec], color="tab:green")
-    axes[1].set_xlabel("O_D recovery after fault end, s (0 bar: none/never)")
-    axes[0].set_yticks(y, labels, fontsize=7)
-    axes[0].invert_yaxis()
-    fig.tight_layout()
-    save_figure_atomic(fig, path, dpi=110)
-    plt.close(fig)

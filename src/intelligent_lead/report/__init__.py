@@ -1,6 +1,7 @@
 """Numbers and figures of runs: ``trace`` (per-tick arrays), ``metrics`` (pure statistics),
 ``summary`` (``metrics.json``), ``reference`` (the thesis's numbers and the targets),
-``plots`` (the only matplotlib importer) and ``markdown`` (``report.md``)."""
+``plots`` (the only matplotlib importer), ``markdown`` (``report.md``) and the studies'
+typed results and reports: ``robustness``."""
 
 __all__ = [
     "markdown",
@@ -8,6 +9,7 @@ __all__ = [
     "plots",
     "progress",
     "reference",
+    "robustness",
     "summary",
     "trace",
 ]

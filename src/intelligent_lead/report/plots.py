@@ -11,7 +11,8 @@ numbers) and writes one PNG; nothing here computes a metric. Backend Agg (no dis
   room with obstacles, start, via and target points;
 * :func:`plot_distance` — Figs. 5.7, 5.9, 5.12: user distance over time with mean/max/min;
 * :func:`plot_comparison` — Fig. 5.13: the inputs each mode uses and the tracks side by side;
-* :func:`plot_series_panels` — ablation sweeps (several panels of labelled lines or bars).
+* :func:`plot_series_panels` — ablation sweeps (several panels of labelled lines or bars);
+* :func:`plot_robustness` — the robustness study: stop latency and O_D recovery per case.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
 
 from intelligent_lead.report.metrics import Stats
+from intelligent_lead.report.robustness import RobustnessCase
 from intelligent_lead.report.trace import JointSnapshot, RunTrace
 from intelligent_lead.sim.world import World
 
@@ -43,6 +45,7 @@ __all__ = [
     "TrackSet",
     "plot_comparison",
     "plot_distance",
+    "plot_robustness",
     "plot_sensor_outputs",
     "plot_series_panels",
     "plot_tracks",
@@ -390,4 +393,30 @@ def plot_joint_snapshots(snapshots: Sequence[JointSnapshot], path: Path, title: 
         if k == 0:
             ax.legend(fontsize=7, loc="upper left")
     fig.suptitle(title or "Lead joints and user skeleton in lead_base (thesis Fig. 5.1)")
+    return _save(fig, path)
+
+
+def plot_robustness(cases: Sequence[RobustnessCase], path: Path, latency_target: float) -> Path:
+    """The robustness study's figure: per finished faulted case, the stop latency (red
+    where a stopping fault missed ``latency_target`` or never stopped) and the O_D
+    recovery after the fault's end."""
+    ok = [(c, c.result) for c in cases if c.result is not None and c.result.faults]
+    labels = [f"{c.case}#{c.seed}" for c, _ in ok]
+    lat = [r.faults[0].stop_latency for _, r in ok]
+    rec = [r.faults[0].recovery_time for _, r in ok]
+    stop = [r.faults[0].must_stop for _, r in ok]
+    y = np.arange(len(ok))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 0.3 * len(ok) + 1.5), sharey=True)
+    lat_v = [v if (v is not None and s) else 0.0 for v, s in zip(lat, stop, strict=True)]
+    colours = [
+        "tab:red" if s and (v is None or v >= latency_target) else "tab:blue"
+        for v, s in zip(lat, stop, strict=True)
+    ]
+    axes[0].barh(y, lat_v, color=colours)
+    axes[0].axvline(latency_target, color="k", ls="--", lw=1)
+    axes[0].set_xlabel("stop latency, s (stopping faults; red: missed or never)")
+    axes[1].barh(y, [v if v is not None else 0.0 for v in rec], color="tab:green")
+    axes[1].set_xlabel("O_D recovery after fault end, s (0 bar: none/never)")
+    axes[0].set_yticks(y, labels, fontsize=7)
+    axes[0].invert_yaxis()
     return _save(fig, path)
