@@ -1,7 +1,7 @@
 """Numbers and figures of runs: ``trace`` (per-tick arrays), ``metrics`` (pure statistics),
 ``summary`` (``metrics.json``), ``reference`` (the thesis's numbers and the targets),
 ``plots`` (the only matplotlib importer), ``markdown`` (``report.md``) and the studies'
-typed results and reports: ``robustness``."""
+typed results and reports: ``robustness``, ``studies`` (sweeps)."""
 
 __all__ = [
     "markdown",
@@ -10,6 +10,7 @@ __all__ = [
     "progress",
     "reference",
     "robustness",
+    "studies",
     "summary",
     "trace",
 ]

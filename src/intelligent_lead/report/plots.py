@@ -12,7 +12,9 @@ numbers) and writes one PNG; nothing here computes a metric. Backend Agg (no dis
 * :func:`plot_distance` — Figs. 5.7, 5.9, 5.12: user distance over time with mean/max/min;
 * :func:`plot_comparison` — Fig. 5.13: the inputs each mode uses and the tracks side by side;
 * :func:`plot_series_panels` — ablation sweeps (several panels of labelled lines or bars);
-* :func:`plot_robustness` — the robustness study: stop latency and O_D recovery per case.
+* :func:`plot_robustness` — the robustness study: stop latency and O_D recovery per case;
+* :func:`plot_sweep` — a sweep report: success by fault, distances, stop latencies and the
+  per-parameter effect.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -37,6 +40,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.report.metrics import Stats
 from intelligent_lead.report.robustness import RobustnessCase
+from intelligent_lead.report.studies import RunRow, SweepSummary
 from intelligent_lead.report.trace import JointSnapshot, RunTrace
 from intelligent_lead.sim.world import World
 
@@ -48,6 +52,7 @@ __all__ = [
     "plot_robustness",
     "plot_sensor_outputs",
     "plot_series_panels",
+    "plot_sweep",
     "plot_tracks",
 ]
 
@@ -420,3 +425,127 @@ def plot_robustness(cases: Sequence[RobustnessCase], path: Path, latency_target:
     axes[0].set_yticks(y, labels, fontsize=7)
     axes[0].invert_yaxis()
     return _save(fig, path)
+
+
+def _finite_floats(values: Sequence[Any]) -> FloatArray:
+    out = []
+    for v in values:
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            continue
+        if math.isfinite(f):
+            out.append(f)
+    return np.array(out, dtype=np.float64)
+
+
+def plot_sweep(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> list[str]:
+    """A sweep report's figures (success by fault, distance, stop latency, per-parameter
+    effect; each only when it has data) into ``out_dir``; the file names written."""
+    names = []
+    for fn in (_sweep_faults, _sweep_distance, _sweep_latency, _sweep_parameters):
+        name = fn(summary, rows, out_dir)
+        if name is not None:
+            names.append(name)
+    return names
+
+
+def _sweep_faults(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> str | None:
+    if not summary.faults:
+        return None
+    kinds = [f.kind for f in summary.faults]
+    fig, ax = plt.subplots(figsize=(8, 0.35 * len(kinds) + 1.5))
+    y = np.arange(len(kinds))
+    ax.barh(y, [f.success_rate for f in summary.faults], color="tab:blue")
+    for i, f in enumerate(summary.faults):
+        ax.text(1.01, i, f"n={f.runs}", va="center", fontsize=7)
+    ax.set_yticks(y, kinds, fontsize=8)
+    ax.set_xlim(0, 1.12)
+    ax.set_xlabel("success rate (no error, no collision)")
+    ax.invert_yaxis()
+    _save(fig, out_dir / "success_by_fault.png")
+    return "success_by_fault.png"
+
+
+def _sweep_distance(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> str | None:
+    ok = [r for r in rows if r.ok]
+    means = _finite_floats([r.metrics.get("distance_mean") for r in ok])
+    if means.size == 0:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    axes[0].hist(means, bins=20, color="tab:blue", alpha=0.8, label="mean")
+    axes[0].hist(
+        _finite_floats([r.metrics.get("distance_min") for r in ok]),
+        bins=20,
+        alpha=0.5,
+        color="tab:orange",
+        label="min",
+    )
+    axes[0].hist(
+        _finite_floats([r.metrics.get("distance_max") for r in ok]),
+        bins=20,
+        alpha=0.5,
+        color="tab:green",
+        label="max",
+    )
+    axes[0].set_xlabel("true user distance per run, m")
+    axes[0].legend()
+    axes[1].hist(
+        _finite_floats([r.metrics.get("od_error_mean") for r in ok]), bins=20, color="tab:purple"
+    )
+    axes[1].set_xlabel("mean |O_D − truth| per run, m")
+    _save(fig, out_dir / "distance.png")
+    return "distance.png"
+
+
+def _sweep_latency(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> str | None:
+    data: dict[str, list[float]] = {}
+    for r in rows:
+        if not r.ok:
+            continue
+        for f in r.metrics.get("faults", []):
+            if f["must_stop"] and f["reached"]:
+                v = f["stop_latency"]
+                data.setdefault(f["kind"], []).append(math.inf if v is None else float(v))
+    if not data:
+        return None
+    kinds = sorted(data)
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    finite = [[v for v in data[k] if math.isfinite(v)] or [math.nan] for k in kinds]
+    ax.boxplot(finite, tick_labels=kinds)
+    for i, k in enumerate(kinds):
+        never = sum(1 for v in data[k] if not math.isfinite(v))
+        if never:
+            ax.text(i + 1, ax.get_ylim()[1], f"{never} never", ha="center", va="top", fontsize=7)
+    ax.axhline(0.5, color="k", ls="--", lw=1, label="target 0.5 s")
+    ax.set_ylabel("stop latency, s")
+    ax.legend()
+    _save(fig, out_dir / "stop_latency.png")
+    return "stop_latency.png"
+
+
+def _sweep_parameters(summary: SweepSummary, rows: Sequence[RunRow], out_dir: Path) -> str | None:
+    numeric = [
+        p
+        for p in summary.varied
+        if rows and all(isinstance(r.params.get(p), int | float) for r in rows)
+    ]
+    if not numeric:
+        return None
+    n = len(numeric)
+    cols = min(3, n)
+    nrows = math.ceil(n / cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4 * cols, 3 * nrows), squeeze=False)
+    for ax, p in zip(axes.flat, numeric, strict=False):
+        ok = [r for r in rows if r.ok]
+        x = np.array([float(r.params[p]) for r in ok])
+        y = np.array([float(r.metrics.get("distance_mean", math.nan)) for r in ok])
+        c = ["tab:blue" if r.success else "tab:red" for r in ok]
+        ax.scatter(x, y, c=c, s=10)
+        ax.set_xlabel(p)
+        ax.set_ylabel("user distance mean, m")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle("per-parameter effect (red: failed run)")
+    _save(fig, out_dir / "parameters.png")
+    return "parameters.png"
