@@ -294,13 +294,13 @@ def _judge(
                         )
     ok_rows = [row.result for row in rows if row.result is not None]
     reached = [f for r in ok_rows for f in r.faults if f.reached]
-    lat = [f.stop_latency for f in reached if f.must_stop]
+    stops = [f.stop_latency for f in reached if f.must_stop]
     slow = [f.slow_latency for f in reached if f.response == "slow"] + [
         f.timeout_stop_latency for f in reached if f.response == "slow" and f.timeout is not None
     ]
     targets = {
         "no_collisions": all(r.robot_collisions == 0 and r.user_collisions == 0 for r in ok_rows),
-        "stop_latency_below_target": all(v is not None and v < latency_target for v in lat),
+        "stop_latency_below_target": all(v is not None and v < latency_target for v in stops),
         "slow_latency_below_target": all(v is not None and v < latency_target for v in slow),
         "no_errors": len(ok_rows) == len(rows),
         "no_lost_data": all(r.complete for r in ok_rows),
