@@ -64,9 +64,19 @@ from intelligent_lead.messages import (
     SkeletonFrame,
     TrimPressed,
 )
-from intelligent_lead.report.markdown import markdown_table
+from intelligent_lead.report.ablations import (
+    DropoutVariant,
+    ManipulabilityVariant,
+    RoughnessVariant,
+    ablation_markdown,
+    dropout_figure,
+    dropout_table,
+    manipulability_figure,
+    manipulability_table,
+    roughness_figure,
+    roughness_table,
+)
 from intelligent_lead.report.metrics import SCHEMA_VERSION, summary_stats, time_fraction
-from intelligent_lead.report.plots import Panel, plot_series_panels
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord
 from intelligent_lead.sim.simulation import Truth
 
@@ -252,7 +262,7 @@ def _finish(
     name: str,
     definition: ExperimentDefinition,
     out: Path,
-    variants: list[dict[str, object]],
+    variants: Sequence[RoughnessVariant | DropoutVariant | ManipulabilityVariant],
     figure: Path,
     table: str,
     explanation: str,
@@ -264,7 +274,7 @@ def _finish(
         "schema_version": SCHEMA_VERSION,
         "experiment": definition.name,
         "ablation": name,
-        "variants": variants,
+        "variants": [v.as_dict() for v in variants],
         "collisions": {
             "robot": sum(r.metrics.context.robot_collisions for r in runs),
             "user": sum(r.metrics.context.user_collisions for r in runs),
@@ -273,17 +283,8 @@ def _finish(
         "wall_time": time.perf_counter() - wall0,
     }
     write_json(out / "metrics.json", doc)
-    text = "\n".join(
-        [
-            f"# Ablation `{name}` on `{definition.name}` (thesis §{definition.section})",
-            "",
-            explanation,
-            "",
-            table,
-            "",
-            f"![ablation {name}]({figure.name})",
-            "",
-        ]
+    text = ablation_markdown(
+        name, definition.name, definition.section, explanation, table, figure.name
     )
     write_text_atomic(out / "report.md", text, encoding="utf-8")
     return ExperimentResult(
@@ -303,10 +304,8 @@ def run_roughness(definition: ExperimentDefinition, request: ExperimentRequest) 
     out = prepare_out_dir(request.out_dir)
     duration = _segment_length(request, _SEGMENT)
     scenario = load_definition_scenario(definition, request.scenario_override)
-    variants: list[dict[str, object]] = []
+    variants: list[RoughnessVariant] = []
     runs: list[SimulatedRun] = []
-    errors: dict[str, list[dict[str, float | None]]] = {"wrist": [], "dsh": [], "od": []}
-    rows: list[list[object]] = []
     for level in _ROUGHNESS_LEVELS:
         terrain = replace(scenario.terrain, roughness=level)
         run, probe = _probe_run(
@@ -334,65 +333,27 @@ def run_roughness(definition: ExperimentDefinition, request: ExperimentRequest) 
             "skeleton": _rms(probe.array("dsh_skeleton")),
         }
         od = {"fused": _rms(probe.array("od_fused")), "skeleton": _rms(probe.array("od_skeleton"))}
-        errors["wrist"].append(wrist)
-        errors["dsh"].append(dsh)
-        errors["od"].append(od)
         variants.append(
-            {
-                "roughness": level,
-                "wrist_error_rms": wrist,
-                "shoulder_wrist_error_rms": dsh,
-                "user_distance_error_rms": od,
-                "collisions": {
-                    "robot": run.metrics.context.robot_collisions,
-                    "user": run.metrics.context.user_collisions,
-                },
-                "duration": run.metrics.context.duration,
-            }
+            RoughnessVariant(
+                roughness=level,
+                wrist_error_rms=wrist,
+                shoulder_wrist_error_rms=dsh,
+                user_distance_error_rms=od,
+                robot_collisions=run.metrics.context.robot_collisions,
+                user_collisions=run.metrics.context.user_collisions,
+                duration=run.metrics.context.duration,
+            )
         )
-        rows.append([level, *wrist.values(), *dsh.values(), od["fused"], od["skeleton"]])
 
-    def series(key: str, names: Sequence[str]) -> dict[str, list[float]]:
-        return {
-            n: [math.nan if e[n] is None else float(e[n] or 0.0) for e in errors[key]]
-            for n in names
-        }
-
-    names3 = ("fused", "fused_no_fk_gate", "forward_kinematics", "skeleton")
-    figure = plot_series_panels(
-        list(_ROUGHNESS_LEVELS),
-        "floor roughness (1 = 3 mm heave, 0.5° tilt RMS)",
-        [
-            Panel("wrist error", "RMS m", series("wrist", names3), log_y=True),
-            Panel("D_SH (O_S) error", "RMS m", series("dsh", names3), log_y=True),
-            Panel("O_D error", "RMS m", series("od", ("fused", "skeleton"))),
-        ],
-        out / "fig_ablation_roughness.png",
-        "Fusion under a shaking base",
-    )
-    table = markdown_table(
-        [
-            "roughness",
-            "wrist fused",
-            "wrist fused, no FK gate",
-            "wrist FK",
-            "wrist skeleton",
-            "D_SH fused",
-            "D_SH fused, no FK gate",
-            "D_SH FK",
-            "D_SH skeleton",
-            "O_D fused",
-            "O_D skeleton",
-        ],
-        rows,
-    )
+    figure = roughness_figure(variants, out / "fig_ablation_roughness.png")
+    table = roughness_table(variants)
     explanation = (
         f"Closed-loop segments of {duration:g} s per roughness level, seed {request.seed}. "
         "RMS errors in metres against the simulator's truth (lead_base frame). 'FK' is the "
         "forward kinematics (2.7) of the latest encoder counts alone, 'skeleton' the latest "
         "skeleton frame alone, 'fused' the pipeline's EKF (IMU + FK + shoulder range)."
     )
-    last = errors["wrist"][-1]
+    last = variants[-1].wrist_error_rms
     summary = (
         ("levels", ", ".join(f"{x:g}" for x in _ROUGHNESS_LEVELS)),
         (
@@ -434,7 +395,7 @@ def run_dropout(definition: ExperimentDefinition, request: ExperimentRequest) ->
         ("gap-3s-at-8s", [(8.0, 11.0)], 0.0),
         ("random-50pct", None, 0.5),
     ]
-    variants: list[dict[str, object]] = []
+    variants: list[DropoutVariant] = []
     runs: list[SimulatedRun] = []
     for label, windows, probability in settings:
         filt = _window_filter(windows, probability, request.seed + 7)
@@ -449,100 +410,32 @@ def run_dropout(definition: ExperimentDefinition, request: ExperimentRequest) ->
         stopped = tr.stopped.astype(bool)
         no_user = tr.user_state == "no_user"
         variants.append(
-            {
-                "variant": label,
-                "skeleton_missing_time": time_fraction(t, missing),
-                "od_error_rms_missing": _rms(od_err[in_gap]),
-                "od_error_rms_tracked": _rms(od_err[~missing]),
-                "od_error_max": summary_stats(od_err).max,
-                "stop_time": time_fraction(tr.t, stopped),
-                "no_user_time": time_fraction(tr.t, no_user),
-                "mean_speed_while_missing": (
+            DropoutVariant(
+                variant=label,
+                skeleton_missing_time=time_fraction(t, missing),
+                od_error_rms_missing=_rms(od_err[in_gap]),
+                od_error_rms_tracked=_rms(od_err[~missing]),
+                od_error_max=summary_stats(od_err).max,
+                stop_time=time_fraction(tr.t, stopped),
+                no_user_time=time_fraction(tr.t, no_user),
+                mean_speed_while_missing=(
                     float(np.mean(speed[missing])) if np.any(missing) else None
                 ),
-                "stopped_fraction_while_missing": (
+                stopped_fraction_while_missing=(
                     float(np.mean(stopped[missing])) if np.any(missing) else None
                 ),
-                "finished": run.metrics.context.finished,
-                "duration": run.metrics.context.duration,
-                "collisions": {
-                    "robot": run.metrics.context.robot_collisions,
-                    "user": run.metrics.context.user_collisions,
-                },
-                "min_user_distance": (
+                finished=run.metrics.context.finished,
+                duration=run.metrics.context.duration,
+                robot_collisions=run.metrics.context.robot_collisions,
+                user_collisions=run.metrics.context.user_collisions,
+                min_user_distance=(
                     run.metrics.user_distance.min if run.metrics.user_distance else None
                 ),
-                "skeleton_frames_dropped": run.metrics.context.dropped.get("skeleton", 0),
-            }
+                skeleton_frames_dropped=run.metrics.context.dropped.get("skeleton", 0),
+            )
         )
-    labels = [str(v["variant"]) for v in variants]
-    collision_text = [
-        f"{r.metrics.context.robot_collisions}/{r.metrics.context.user_collisions}" for r in runs
-    ]
-
-    def col(key: str) -> list[float]:
-        return [math.nan if v[key] is None else float(v[key]) for v in variants]  # type: ignore[arg-type]
-
-    figure = plot_series_panels(
-        labels,
-        "skeleton dropout",
-        [
-            Panel(
-                "O_D error",
-                "RMS m",
-                {
-                    "skeleton missing": col("od_error_rms_missing"),
-                    "tracked": col("od_error_rms_tracked"),
-                },
-                bars=True,
-            ),
-            Panel(
-                "safety",
-                "s",
-                {
-                    "skeleton missing": col("skeleton_missing_time"),
-                    "safety stop": col("stop_time"),
-                    "NO_USER": col("no_user_time"),
-                },
-                bars=True,
-            ),
-            Panel(
-                "robot speed while skeleton missing",
-                "m/s",
-                {"mean |v|": col("mean_speed_while_missing")},
-                bars=True,
-            ),
-        ],
-        out / "fig_ablation_dropout.png",
-        "Skeleton dropouts and the user leaving the view",
-    )
-    table = markdown_table(
-        [
-            "variant",
-            "skeleton missing s",
-            "O_D err RMS missing m",
-            "O_D err RMS tracked m",
-            "stop s",
-            "NO_USER s",
-            "mean |v| missing m/s",
-            "finished",
-            "collisions r/u",
-        ],
-        [
-            [
-                v["variant"],
-                v["skeleton_missing_time"],
-                v["od_error_rms_missing"],
-                v["od_error_rms_tracked"],
-                v["stop_time"],
-                v["no_user_time"],
-                v["mean_speed_while_missing"],
-                v["finished"],
-                collisions,
-            ]
-            for v, collisions in zip(variants, collision_text, strict=True)
-        ],
-    )
+    figure = dropout_figure(variants, out / "fig_ablation_dropout.png")
+    table = dropout_table(variants)
     explanation = (
         f"Closed-loop runs of up to {duration:g} s, seed {request.seed}, the skeleton stream "
         "cut by the simulator's message filter. 'skeleton missing' counts every tick without a "
@@ -552,8 +445,7 @@ def run_dropout(definition: ExperimentDefinition, request: ExperimentRequest) ->
         "turn the lead to NO_USER and stop the robot."
     )
     summary = tuple(
-        (str(v["variant"]), f"stop {v['stop_time']:.1f} s, finished {v['finished']}")
-        for v in variants
+        (v.variant, f"stop {v.stop_time:.1f} s, finished {v.finished}") for v in variants
     )
     return _finish(
         "dropout", definition, out, variants, figure, table, explanation, runs, wall0, summary
@@ -616,7 +508,7 @@ def run_manipulability(
     dsh_true = probe.array("dsh_true")
     low = np.isfinite(mom) & (mom < LOW_MANIPULABILITY)
     low_share = float(np.mean(low))
-    variants: list[dict[str, object]] = []
+    variants: list[ManipulabilityVariant] = []
     base = THESIS_LEAD
     for (label, policy), gated in itertools.product(_POLICIES, (True, False)):
         ekf = replace(base.ekf, manipulability_policy=policy)
@@ -628,73 +520,23 @@ def run_manipulability(
         err = np.linalg.norm(wrist - wrist_true, axis=1)
         dsh_err = np.abs(dsh - dsh_true)
         variants.append(
-            {
-                "policy": label,
-                "fk_gate": gated,
-                "low_mom_share": low_share,
-                "drop_below": policy.drop_below,
-                "full_trust_at": policy.full_trust_at,
-                "wrist_error_rms": _rms(err),
-                "wrist_error_rms_low_mom": _rms(err[low]),
-                "wrist_error_max": summary_stats(err).max,
-                "shoulder_wrist_error_rms": _rms(dsh_err),
-                "shoulder_wrist_error_rms_low_mom": _rms(dsh_err[low]),
-            }
+            ManipulabilityVariant(
+                policy=label,
+                fk_gate=gated,
+                low_mom_share=low_share,
+                drop_below=policy.drop_below,
+                full_trust_at=policy.full_trust_at,
+                wrist_error_rms=_rms(err),
+                wrist_error_rms_low_mom=_rms(err[low]),
+                wrist_error_max=summary_stats(err).max,
+                shoulder_wrist_error_rms=_rms(dsh_err),
+                shoulder_wrist_error_rms_low_mom=_rms(dsh_err[low]),
+            )
         )
-    labels = [str(v["policy"]) for v in variants]
-
-    def col(key: str) -> list[float]:
-        return [math.nan if v[key] is None else float(v[key]) for v in variants]  # type: ignore[arg-type]
-
-    figure = plot_series_panels(
-        labels,
-        "FK update policy",
-        [
-            Panel(
-                "wrist error",
-                "RMS m",
-                {
-                    "all": col("wrist_error_rms"),
-                    f"MOM < {LOW_MANIPULABILITY:g}": col("wrist_error_rms_low_mom"),
-                },
-                bars=True,
-            ),
-            Panel(
-                "D_SH (O_S) error",
-                "RMS m",
-                {
-                    "all": col("shoulder_wrist_error_rms"),
-                    f"MOM < {LOW_MANIPULABILITY:g}": col("shoulder_wrist_error_rms_low_mom"),
-                },
-                bars=True,
-            ),
-        ],
-        out / "fig_ablation_manipulability.png",
-        "Forward-kinematics updates weighted / gated / not by manipulability",
+    figure = manipulability_figure(
+        variants, LOW_MANIPULABILITY, out / "fig_ablation_manipulability.png"
     )
-    table = markdown_table(
-        [
-            "policy",
-            "drop below m³",
-            "full trust at m³",
-            "wrist RMS m",
-            "wrist RMS low MOM m",
-            "D_SH RMS m",
-            "D_SH RMS low MOM m",
-        ],
-        [
-            [
-                v["policy"],
-                v["drop_below"],
-                v["full_trust_at"],
-                v["wrist_error_rms"],
-                v["wrist_error_rms_low_mom"],
-                v["shoulder_wrist_error_rms"],
-                v["shoulder_wrist_error_rms_low_mom"],
-            ]
-            for v in variants
-        ],
-    )
+    table = manipulability_table(variants)
     share = float(np.mean(low[np.isfinite(mom)])) if np.any(np.isfinite(mom)) else math.nan
     mom_stats = summary_stats(mom)
     explanation = (
@@ -705,7 +547,7 @@ def run_manipulability(
         f"{100 * share:.1f} % of the control ticks had MOM < {LOW_MANIPULABILITY:g} m³ "
         "(the near-stretched poses). Errors against the simulator's true wrist and true D_SH."
     )
-    summary = tuple((str(v["policy"]), f"wrist RMS {v['wrist_error_rms']}") for v in variants)
+    summary = tuple((v.policy, f"wrist RMS {v.wrist_error_rms}") for v in variants)
     return _finish(
         "manipulability",
         definition,

@@ -1,9 +1,10 @@
 """Numbers and figures of runs: ``trace`` (per-tick arrays), ``metrics`` (pure statistics),
 ``summary`` (``metrics.json``), ``reference`` (the thesis's numbers and the targets),
 ``plots`` (the only matplotlib importer), ``markdown`` (``report.md``) and the studies'
-typed results and reports: ``robustness``, ``studies`` (sweeps)."""
+typed results and reports: ``ablations``, ``robustness``, ``studies`` (sweeps)."""
 
 __all__ = [
+    "ablations",
     "markdown",
     "metrics",
     "plots",
