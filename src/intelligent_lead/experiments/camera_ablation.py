@@ -24,6 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from intelligent_lead.atomic import write_text_atomic
 from intelligent_lead.experiments.definitions import ExperimentDefinition
 from intelligent_lead.experiments.result import ExperimentRequest, ExperimentResult, write_json
 from intelligent_lead.experiments.runner import (
@@ -33,9 +34,13 @@ from intelligent_lead.experiments.runner import (
     simulate,
 )
 from intelligent_lead.experiments.single import prepare_out_dir
-from intelligent_lead.report.markdown import markdown_table
+from intelligent_lead.report.ablations import (
+    CameraVariant,
+    ablation_markdown,
+    camera_figure,
+    camera_table,
+)
 from intelligent_lead.report.metrics import SCHEMA_VERSION, time_fraction
-from intelligent_lead.report.plots import Panel, plot_series_panels
 from intelligent_lead.report.trace import RunTrace
 from intelligent_lead.sim.camera_mount import PanMountConfig
 from intelligent_lead.sim.sensors_skeleton import SkeletonCameraConfig
@@ -63,27 +68,28 @@ def stop_latencies(trace: RunTrace, speed: float = STANDSTILL_SPEED) -> list[flo
     return out
 
 
-def _variant(label: str, run: SimulatedRun) -> dict[str, object]:
+def _variant(label: str, run: SimulatedRun) -> CameraVariant:
     m = run.metrics
     ctx = m.context
     tr = run.trace
     latencies = stop_latencies(tr)
     finite = [x for x in latencies if math.isfinite(x)]
     errors = [w.error for w in m.waypoints if math.isfinite(w.error)]
-    return {
-        "variant": label,
-        "finished": ctx.finished,
-        "duration": ctx.duration,
-        "no_user_time": time_fraction(tr.t, tr.user_state == "no_user"),
-        "stop_time_fraction": m.stop_time_fraction,
-        "route_fraction_covered": m.route_fraction,
-        "longest_stall": m.longest_stall,
-        "worst_waypoint_error": max(errors) if errors else None,
-        "distance_mean": None if m.user_distance is None else m.user_distance.mean,
-        "user_losses": len(latencies),
-        "max_stop_latency": max(finite) if finite else None,
-        "collisions": {"robot": ctx.robot_collisions, "user": ctx.user_collisions},
-    }
+    return CameraVariant(
+        variant=label,
+        finished=ctx.finished,
+        duration=ctx.duration,
+        no_user_time=time_fraction(tr.t, tr.user_state == "no_user"),
+        stop_time_fraction=m.stop_time_fraction,
+        route_fraction_covered=m.route_fraction,
+        longest_stall=m.longest_stall,
+        worst_waypoint_error=max(errors) if errors else None,
+        distance_mean=None if m.user_distance is None else m.user_distance.mean,
+        user_losses=len(latencies),
+        max_stop_latency=max(finite) if finite else None,
+        robot_collisions=ctx.robot_collisions,
+        user_collisions=ctx.user_collisions,
+    )
 
 
 def run_camera_mount(
@@ -94,7 +100,7 @@ def run_camera_mount(
     out = prepare_out_dir(request.out_dir)
     scenario = load_definition_scenario(definition, request.scenario_override)
     runs: list[SimulatedRun] = []
-    variants: list[dict[str, object]] = []
+    variants: list[CameraVariant] = []
     for label, skeleton in _VARIANTS:
         run = simulate(
             replace(definition, skeleton=skeleton),
@@ -111,69 +117,13 @@ def run_camera_mount(
         runs.append(run)
         variants.append(_variant(label, run))
 
-    def col(key: str) -> list[float]:
-        return [math.nan if v[key] is None else float(v[key]) for v in variants]  # type: ignore[arg-type]
-
-    labels = [str(v["variant"]) for v in variants]
-    figure = plot_series_panels(
-        labels,
-        "skeleton camera",
-        [
-            Panel(
-                "time",
-                "s",
-                {"run": col("duration"), "NO_USER": col("no_user_time")},
-                bars=True,
-            ),
-            Panel(
-                "progress",
-                "fraction",
-                {
-                    "route covered": col("route_fraction_covered"),
-                    "under a safety stop": col("stop_time_fraction"),
-                },
-                bars=True,
-            ),
-        ],
-        out / "fig_ablation_camera_mount.png",
-        "Keeping the user in view: fixed vs pan-mounted skeleton camera",
-    )
-    table = markdown_table(
-        [
-            "camera",
-            "finished",
-            "duration s",
-            "NO_USER s",
-            "stop fraction",
-            "route covered",
-            "longest stall s",
-            "worst waypoint m",
-            "distance mean m",
-            "user losses",
-            "max stop latency s",
-        ],
-        [
-            [
-                v["variant"],
-                v["finished"],
-                v["duration"],
-                v["no_user_time"],
-                v["stop_time_fraction"],
-                v["route_fraction_covered"],
-                v["longest_stall"],
-                v["worst_waypoint_error"],
-                v["distance_mean"],
-                v["user_losses"],
-                v["max_stop_latency"],
-            ]
-            for v in variants
-        ],
-    )
+    figure = camera_figure(variants, out / "fig_ablation_camera_mount.png")
+    table = camera_table(variants)
     doc: dict[str, object] = {
         "schema_version": SCHEMA_VERSION,
         "experiment": definition.name,
         "ablation": "camera-mount",
-        "variants": variants,
+        "variants": [v.as_dict() for v in variants],
         "collisions": {
             "robot": sum(r.metrics.context.robot_collisions for r in runs),
             "user": sum(r.metrics.context.user_collisions for r in runs),
@@ -182,28 +132,18 @@ def run_camera_mount(
         "wall_time": time.perf_counter() - wall0,
     }
     write_json(out / "metrics.json", doc)
-    text = "\n".join(
-        [
-            f"# Ablation `camera-mount` on `{definition.name}` (thesis §{definition.section})",
-            "",
-            f"Seed {request.seed}, each run to its natural end"
-            + (f" or {request.max_duration:g} s" if request.max_duration else "")
-            + ". 'max stop latency': after each loss of the user (NO_USER) the time until "
-            f"the robot moved slower than {STANDSTILL_SPEED} m/s.",
-            "",
-            table,
-            "",
-            f"![ablation camera-mount]({figure.name})",
-            "",
-        ]
+    explanation = (
+        f"Seed {request.seed}, each run to its natural end"
+        + (f" or {request.max_duration:g} s" if request.max_duration else "")
+        + ". 'max stop latency': after each loss of the user (NO_USER) the time until "
+        f"the robot moved slower than {STANDSTILL_SPEED} m/s."
     )
-    (out / "report.md").write_text(text, encoding="utf-8")
+    text = ablation_markdown(
+        "camera-mount", definition.name, definition.section, explanation, table, figure.name
+    )
+    write_text_atomic(out / "report.md", text, encoding="utf-8")
     summary = tuple(
-        (
-            str(v["variant"]),
-            f"finished {v['finished']}, NO_USER {float(v['no_user_time']):.1f} s",  # type: ignore[arg-type]
-        )
-        for v in variants
+        (v.variant, f"finished {v.finished}, NO_USER {v.no_user_time:.1f} s") for v in variants
     )
     return ExperimentResult(
         name=f"{definition.name}/camera-mount",

@@ -1,10 +1,11 @@
 """Typed results of the lead-pipeline ablations and their tables, figures and report.
 
-:class:`RoughnessVariant`, :class:`DropoutVariant` and :class:`ManipulabilityVariant` are
-the per-variant results :mod:`intelligent_lead.experiments.ablations` produces (their
-``as_dict`` is the ``variants`` entry of ``metrics.json``); the ``*_table`` and
-``*_figure`` functions draw the markdown table and the PNG from them, and
-:func:`ablation_markdown` assembles ``report.md``. Nothing here runs a simulation.
+:class:`RoughnessVariant`, :class:`DropoutVariant`, :class:`ManipulabilityVariant` and
+:class:`CameraVariant` are the per-variant results of
+:mod:`intelligent_lead.experiments.ablations` and ``camera_ablation`` (their ``as_dict``
+is the ``variants`` entry of ``metrics.json``); the ``*_table`` and ``*_figure``
+functions draw the markdown table and the PNG from them, and :func:`ablation_markdown`
+assembles ``report.md``. Nothing here runs a simulation.
 """
 
 from __future__ import annotations
@@ -18,10 +19,13 @@ from intelligent_lead.report.markdown import markdown_table
 from intelligent_lead.report.plots import Panel, plot_series_panels
 
 __all__ = [
+    "CameraVariant",
     "DropoutVariant",
     "ManipulabilityVariant",
     "RoughnessVariant",
     "ablation_markdown",
+    "camera_figure",
+    "camera_table",
     "dropout_figure",
     "dropout_table",
     "manipulability_figure",
@@ -332,4 +336,106 @@ def manipulability_figure(
         ],
         path,
         "Forward-kinematics updates weighted / gated / not by manipulability",
+    )
+
+
+# --------------------------------------------------------------------------- camera mount
+@dataclass(frozen=True, slots=True)
+class CameraVariant:
+    """One skeleton-camera mount over a whole run (times s, distances m)."""
+
+    variant: str
+    finished: bool
+    duration: float
+    no_user_time: float
+    stop_time_fraction: float
+    route_fraction_covered: float
+    longest_stall: float
+    worst_waypoint_error: float | None
+    distance_mean: float | None
+    user_losses: int
+    max_stop_latency: float | None
+    robot_collisions: int
+    user_collisions: int
+
+    def as_dict(self) -> dict[str, object]:
+        """The ``metrics.json`` entry."""
+        return {
+            "variant": self.variant,
+            "finished": self.finished,
+            "duration": self.duration,
+            "no_user_time": self.no_user_time,
+            "stop_time_fraction": self.stop_time_fraction,
+            "route_fraction_covered": self.route_fraction_covered,
+            "longest_stall": self.longest_stall,
+            "worst_waypoint_error": self.worst_waypoint_error,
+            "distance_mean": self.distance_mean,
+            "user_losses": self.user_losses,
+            "max_stop_latency": self.max_stop_latency,
+            "collisions": {"robot": self.robot_collisions, "user": self.user_collisions},
+        }
+
+
+def camera_table(variants: Sequence[CameraVariant]) -> str:
+    """Per mount: completion, time without the user, progress, stalls, stop latency."""
+    return markdown_table(
+        [
+            "camera",
+            "finished",
+            "duration s",
+            "NO_USER s",
+            "stop fraction",
+            "route covered",
+            "longest stall s",
+            "worst waypoint m",
+            "distance mean m",
+            "user losses",
+            "max stop latency s",
+        ],
+        [
+            [
+                v.variant,
+                v.finished,
+                v.duration,
+                v.no_user_time,
+                v.stop_time_fraction,
+                v.route_fraction_covered,
+                v.longest_stall,
+                v.worst_waypoint_error,
+                v.distance_mean,
+                v.user_losses,
+                v.max_stop_latency,
+            ]
+            for v in variants
+        ],
+    )
+
+
+def camera_figure(variants: Sequence[CameraVariant], path: Path) -> Path:
+    """Run and NO_USER time, route covered and time under a safety stop, per mount."""
+    return plot_series_panels(
+        [v.variant for v in variants],
+        "skeleton camera",
+        [
+            Panel(
+                "time",
+                "s",
+                {
+                    "run": [_nan(v.duration) for v in variants],
+                    "NO_USER": [_nan(v.no_user_time) for v in variants],
+                },
+                bars=True,
+            ),
+            Panel(
+                "progress",
+                "fraction",
+                {
+                    "route covered": [_nan(v.route_fraction_covered) for v in variants],
+                    "under a safety stop": [_nan(v.stop_time_fraction) for v in variants],
+                },
+                bars=True,
+            ),
+        ],
+        path,
+        "Keeping the user in view: fixed vs pan-mounted skeleton camera",
     )
