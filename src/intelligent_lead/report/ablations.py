@@ -349,7 +349,7 @@ class CameraVariant:
     duration: float
     no_user_time: float
     stop_time_fraction: float
-    route_fraction_covered: float
+    route_fraction_covered: float | None
     longest_stall: float
     worst_waypoint_error: float | None
     distance_mean: float | None
