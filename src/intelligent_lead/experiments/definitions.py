@@ -229,6 +229,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
                 "controller.max_angular": 0.6,
                 "controller.heading_gains": PDGains(1.0, 0.05),
                 "reach_radius": 0.08,
+                "vfh.gap_safety_distance": 0.05,
             }
         ),
         notes=(

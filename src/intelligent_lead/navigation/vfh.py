@@ -100,6 +100,9 @@ class VFHConfig:
         speed_histogram_max: h_m of the speed reduction.
         slow_clearance, stop_clearance: clearance (m, beyond the robot radius) of the nearest
             confirmed obstacle ahead where slowing starts / the factor reaches 0.
+        gap_safety_distance: d_s used for a second, gap-aware evaluation when the full
+            enlargement closes the way on (None: plain VFH+; see
+            :mod:`~intelligent_lead.navigation.vfh_gap`), m.
     """
 
     window_cells: int = 33
@@ -123,6 +126,7 @@ class VFHConfig:
     speed_histogram_max: float = 250.0
     slow_clearance: float = 1.0
     stop_clearance: float = 0.05
+    gap_safety_distance: float | None = None
 
     def __post_init__(self) -> None:
         if self.window_cells < 3 or self.window_cells % 2 == 0:
@@ -170,6 +174,11 @@ class VFHConfig:
         if not -math.pi <= lo < hi <= math.pi:
             raise ConfigurationError(
                 f"scan_fov must satisfy −π ≤ min < max ≤ π, got {self.scan_fov}"
+            )
+        gap = self.gap_safety_distance
+        if gap is not None and not (math.isfinite(gap) and 0.0 <= gap < self.safety_distance):
+            raise ConfigurationError(
+                f"gap_safety_distance must be in [0, safety_distance), got {gap}"
             )
         if not self.slow_clearance > self.stop_clearance:
             raise ConfigurationError("slow_clearance must exceed stop_clearance")

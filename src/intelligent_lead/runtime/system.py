@@ -63,7 +63,8 @@ from intelligent_lead.navigation.safety import (
     SafetyStatus,
     SafetySupervisor,
 )
-from intelligent_lead.navigation.vfh import VFHConfig, VFHPlus, VFHResult
+from intelligent_lead.navigation.vfh import VFHConfig, VFHResult
+from intelligent_lead.navigation.vfh_gap import make_vfh
 from intelligent_lead.navigation.waypoints import WaypointTracker
 
 __all__ = [
@@ -230,7 +231,7 @@ class GuideRobotSystem:
         self.inputs = MODE_INPUTS[config.mode]
         self.lead = LeadPipeline(config.lead)
         self.localiser = PoseTracker(config.localisation)
-        self.vfh = VFHPlus(config.vfh)
+        self.vfh = make_vfh(config.vfh)
         self.controller = MotionController(config.controller)
         self.controller.set_mode(config.mode, 0.0)
         self.safety = SafetySupervisor(config.safety)
