@@ -26,7 +26,6 @@ from dataclasses import replace
 
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.navigation.vfh import (
-    CandidateKind,
     VFHConfig,
     VFHPlus,
     VFHResult,
@@ -41,16 +40,11 @@ def _best_cost(result: VFHResult) -> float:
 
 
 def _free_run_to_target(result: VFHResult) -> bool:
-    """True when the chosen candidate is the target sector and it is free in the full
-    masked histogram (a straight run, not only the near-target view)."""
-    if result.chosen is None or not result.candidates:
-        return False
-    best = min(result.candidates, key=lambda c: c.cost)
-    if best.kind is not CandidateKind.TARGET:
-        return False
+    """True when the target sector is free in the full masked histogram (a straight run
+    to the target, not only the near-target view of :meth:`VFHPlus.evaluate`)."""
     n = result.masked.size
-    k = round(best.sector) % n
-    return not bool(result.masked[k])
+    k = round(result.target_direction / (2.0 * math.pi / n)) % n
+    return result.chosen is not None and not bool(result.masked[k])
 
 
 class GapAwareVFH(VFHPlus):
