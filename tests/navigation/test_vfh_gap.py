@@ -75,7 +75,8 @@ def test_gap_decision_is_held_while_the_plain_one_stays_closed() -> None:
     # wide valley, but the robot keeps the gap decision instead of flipping
     second = vfh.evaluate(0.1, 0.0, math.radians(40.0), 0.0)
     assert vfh.in_gap
-    assert first.chosen is not None and second.chosen is not None
+    assert first.chosen is not None
+    assert second.chosen is not None
 
 
 def test_factory_and_validation() -> None:
