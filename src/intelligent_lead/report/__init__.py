@@ -1,13 +1,17 @@
 """Numbers and figures of runs: ``trace`` (per-tick arrays), ``metrics`` (pure statistics),
 ``summary`` (``metrics.json``), ``reference`` (the thesis's numbers and the targets),
-``plots`` (the only matplotlib importer) and ``markdown`` (``report.md``)."""
+``plots`` (the only matplotlib importer), ``markdown`` (``report.md``) and the studies'
+typed results and reports: ``ablations``, ``robustness``, ``studies`` (sweeps)."""
 
 __all__ = [
+    "ablations",
     "markdown",
     "metrics",
     "plots",
     "progress",
     "reference",
+    "robustness",
+    "studies",
     "summary",
     "trace",
 ]
