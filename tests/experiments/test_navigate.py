@@ -188,14 +188,16 @@ def test_runs_are_deterministic_per_seed() -> None:
 
 def test_no_progress_triggers_counted_replans_then_stuck() -> None:
     # A crawl of 1 cm/s cannot gain the 0.1 m progress within 1 s: each stuck period
-    # replans; after two the run ends as stuck (1 s + 1 s + 1 s ≈ 3 s).
+    # runs one recovery manoeuvre and replans; after two the run ends as stuck, well
+    # before the 10 s timeout (three 1 s stalls plus two short recoveries).
     corridor = maps.corridor_map(length=5.0, width=1.0)
     config = _small(max_speed=0.01, stuck_time=1.0, max_replans=2, timeout=10.0)
     result = navigate(corridor, Pose2D(0.0, 0.6, 0.55, 0.0), (4.4, 0.55), config)
     assert result.reason is Outcome.STUCK
     assert result.replans == 2
+    assert result.recoveries == 2
     assert not result.success
-    assert result.time < 5.0
+    assert result.time < 7.0
 
 
 def test_ideal_localisation_plant_sends_true_fixes_at_its_rate() -> None:

@@ -111,7 +111,7 @@ def test_bad_rows_are_reported_with_line_numbers(tmp_path):
     [
         ("t,a\n0,1\n", [], "neither wrist_x"),
         ("", [], "empty"),
-        ("t,wrist_x\n", ["--upper-arm", "0"], "upper_arm"),
+        ("t,wrist_x\n", ["--upper-arm", "0"], "--upper-arm"),
     ],
 )
 def test_bad_input_exits_2(tmp_path, content, args, message):
