@@ -181,3 +181,28 @@ def test_a_point_the_robot_came_near_and_leaves_counts_as_passed() -> None:
     assert leader.waypoint_index == 0
     _steer(leader, (1.5, 3.6, 0.0), 1.0, t0=2.0)
     assert leader.waypoint_index == 1
+
+
+def test_the_detour_starts_before_the_obstacle_reaches_the_aim_point() -> None:
+    # a cylinder on the route 2.2 m ahead: beyond the aim point (0.9 m ahead) but within
+    # the lane the leader judges (aim + detour_horizon); without the horizon it is unseen
+    world = World(walls=(), cylinders=(Cylinder(1.0, 3.2, 0.25),))
+    short = UserConfig(leader=LeaderConfig(noise=0.0, detour_horizon=0.0))
+    near_only = LeaderSteering(LeaderRoute(((1.0, 6.0),), (60.0,)), short, np.random.default_rng(0))
+    assert abs(_steer(near_only, (1.0, 1.0, math.pi / 2), 3.0, world)[1]) < 1e-9
+    ahead = _steer(_leader(((1.0, 6.0),)), (1.0, 1.0, math.pi / 2), 3.0, world)
+    assert abs(ahead[1]) > 0.01
+
+
+def test_the_detour_keeps_the_robot_s_body_clear_of_the_obstacle() -> None:
+    # cylinder surface 0.15 m left of the route (x = 1): the least sideways shift whose
+    # lane keeps robot_clearance is to the right, x ≥ 0.6 + 0.25 + 0.62 = 1.47 m, i.e.
+    # the first 0.05 m step past it, -0.50 m (left would need -1.27 m > max_detour)
+    world = World(walls=(), cylinders=(Cylinder(0.6, 3.0, 0.25),))
+    leader = _leader(((1.0, 6.0),))
+    shift = leader._detour_for(
+        np.array([1.0, 1.5]), np.array([1.0, 1.0]), np.array([0.0, 1.0]), world.clearance
+    )
+    assert shift == pytest.approx(-0.50)
+    lane_x = 1.0 - shift * 1.0  # normal of +y is -x
+    assert lane_x - 0.6 - 0.25 >= QUIET.leader.robot_clearance

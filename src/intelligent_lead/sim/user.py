@@ -519,15 +519,32 @@ class WalkingUser:
         speed = float(np.linalg.norm(velocity))
         if speed > speed_limit:
             velocity *= speed_limit / speed
-        # heading: people face the way they walk; standing still they keep their heading
+        # heading: people face the way they walk; standing still they keep their heading,
+        # except a LEADER, who turns to face the robot it steers (a robot turning on the
+        # spot swings the lead's anchor sideways; a person keeps the handle in front)
+        facing: float | None = None
         if speed > _FACING_SPEED and not over_speed:
-            turn = wrap_angle(math.atan2(velocity[1], velocity[0]) - self._yaw)
+            facing = math.atan2(velocity[1], velocity[0])
+        elif self._leader is not None and not over_speed:
+            facing = self._facing_anchor(t)
+        if facing is not None:
+            turn = wrap_angle(facing - self._yaw)
             rate = float(np.clip(_YAW_GAIN * turn, -cfg.max_yaw_rate, cfg.max_yaw_rate))
             self._yaw = wrap_angle(self._yaw + rate * dt)
         self._velocity = self._move(velocity * dt, clearance) / dt
         self._counters.max_speed_reached = max(self._counters.max_speed_reached, self.speed)
         scale = min(self.speed / cfg.comfortable_speed, 1.0)
         self._phase = (self._phase + math.pi * cfg.step_frequency * scale * dt) % (2.0 * math.pi)
+
+    def _facing_anchor(self, t: float) -> float | None:
+        """Bearing (world, rad) of the lead's anchor as the hand feels it, or None."""
+        felt = self._anchor_delay.read(t) if self._holding else None
+        if felt is None:
+            return None
+        rel = felt[:2] - self._position
+        if float(np.linalg.norm(rel)) < 1e-6:
+            return None
+        return math.atan2(float(rel[1]), float(rel[0]))
 
     def _place_wrist(self, offset: FloatArray, lowering: bool) -> None:
         """The desired wrist from the gesture ``offset``; the wrist itself while holding."""

@@ -170,6 +170,9 @@ class LeaderConfig:
         robot_clearance: centre-to-obstacle distance the leader keeps for the robot, m
             (robot radius 0.4 m plus a margin).
         max_detour: largest sideways shift of the aim point around an obstacle, m.
+        detour_horizon: how far beyond the aim point the leader judges the robot's lane
+            against the obstacles, m (a person sees the gap coming and lines the robot up
+            before it; the robot needs about a metre to take up a sideways shift).
         cruise_limit: fastest pace the leader asks for, m/s.
         noise: 1σ of the hand's tremor on each gesture axis, m.
         noise_time: correlation time of that tremor, s.
@@ -189,6 +192,7 @@ class LeaderConfig:
     anchor_in_robot: tuple[float, float] = (-0.40, -0.15)
     robot_clearance: float = 0.62
     max_detour: float = 1.0
+    detour_horizon: float = 1.5
     cruise_limit: float = 0.6
     noise: float = 0.003
     noise_time: float = 0.5
@@ -213,6 +217,7 @@ class LeaderConfig:
         for name in (
             "reaction_delay",
             "max_detour",
+            "detour_horizon",
             "noise",
             "recovery_push",
             "corner_cut",

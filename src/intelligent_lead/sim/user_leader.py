@@ -15,7 +15,9 @@ wrist forward = faster. A person doing this watches the *robot*, not their own f
 3. **Steering.** The robot is aimed at a point :attr:`LeaderConfig.lookahead` ahead of
    its projection on the route (round the coming corner, at most ``corner_cut`` past it;
    0 stops the aim at the point), shifted sideways around furniture the person knows until the
-   way there is :attr:`LeaderConfig.robot_clearance` clear. The wrist moves sideways in
+   lane the robot's body will sweep, from its footprint to
+   :attr:`LeaderConfig.detour_horizon` beyond the aim, is :attr:`LeaderConfig.robot_clearance`
+   clear (the detour starts while the robot can still take it up). The wrist moves sideways in
    proportion to the bearing error, ``left = turn_gesture_gain · α``, and forward in
    proportion to the speed error, ``forward = speed_gesture_gain · (v_desired − v)``,
    both clipped to ``gesture_limit``. The pace asked for is the lap's remaining path over
@@ -51,10 +53,8 @@ _DETOUR_TIME = 0.7
 """How fast the chosen detour is taken up (a person plans a steady arc), s."""
 _SPEED_TIME = 0.5
 """Smoothing of the judged robot speed, s."""
-_SAMPLE_STEP = 0.15
-"""Spacing of the clearance checks along the way to the aim point, m."""
-_NEAR_SKIP = 0.3
-"""The first stretch ahead of the robot is not checked (the robot is already there), m."""
+_SAMPLE_STEP = 0.1
+"""Spacing of the clearance checks along the lane the robot is steered along, m."""
 _WENT_BY = 0.1
 """A point the robot came near counts as passed once it is this much farther again, m."""
 _MIN_TIME_LEFT = 5.0
@@ -181,9 +181,9 @@ class LeaderSteering:
             rest += float(np.sum(np.linalg.norm(np.diff(tail, axis=0), axis=1)))
         return rest
 
-    def _polyline_ahead(self, centre: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """The aim point ``lookahead`` ahead of the robot's projection on the route, and
-        the unit direction of the route there."""
+    def _polyline_ahead(self, centre: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The aim point ``lookahead`` ahead of the robot's projection on the route, the
+        unit direction of the route there and the start of that stretch of route."""
         lead = self._leader
         start, target = self._segment()
         seg = target - start
@@ -192,58 +192,76 @@ class LeaderSteering:
             direction = target - centre
             norm = float(np.linalg.norm(direction))
             unit = direction / norm if norm > 1e-9 else np.array([1.0, 0.0])
-            return target.copy(), unit
+            return target.copy(), unit, target.copy()
         unit = seg / length
         s = min(max(float(np.dot(centre - start, unit)), 0.0), length)
         ahead = s + lead.lookahead
         if ahead <= length or lead.corner_cut <= 0.0 or self._is_last_point():
             aim: FloatArray = start + unit * min(ahead, length)
-            return aim, unit
+            return aim, unit, start
         nxt = self._points[(self._index + 1) % len(self._points)]
         seg2 = nxt - target
         length2 = float(np.linalg.norm(seg2))
         if length2 < 1e-9:
-            return target.copy(), unit
+            return target.copy(), unit, start
         unit2 = seg2 / length2
         # round the corner no wider than corner_cut past it, so the robot passes near it
         out: FloatArray = target + unit2 * min(ahead - length, length2, lead.corner_cut)
-        return out, unit2
+        return out, unit2, target.copy()
+
+    def _stretch_end(self, origin: FloatArray, unit: FloatArray) -> float:
+        """Length of the route stretch from ``origin`` along ``unit`` (to its next point)."""
+        for point in (self._points[self._index], self._points[(self._index + 1) % len(self._points)]):
+            along = float(np.dot(point - origin, unit))
+            if along > 1e-9 and float(np.linalg.norm(origin + along * unit - point)) < 1e-6:
+                return along
+        return 0.0
 
     def _is_last_point(self) -> bool:
         return self._index == len(self._points) - 1 and self._lap == len(self._route.lap_times) - 1
 
     def _detour_for(
-        self, centre: FloatArray, aim: FloatArray, unit: FloatArray, clearance: ClearanceFn | None
+        self,
+        centre: FloatArray,
+        origin: FloatArray,
+        unit: FloatArray,
+        clearance: ClearanceFn | None,
     ) -> float:
-        """Sideways shift (m, + = left of the route) that keeps the way to the aim clear."""
+        """Sideways shift (m, + = left of the route) of the lane the robot is steered along.
+
+        The person judges the lane the robot's body will sweep, not the line from its
+        centre to the aim: the stretch of route from one robot radius behind the robot's
+        projection (its footprint) to ``lookahead + detour_horizon`` ahead (clipped to the
+        stretch's end), shifted sideways, must stay ``robot_clearance`` (the robot's radius
+        plus a margin beyond the stop zone) from every obstacle. Looking that far ahead the
+        detour starts while the robot can still take it up; the least shift that clears
+        wins, and where none does, the one with the most room.
+        """
         lead = self._leader
         if clearance is None:
             return 0.0
         normal = np.array([-unit[1], unit[0]])
+        s = float(np.dot(centre - origin, unit))
+        back = s - lead.robot_clearance
+        end = self._stretch_end(origin, unit)
+        front = s + lead.lookahead + lead.detour_horizon
+        if end > 0.0:
+            front = min(front, end)
+        front = max(front, back + _SAMPLE_STEP)
+        along = np.linspace(back, front, max(2, int((front - back) / _SAMPLE_STEP) + 1))
+        lane = origin[None, :] + along[:, None] * unit[None, :]
         steps = round(lead.max_detour / _DETOUR_STEP)
         offsets = [0.0]
         for k in range(1, steps + 1):
             offsets += [k * _DETOUR_STEP, -k * _DETOUR_STEP]
-        best, best_clear = 0.0, -math.inf
-        candidates = []
-        for o in offsets:
-            end = aim + o * normal
-            way = end - centre
-            dist = float(np.linalg.norm(way))
-            n = max(1, int(dist / _SAMPLE_STEP))
-            frac = np.linspace(min(_NEAR_SKIP / max(dist, 1e-9), 1.0), 1.0, n)
-            candidates.append(centre + frac[:, None] * way)
-        sizes = [len(c) for c in candidates]
-        worst = np.asarray(clearance(np.vstack(candidates)), dtype=np.float64)
-        start = 0
-        for o, size in zip(offsets, sizes, strict=True):
-            low = float(np.min(worst[start : start + size]))
-            start += size
-            if low >= lead.robot_clearance:
-                return o
-            if low > best_clear:
-                best, best_clear = o, low
-        return best
+        shifts = np.asarray(offsets)[:, None, None] * normal[None, None, :]
+        candidates = (lane[None, :, :] + shifts).reshape(-1, 2)
+        worst = np.asarray(clearance(candidates), dtype=np.float64).reshape(len(offsets), -1)
+        low = worst.min(axis=1)
+        clear = np.flatnonzero(low >= lead.robot_clearance)
+        if clear.size:
+            return float(offsets[int(clear[0])])
+        return float(offsets[int(np.argmax(low))])
 
     # ------------------------------------------------------------------ the hand
     def gesture(self, t: float, clearance: ClearanceFn | None) -> FloatArray:
@@ -266,8 +284,8 @@ class LeaderSteering:
             left = 0.0
             self._stalled_for = 0.0
         else:
-            aim, unit = self._polyline_ahead(centre)
-            shift = self._detour_for(centre, aim, unit, clearance)
+            aim, unit, origin = self._polyline_ahead(centre)
+            shift = self._detour_for(centre, origin, unit, clearance)
             self._detour += (shift - self._detour) * (1.0 - math.exp(-dt / _DETOUR_TIME))
             aim = aim + self._detour * np.array([-unit[1], unit[0]])
             delta = aim - centre

@@ -5,7 +5,11 @@ goes. The user matches the anchor's velocity (feed-forward) and corrects its spa
 target point: for a FOLLOWER (guide dog) the point ``follow_distance`` behind the anchor
 along the robot's forward direction, like a person behind a guide dog; for a LEADER the
 point of the anchor's own recent path ``distance`` away (its *breadcrumbs*), so a robot
-turning on the spot does not swing the user wide.
+turning on the spot does not swing the user wide. A LEADER never closes in on the anchor:
+where the anchor is nearer than ``distance`` (the robot stopped or turned toward the user)
+the point is on the line from the anchor to the user at ``distance``: a person behind a
+robot that stops or turns steps back to keep the lead at arm's length rather than walking
+into it (the lead's gate needs the arm in front of the chest).
 """
 
 from __future__ import annotations
@@ -60,6 +64,11 @@ class TrackFollower:
         if norm > 1e-9:
             if self._breadcrumbs:
                 target = self.breadcrumb(anchor[:2], position)
+                rel = position - anchor[:2]
+                gap = float(np.linalg.norm(rel))
+                if 1e-9 < gap < self._distance:
+                    unit = rel / gap
+                    target = anchor[:2] + unit * self._distance
             else:
                 target = anchor[:2] - self._distance * forward / norm
             track: FloatArray = velocity + self._gain * (target - position)
