@@ -211,7 +211,8 @@ class LeaderSteering:
 
     def _stretch_end(self, origin: FloatArray, unit: FloatArray) -> float:
         """Length of the route stretch from ``origin`` along ``unit`` (to its next point)."""
-        for point in (self._points[self._index], self._points[(self._index + 1) % len(self._points)]):
+        pts = self._points
+        for point in (pts[self._index], pts[(self._index + 1) % len(pts)]):
             along = float(np.dot(point - origin, unit))
             if along > 1e-9 and float(np.linalg.norm(origin + along * unit - point)) < 1e-6:
                 return along
