@@ -51,6 +51,9 @@ _DETOUR_STEP = 0.05
 """Resolution of the sideways shift searched around obstacles, m."""
 _DETOUR_TIME = 0.7
 """How fast the chosen detour is taken up (a person plans a steady arc), s."""
+_REPLAN_TIME = 0.1
+"""How often the detour is judged again, s (a person re-plans at a few hertz; the shift is
+taken up over ``_DETOUR_TIME`` anyway, so a faster judgement changes nothing visible)."""
 _SPEED_TIME = 0.5
 """Smoothing of the judged robot speed, s."""
 _SAMPLE_STEP = 0.1
@@ -86,6 +89,8 @@ class LeaderSteering:
         self._last: tuple[float, FloatArray] | None = None
         self._speed = 0.0
         self._detour = 0.0
+        self._shift = 0.0
+        self._planned_at: float | None = None
         self._stalled_for = 0.0
         self._noise = np.zeros(2)
         self._t: float | None = None
@@ -286,8 +291,11 @@ class LeaderSteering:
             self._stalled_for = 0.0
         else:
             aim, unit, origin = self._polyline_ahead(centre)
-            shift = self._detour_for(centre, origin, unit, clearance)
-            self._detour += (shift - self._detour) * (1.0 - math.exp(-dt / _DETOUR_TIME))
+            planned = self._planned_at
+            if planned is None or t - planned >= _REPLAN_TIME - 1e-9:
+                self._shift = self._detour_for(centre, origin, unit, clearance)
+                self._planned_at = t
+            self._detour += (self._shift - self._detour) * (1.0 - math.exp(-dt / _DETOUR_TIME))
             aim = aim + self._detour * np.array([-unit[1], unit[0]])
             delta = aim - centre
             alpha = wrap_angle(math.atan2(float(delta[1]), float(delta[0])) - heading)
