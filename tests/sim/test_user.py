@@ -386,3 +386,20 @@ def test_delay_line() -> None:
     assert line.read(0.9)[0] == pytest.approx(7.0)  # type: ignore[index]
     with pytest.raises(TimestampError):
         line.push(0.5, np.array([0.0]))
+
+
+def test_a_standing_leader_turns_to_face_the_anchor_a_follower_keeps_its_heading() -> None:
+    # the anchor stands 0.8 m to the user's left (north of a user facing east): a LEADER
+    # turns its body toward the robot it steers (the handle in front of the chest), a
+    # FOLLOWER standing still keeps its heading (both stand: no pull, anchor still)
+    route = LeaderRoute(((5.0, 5.0),), (60.0,))
+    anchor = np.array([1.0, 1.8, 1.0])
+    forward = np.array([0.0, 1.0, 0.0])
+    leader = _user(UserBehaviour.LEADER, route=route)
+    follower = _user(UserBehaviour.FOLLOWER)
+    for k in range(1, 151):
+        t = k * 0.02
+        leader.step(t, 0.02, None, None, anchor, forward)
+        follower.step(t, 0.02, None, None, anchor, forward)
+    assert leader.pose.yaw == pytest.approx(math.pi / 2, abs=math.radians(1.0))
+    assert follower.pose.yaw == pytest.approx(0.0, abs=1e-12)
