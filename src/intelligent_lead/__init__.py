@@ -1,9 +1,9 @@
 """intelligent_lead: the Intelligent Lead guide-robot system of Cho (SNU, 2013).
 
 Layers, lowest first (a lower layer never imports a higher one; ``tests/test_layering.py``
-enforces it): ``errors``/``messages`` → ``geometry`` → ``kinematics`` → ``estimation`` →
-``lead`` → ``navigation`` → ``sim`` → ``io`` → ``runtime`` → ``report`` → ``experiments`` →
-``studies`` → ``monitor`` → ``cli``.
+enforces it): ``errors``/``messages``/``atomic``/``_jit`` (compiled kernels) → ``geometry``
+→ ``kinematics`` → ``estimation`` → ``lead`` → ``navigation`` → ``sim`` → ``io`` →
+``runtime`` → ``report`` → ``experiments`` → ``studies`` → ``monitor`` → ``cli``.
 """
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ from intelligent_lead.errors import (
     IntelligentLeadError,
     InvalidInputError,
     LogFormatError,
+    NoPathError,
     NotPositiveDefiniteError,
     OutOfReachError,
+    OutputError,
     ScenarioError,
     SingularityError,
     TimestampError,
@@ -31,8 +33,10 @@ __all__ = [
     "IntelligentLeadError",
     "InvalidInputError",
     "LogFormatError",
+    "NoPathError",
     "NotPositiveDefiniteError",
     "OutOfReachError",
+    "OutputError",
     "ScenarioError",
     "SingularityError",
     "TimestampError",

@@ -1,4 +1,4 @@
-"""The Intelligent Lead's serial-link/INS EKF (thesis §3.3, (3.34)–(3.45); digest §7).
+"""The Intelligent Lead's serial-link/INS EKF (thesis §3.3, (3.34)–(3.45)).
 
 State ``x = [p_n, v_b, q]`` (3.40), 10 values: the handle (wrist) position in ``lead_base``
 (m), its velocity in the handle-IMU frame ``lead_sensor`` (m/s) and the attitude ``q`` of
@@ -12,14 +12,14 @@ lead_model` derives the compensated IMU inputs), :meth:`~LeadEKF.set_base_motion
 non-inertial with its own process noise.
 
 Time update at the IMU's rate: (3.34) ``p' = C_b^n v``, (3.38) ``v' = f + C_n^b g_n − ω × v``,
-(3.39) ``q' = ½ q ⊗ [0, ω]``; Jacobian A of (3.42/3.44). **Erratum followed** (digest §7):
+(3.39) ``q' = ½ q ⊗ [0, ω]``; Jacobian A of (3.42/3.44). **Erratum followed** (docs/errata.md E7):
 the covariance uses the discrete ``Φ = I + A dt`` (its quaternion block exactly
 ``∂(q ⊗ δq)/∂q``), not the continuous A.
 
 Measurement updates:
 
 (a) joint angles → forward kinematics (2.7) of the chain (``THESIS_LEAD`` by default): the
-    handle position, ``R = J_v Σ_θ J_vᵀ + σ_floor² I`` (digest §8), and (optionally, the
+    handle position, ``R = J_v Σ_θ J_vᵀ + σ_floor² I`` (docs/errata.md E9), and (optionally, the
     Euler row of (3.43)) the handle attitude. The attitude is measured as a quaternion,
     not as Euler angles, so the update has no gimbal lock; its R is the FK's angular
     error ``J_ω Σ_θ J_ωᵀ + σ_floor² I`` mapped by ``½ Ξ(q)``. The manipulability
@@ -41,7 +41,12 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from intelligent_lead.errors import ConfigurationError, FrameError, InvalidInputError
+from intelligent_lead.errors import (
+    ConfigurationError,
+    FrameError,
+    InvalidInputError,
+    NotPositiveDefiniteError,
+)
 from intelligent_lead.estimation import _quat
 from intelligent_lead.estimation.ekf import (
     FilterStats,
@@ -52,7 +57,10 @@ from intelligent_lead.estimation.ekf import (
     UpdateReason,
     UpdateReport,
     quick_check_covariance,
-    small_inverse,
+)
+from intelligent_lead.estimation.ekf_kernels import (
+    innovation,
+    joseph_covariance,
 )
 from intelligent_lead.estimation.lead_config import LeadEKFConfig
 from intelligent_lead.estimation.lead_model import (
@@ -705,16 +713,14 @@ class LeadEKF:
         with the Jacobian ``J = I − q qᵀ`` (q block) of the renormalisation.
         """
         P = self._P
-        Pc = P[:, cols]
-        if H_small is None:
-            PHt = Pc
-            S0 = Pc[cols]
-        else:
-            PHt = Pc @ H_small.T
-            S0 = H_small @ PHt[cols]
-        S = S0 + R
-        S_inv = small_inverse(S) if e.size <= 3 else np.linalg.inv(S)
-        d2 = float(e @ S_inv @ e)
+        H = np.zeros((e.size, 10))
+        H[:, cols] = _EYE10[: e.size, : e.size] if H_small is None else H_small
+        PHt, S, S_inv, d2 = innovation(P, H, R, e)
+        if not math.isfinite(d2):
+            raise NotPositiveDefiniteError(
+                f"{name}: innovation covariance is not positive definite"
+            )
+        S0 = S - R
         reason = UpdateReason.ACCEPTED
         scale = 1.0
         if gate is not None:
@@ -733,20 +739,12 @@ class LeadEKF:
         x = self._x + K @ e
         q = _quat.normalize(x[6:])
         x[6:] = q
-        L = _EYE10.copy()
-        if H_small is None:
-            L[:, cols] -= K
-        else:
-            L[:, cols] -= K @ H_small
         qq = q[:, None] * q[None, :]
-        Jq = _EYE4 - qq
-        L[6:] = Jq @ L[6:]
-        JK = K.copy()
-        JK[6:] = Jq @ K[6:]
-        P = L @ P @ L.T + JK @ R @ JK.T
+        # L = J (I − K H), J = I − q qᵀ on the q rows (the renormalisation's Jacobian)
+        P = joseph_covariance(P, K, H, R, _EYE4 - qq, 6)
         P[6:, 6:] += 1e-12 * qq
         self._x = x
-        self._P = quick_check_covariance(0.5 * (P + P.T))
+        self._P = quick_check_covariance(P)
         report = UpdateReport(True, e, S, d2, reason, name, scale * r_scale)
         self._counter.record(report)
         return report

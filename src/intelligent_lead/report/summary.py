@@ -26,7 +26,6 @@ from intelligent_lead.report.metrics import (
     command_effort,
     gate_check,
     gesture_checks,
-    longest_stall,
     path_metrics,
     route_fraction_covered,
     stop_time_fraction,
@@ -35,15 +34,16 @@ from intelligent_lead.report.metrics import (
     to_jsonable,
     waypoint_results,
 )
+from intelligent_lead.report.progress import StallSummary, route_remaining, stalls
 from intelligent_lead.report.reference import (
     DESIRED_DISTANCE,
     ROUTE_CORRIDOR,
-    STALL_SPEED,
     ThesisReference,
 )
 from intelligent_lead.report.trace import RunTrace
 
 __all__ = [
+    "STALL_LIMIT",
     "RunContext",
     "RunMetrics",
     "TargetCheck",
@@ -70,6 +70,8 @@ class RunContext:
         min_robot_clearance, min_user_clearance: over every physics step, m.
         duration: simulated seconds run.
         wall_time: seconds of wall time.
+        cpu_time: CPU seconds of this process over the same span (one core: the loop is
+            single-threaded; NaN when not measured).
         stop_reason: why the run ended ("goal", "script", "laps", "duration").
         finished: the mode's goal was done (waypoints, laps, script).
         gestures: (label, start, end, expect) windows of a gesture script (§5.1).
@@ -98,6 +100,7 @@ class RunContext:
     messages: dict[str, int] = field(default_factory=dict)
     dropped: dict[str, int] = field(default_factory=dict)
     desired_distance: float = DESIRED_DISTANCE
+    cpu_time: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,6 +123,15 @@ class RunMetrics:
     stop_time_fraction: float = math.nan
     route_fraction: float | None = None
     longest_stall: float = 0.0
+    """The longest stretch without progress along the route, s (0 without a route)."""
+    stall: StallSummary | None = None
+    """Stretches without progress along the waypoint route (None without waypoints; see
+    :func:`~intelligent_lead.report.progress.stalls`)."""
+
+
+STALL_LIMIT = 5.0
+"""s: the longest stretch without progress an autonomous waypoint run may have (the robot
+must not dither in front of an obstacle)."""
 
 
 def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
@@ -132,6 +144,12 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
         if context.waypoints
         else []
     )
+    stall = None
+    if wp:
+        remaining = route_remaining(
+            t, trace.robot_x, trace.robot_y, context.waypoints, [w.time for w in wp]
+        )
+        stall = stalls(t.tolist(), remaining.tolist())
     est_error = np.hypot(trace.est_x - trace.robot_x, trace.est_y - trace.robot_y)
     route_fraction = None
     if context.waypoints and len(t):
@@ -177,7 +195,8 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
         localisation_error=summary_stats(est_error) if np.any(np.isfinite(est_error)) else None,
         stop_time_fraction=stop_time_fraction(t, trace.stopped),
         route_fraction=route_fraction,
-        longest_stall=longest_stall(t, trace.robot_v, STALL_SPEED),
+        longest_stall=stall.longest if stall is not None else 0.0,
+        stall=stall,
     )
 
 
@@ -273,6 +292,17 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
                 ctx.finished,
             )
         )
+    if metrics.stall is not None and metrics.user_distance is None:
+        longest = metrics.stall.longest
+        checks.append(
+            TargetCheck(
+                "no_stall",
+                f"no stretch over {STALL_LIMIT:g} s without progress along the route",
+                longest,
+                STALL_LIMIT,
+                bool(longest <= STALL_LIMIT),
+            )
+        )
     if metrics.gate is not None and ctx.gestures:
         g = metrics.gate
         ok = (g.gated_zero_fraction == 1.0 or g.gated_samples == 0) and all(
@@ -322,6 +352,13 @@ def run_document(
         "duration": ctx.duration,
         "wall_time": ctx.wall_time,
         "real_time_factor": ctx.duration / ctx.wall_time if ctx.wall_time > 0 else None,
+        # the same on CPU time: what one core gives, whatever else the machine runs
+        "cpu_time": ctx.cpu_time if math.isfinite(ctx.cpu_time) else None,
+        "real_time_factor_cpu": (
+            ctx.duration / ctx.cpu_time
+            if math.isfinite(ctx.cpu_time) and ctx.cpu_time > 0
+            else None
+        ),
         "stop_reason": ctx.stop_reason,
         "finished": ctx.finished,
         "desired_distance": ctx.desired_distance,
@@ -337,6 +374,7 @@ def run_document(
             "user_min": to_jsonable(ctx.min_user_clearance),
         },
         "waypoints": [to_jsonable(w) for w in metrics.waypoints],
+        "stall": None if metrics.stall is None else to_jsonable(metrics.stall),
         "goal_error": to_jsonable(metrics.waypoints[-1].error) if metrics.waypoints else None,
         "path": to_jsonable(metrics.path),
         "user_effort": {

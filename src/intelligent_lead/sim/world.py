@@ -1,6 +1,6 @@
 """The simulated room: walls, cylinders, rotated boxes and an optional occupancy grid.
 
-Thesis §5 (digest §12): a 6 m × 6 m room with 0.5 m cylinders and clutter (chairs, desks).
+Thesis §5 (thesis ch. 5): a 6 m × 6 m room with 0.5 m cylinders and clutter (chairs, desks).
 Everything is in the ``world`` frame (origin at the room corner on the floor, z up).
 
 The hot path is :meth:`World.ray_cast`, called by the laser model for 1,081 beams at
@@ -447,6 +447,12 @@ class World:
         if self._sdf is not None:
             best = np.minimum(best, self._grid_clearance(pts, outside=np.inf))
         return best
+
+    def clearance_at(self, x: float, y: float) -> float:
+        """:meth:`clearance` of one point (m), without building arrays where it can."""
+        if not self._box_c.shape[0] and self._sdf is None:
+            return self._clearance_one(x, y)
+        return float(self.clearance(np.array([[x, y]]))[0])
 
     def _clearance_one(self, px: float, py: float) -> float:
         """:meth:`clearance` of one point of a world of walls and cylinders, in floats."""
