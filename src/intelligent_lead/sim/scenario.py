@@ -344,6 +344,8 @@ def _build(top: dict[str, Any], path: Path | None) -> Scenario:
         wt = _keys(where, item, _WALL_KEYS)
         x0, y0, x1, y1 = (_num(f"{where}.{k}", _required(wt, where, k)) for k in _WALL_ENDS)
         height = _height(f"{where}.height", wt.get("height", DEFAULT_WALL_HEIGHT))
+        if "label" in wt:
+            _text(f"{where}.label", wt["label"])
         walls.append(Wall(x0, y0, x1, y1, height))
     cylinders: list[Cylinder] = []
     for i, item in enumerate(top.get("cylinders", [])):
@@ -436,7 +438,7 @@ def _build(top: dict[str, Any], path: Path | None) -> Scenario:
     if "user" in top:
         ut = _keys("[user]", top["user"], _USER_KEYS)
         lap_times = _array("user.lap_times", ut.get("lap_times", []), MAX_LAPS)
-        behaviour = _choice("[user] behaviour", ut.get("behaviour", "follower"), UserBehaviour)
+        behaviour = _choice("user.behaviour", ut.get("behaviour", "follower"), UserBehaviour)
         user = UserRoute(
             route=_points("user.route", ut.get("route", [])),
             lap_times=tuple(
@@ -450,8 +452,8 @@ def _build(top: dict[str, Any], path: Path | None) -> Scenario:
     terrain = TerrainConfig()
     if "terrain" in top:
         tt = _keys("[terrain]", top["terrain"], _TERRAIN_KEYS)
+        values: dict[str, Any] = {k: _terrain_value(k, v) for k, v in tt.items()}
         try:
-            values: dict[str, Any] = {k: _terrain_value(k, v) for k, v in tt.items()}
             terrain = TerrainConfig(**values)
         except ConfigurationError as exc:
             raise ScenarioError(f"[terrain]: {exc}") from exc
