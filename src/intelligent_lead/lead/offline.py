@@ -65,6 +65,12 @@ _SKELETON = {
     "torso": Joint.TORSO,
 }
 _N_ENCODERS = 8
+MAX_ENCODER_COUNT = 2**31 - 1
+"""Largest |count| of an encoder cell (a 32-bit counter register); beyond it the row is bad."""
+MAX_GYRO_RAD_S = 100.0
+"""Largest plausible |angular rate| of a gyro cell (MEMS gyros saturate near 35 rad/s)."""
+MAX_ACCEL_M_S2 = 2_000.0
+"""Largest plausible |specific force| of an accelerometer cell (about 200 g)."""
 MAX_ROW_GAP_S = 60.0
 """Largest time step between consecutive rows of the sensor form: beyond it the row is
 refused (outputs are generated at the output rate across a gap, so a jump of 10⁹ s
@@ -258,11 +264,15 @@ def _sensor_messages(reader: _RowReader, row: list[str], t: float) -> list[Input
     if any(enc):
         if not all(enc):
             raise ValueError("incomplete encoder group enc_1..enc_8")
-        msgs.append(EncoderReading(t, np.array([int(c) for c in enc], dtype=np.int64)))
+        msgs.append(EncoderReading(t, np.array(_counts(enc), dtype=np.int64)))
     gyr = reader.vector(row, ["gyr_x", "gyr_y", "gyr_z"])
     acc = reader.vector(row, ["acc_x", "acc_y", "acc_z"])
     if (gyr is None) != (acc is None):
         raise ValueError("IMU needs both gyr_* and acc_*")
+    if gyr is not None and float(np.max(np.abs(gyr))) > MAX_GYRO_RAD_S:
+        raise ValueError(f"gyro beyond {MAX_GYRO_RAD_S:g} rad/s: {gyr.tolist()}")
+    if acc is not None and float(np.max(np.abs(acc))) > MAX_ACCEL_M_S2:
+        raise ValueError(f"accelerometer beyond {MAX_ACCEL_M_S2:g} m/s²: {acc.tolist()}")
     if gyr is not None and acc is not None:
         msgs.append(ImuSample(t, gyr, acc))
     if joints:
@@ -279,6 +289,18 @@ def _sensor_messages(reader: _RowReader, row: list[str], t: float) -> list[Input
         if trim == "1":
             msgs.append(TrimPressed(t))
     return msgs
+
+
+def _counts(cells: list[str]) -> list[int]:
+    """Encoder cells as integers within a 32-bit counter (10²³ is a bad row, not an overflow)."""
+    counts = []
+    for k, text in enumerate(cells, start=1):
+        value = int(text)
+        if abs(value) > MAX_ENCODER_COUNT:
+            shown = text if len(text) <= 24 else text[:21] + "..."
+            raise ValueError(f"enc_{k} = {shown} is beyond a 32-bit counter")
+        counts.append(value)
+    return counts
 
 
 def _sensor_rows(
@@ -326,7 +348,7 @@ def _sensor_rows(
             if t is None:
                 raise ValueError("empty t")
             msgs = _sensor_messages(reader, row, t)
-        except (ValueError, IntelligentLeadError) as exc:
+        except (ValueError, ArithmeticError, IntelligentLeadError) as exc:
             errors.append(RowError(line, str(exc)))
             continue
         if last_t is not None and t - last_t > MAX_ROW_GAP_S:
