@@ -26,8 +26,6 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any, Self
 
-import numpy as np
-
 from intelligent_lead.errors import LogFormatError
 from intelligent_lead.io.ros_convert import (
     DEFAULT_TOPICS,
@@ -36,6 +34,7 @@ from intelligent_lead.io.ros_convert import (
     ns_to_seconds,
     seconds_to_ns,
 )
+from intelligent_lead.io.stamps import StampStats
 from intelligent_lead.messages import HistogramRecord, NamedValuesRecord
 
 __all__ = [
@@ -439,6 +438,23 @@ class TopicSummary:
     last: float
     rate_hz: float
     max_gap: float
+    out_of_order: int = 0
+    """Messages whose stamp is older than an earlier message's on the same topic."""
+
+    @classmethod
+    def from_stats(cls, topic: str, msgtype: str, stats: StampStats) -> TopicSummary:
+        """The summary of a topic's streamed stamps."""
+        span = stats.last - stats.first
+        return cls(
+            topic=topic,
+            msgtype=msgtype,
+            count=stats.count,
+            first=stats.first,
+            last=stats.last,
+            rate_hz=(stats.count - 1) / span if span > 0 else 0.0,
+            max_gap=stats.max_gap,
+            out_of_order=stats.out_of_order,
+        )
 
 
 @dataclass(frozen=True)
@@ -838,26 +854,19 @@ class LogReader:
         return found
 
     def info(self) -> LogInfo:
-        """Topics, counts, rates and the largest gap of each."""
-        times: dict[tuple[str, str], list[int]] = defaultdict(list)
+        """Topics, counts, rates and the largest gap of each, by bag time (streamed)."""
+        stats: dict[tuple[str, str], StampStats] = {}
         for topic, msgtype, ts, _ in self.raw():
-            times[(self.remap.get(topic, topic), msgtype)].append(ts)
-        summaries = []
-        for (topic, msgtype), stamps in sorted(times.items()):
-            arr = np.sort(np.asarray(stamps, dtype=np.int64)) / 1e9
-            span = float(arr[-1] - arr[0])
-            gaps = np.diff(arr)
-            summaries.append(
-                TopicSummary(
-                    topic=topic,
-                    msgtype=msgtype,
-                    count=arr.size,
-                    first=float(arr[0]),
-                    last=float(arr[-1]),
-                    rate_hz=(arr.size - 1) / span if span > 0 else 0.0,
-                    max_gap=float(gaps.max()) if gaps.size else 0.0,
-                )
-            )
+            key = (self.remap.get(topic, topic), msgtype)
+            entry = stats.get(key)
+            if entry is None:
+                stats[key] = StampStats(ts / 1e9)
+            else:
+                entry.add(ts / 1e9)
+        summaries = [
+            TopicSummary.from_stats(topic, msgtype, st)
+            for (topic, msgtype), st in sorted(stats.items())
+        ]
         start = min((s.first for s in summaries), default=0.0)
         end = max((s.last for s in summaries), default=0.0)
         return LogInfo(

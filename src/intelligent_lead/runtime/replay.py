@@ -45,6 +45,7 @@ from intelligent_lead.errors import ConfigurationError, LogFormatError
 from intelligent_lead.io.bag import LogInfo, LogReader, LogRecord, LogWriter, TopicSummary
 from intelligent_lead.io.config_json import config_to_json, dataclass_from_json
 from intelligent_lead.io.ros_convert import DEFAULT_TOPICS
+from intelligent_lead.io.stamps import StampStats
 from intelligent_lead.messages import (
     CONTROL_RATE_HZ,
     LEAD_OUTPUT_VALUES,
@@ -533,28 +534,27 @@ def summarise_log(reader: LogReader) -> LogInfo:
     that delivered them), rates and gaps here are those of the sensors: a 100 Hz IMU
     shows a 10 ms gap, not the 50 ms tick. Records without a stamp (``/metadata``,
     unknown types) use their bag time. A cut-short log is summarised up to the cut.
+
+    Streams the log with constant memory per topic (count, first, last, largest gap):
+    the largest gap is the largest step forward of the topic's newest stamp, which is the
+    largest gap between consecutive stamps when the topic is in time order (as recorded
+    sensor streams are); a stamp older than the newest one is counted in
+    ``TopicSummary.out_of_order`` instead.
     """
-    stamps: dict[tuple[str, str], list[float]] = {}
+    stats: dict[tuple[str, str], StampStats] = {}
     for rec in reader.messages():
         t = getattr(rec.value, "t", None)
         stamp = float(t) if isinstance(t, float | int) else rec.t
-        stamps.setdefault((rec.topic, rec.msgtype), []).append(stamp)
-    topics = []
-    for (topic, msgtype), values in sorted(stamps.items()):
-        arr = np.sort(np.asarray(values, dtype=np.float64))
-        span = float(arr[-1] - arr[0])
-        gaps = np.diff(arr)
-        topics.append(
-            TopicSummary(
-                topic=topic,
-                msgtype=msgtype,
-                count=int(arr.size),
-                first=float(arr[0]),
-                last=float(arr[-1]),
-                rate_hz=(arr.size - 1) / span if span > 0 else 0.0,
-                max_gap=float(gaps.max()) if gaps.size else 0.0,
-            )
-        )
+        key = (rec.topic, rec.msgtype)
+        entry = stats.get(key)
+        if entry is None:
+            stats[key] = StampStats(stamp)
+        else:
+            entry.add(stamp)
+    topics = [
+        TopicSummary.from_stats(topic, msgtype, st)
+        for (topic, msgtype), st in sorted(stats.items())
+    ]
     return LogInfo(
         path=reader.path,
         topics=tuple(topics),
