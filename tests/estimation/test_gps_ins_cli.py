@@ -106,14 +106,9 @@ def test_magnetic_heading_level_and_tilted() -> None:
     [
         ("t,gyr_x,gyr_y,acc_x,acc_y,acc_z\n0,0,0,0,0,-9.8\n", None, "missing column.*gyr_z"),
         (
-            "t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n0,0,0,0,0,0,-9.8\n1,0,x,0,0,0,-9.8\n",
+            "t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n1,0,x,0,0,0,-9.8\n0,0,0,0,0,0,nan\n",
             None,
-            r"imu.csv:3: gyr_y = 'x'",
-        ),
-        (
-            "t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z\n1,0,0,0,0,0,-9.8\n0.5,0,0,0,0,0,-9.8\n",
-            None,
-            r"imu.csv:3: t = 0.5 does not increase",
+            r"imu.csv:2: gyr_y = 'x' is not a number \(every one of the 2 data row",
         ),
         (None, "t,lat,lon\n0,37,127\n", "missing column.*height"),
         (None, "t,lat,lon,height\n0,37,127,nan\n", r"gps.csv:2: height = 'nan' is not finite"),

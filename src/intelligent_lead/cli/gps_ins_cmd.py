@@ -31,6 +31,10 @@ IMU_COLUMNS = ("t", "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z")
 MAG_COLUMNS = ("mag_x", "mag_y", "mag_z")
 GPS_COLUMNS = ("t", "lat", "lon", "height")
 GPS_VELOCITY = ("v_n", "v_e", "v_d")
+MAX_HEIGHT_M = 1.0e5
+"""Largest |height| of a GPS fix, m (100 km: above it a fix is not from a ground receiver)."""
+MAX_REPORTED_ROWS = 10
+"""Bad rows named one by one on stderr; the rest are only counted."""
 OUTPUT_COLUMNS = (
     "t",
     "lat",
@@ -49,10 +53,15 @@ OUTPUT_COLUMNS = (
 
 
 def _read_table(
-    path: Path, required: tuple[str, ...], optional: tuple[str, ...]
+    path: Path, required: tuple[str, ...], optional: tuple[str, ...], bad: list[str]
 ) -> tuple[list[str], list[tuple[int, list[float]]]]:
-    """Rows of the wanted columns as floats, with their 1-based line numbers."""
-    from intelligent_lead.errors import InvalidInputError, LogFormatError, TimestampError
+    """Rows of the wanted columns as floats, with their 1-based line numbers.
+
+    A row that cannot be used (wrong field count, not a number, not finite, a time that
+    does not increase) is skipped and described in ``bad`` as ``path:line: why``; a file
+    with no usable row is an error naming its first bad row.
+    """
+    from intelligent_lead.errors import InvalidInputError, LogFormatError
 
     try:
         text = path.read_text(encoding="utf-8")
@@ -77,61 +86,82 @@ def _read_table(
             columns = list(required) + [c for c in optional if c in header]
             index = {c: header.index(c) for c in columns}
             continue
-        if len(row) != len(header):
-            raise InvalidInputError(
-                f"{path}:{line_no}: expected {len(header)} fields, got {len(row)}"
-            )
-        values: list[float] = []
-        for c in columns:
-            cell = row[index[c]].strip()
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InvalidInputError(
-                    f"{path}:{line_no}: {c} = {cell!r} is not a number"
-                ) from None
-            if not math.isfinite(v):
-                raise InvalidInputError(f"{path}:{line_no}: {c} = {cell!r} is not finite")
-            values.append(v)
-        if values[0] <= last_t:
-            raise TimestampError(f"{path}:{line_no}: t = {values[0]} does not increase")
+        problem = _row_problem(row, header, columns, index, last_t)
+        if problem:
+            bad.append(f"{path}:{line_no}: {problem}")
+            continue
+        values = [float(row[index[c]]) for c in columns]
         last_t = values[0]
         rows.append((line_no, values))
-    if header is None or not rows:
+    if header is None or (not rows and not bad):
         raise LogFormatError(f"{path}: no header or no data rows")
+    if not rows:
+        raise InvalidInputError(f"{bad[0]} (every one of the {len(bad)} data row(s) is bad)")
     return columns, rows
 
 
+def _row_problem(
+    row: list[str], header: list[str], columns: list[str], index: dict[str, int], last_t: float
+) -> str:
+    """Why a data row cannot be used ("" when it can)."""
+    if len(row) != len(header):
+        return f"expected {len(header)} fields, got {len(row)}"
+    for c in columns:
+        cell = row[index[c]].strip()
+        try:
+            v = float(cell)
+        except ValueError:
+            return f"{c} = {cell[:40]!r} is not a number"
+        if not math.isfinite(v):
+            return f"{c} = {cell[:40]!r} is not finite"
+    t = float(row[index[columns[0]]])
+    if t <= last_t:
+        return f"t = {t} does not increase"
+    return ""
+
+
 def read_imu_csv(
-    path: Path,
+    path: Path, bad: list[str] | None = None
 ) -> tuple[
     NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None
 ]:
-    """Read an IMU CSV: ``(t (N,), gyro (N, 3), accel (N, 3), mag (N, 3) or None)``."""
+    """Read an IMU CSV: ``(t (N,), gyro (N, 3), accel (N, 3), mag (N, 3) or None)``.
+
+    Unusable rows are skipped and described in ``bad`` (when given).
+    """
     import numpy as np
 
-    columns, rows = _read_table(path, IMU_COLUMNS, MAG_COLUMNS)
+    columns, rows = _read_table(path, IMU_COLUMNS, MAG_COLUMNS, bad if bad is not None else [])
     data = np.array([r for _, r in rows], dtype=np.float64)
     mag = data[:, 7:10] if all(c in columns for c in MAG_COLUMNS) else None
     return data[:, 0], data[:, 1:4], data[:, 4:7], mag
 
 
-def read_gps_csv(path: Path) -> list[GpsFix]:
-    """Read a GPS CSV into :class:`~intelligent_lead.messages.GpsFix` values (rad inside)."""
+def read_gps_csv(path: Path, bad: list[str] | None = None) -> list[GpsFix]:
+    """Read a GPS CSV into :class:`~intelligent_lead.messages.GpsFix` values (rad inside).
+
+    Unusable rows (unreadable, or a latitude/longitude out of range) are skipped and
+    described in ``bad`` (when given); a file without one usable fix is an error.
+    """
     import numpy as np
 
     from intelligent_lead.errors import InvalidInputError
     from intelligent_lead.messages import GpsFix
 
-    columns, rows = _read_table(path, GPS_COLUMNS, (*GPS_VELOCITY, "dop"))
+    skipped = bad if bad is not None else []
+    columns, rows = _read_table(path, GPS_COLUMNS, (*GPS_VELOCITY, "dop"), skipped)
     has_v = all(c in columns for c in GPS_VELOCITY)
     fixes: list[GpsFix] = []
     for line_no, r in rows:
         rec = dict(zip(columns, r, strict=True))
         if not (-90.0 < rec["lat"] < 90.0 and -180.0 <= rec["lon"] <= 360.0):
-            raise InvalidInputError(
-                f"{path}:{line_no}: lat/lon out of range ({rec['lat']}, {rec['lon']})"
+            skipped.append(f"{path}:{line_no}: lat/lon out of range ({rec['lat']}, {rec['lon']})")
+            continue
+        if abs(rec["height"]) > MAX_HEIGHT_M:
+            skipped.append(
+                f"{path}:{line_no}: height {rec['height']:g} m is beyond ±{MAX_HEIGHT_M:g} m"
             )
+            continue
         try:
             fixes.append(
                 GpsFix(
@@ -144,7 +174,9 @@ def read_gps_csv(path: Path) -> list[GpsFix]:
                 )
             )
         except InvalidInputError as exc:
-            raise InvalidInputError(f"{path}:{line_no}: {exc}") from None
+            skipped.append(f"{path}:{line_no}: {exc}")
+    if not fixes:
+        raise InvalidInputError(f"{skipped[0]} (every one of the {len(skipped)} GPS row(s) is bad)")
     return fixes
 
 
@@ -175,9 +207,10 @@ def register(app: typer.Typer) -> None:
         from intelligent_lead.estimation.gps_ins import GpsInsConfig
         from intelligent_lead.estimation.gps_ins_run import AlignmentConfig, run_gps_ins
 
+        bad: list[str] = []
         try:
-            t, gyro, accel, mag = read_imu_csv(imu_csv)
-            fixes = read_gps_csv(gps_csv)
+            t, gyro, accel, mag = read_imu_csv(imu_csv, bad)
+            fixes = read_gps_csv(gps_csv, bad)
             config = GpsInsConfig(
                 position_std=(position_std, position_std, height_std),
                 velocity_std=velocity_std,
@@ -196,10 +229,12 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
         _write_track(output, track)
+        for message in bad[:MAX_REPORTED_ROWS]:
+            typer.echo(f"bad row: {message}", err=True)
         stats = track.stats
         typer.echo(
             f"wrote {track.t.size} rows to {output}; GPS accepted {sum(stats.accepted.values())}, "
-            f"rejected/skipped {stats.total_rejected}"
+            f"rejected/skipped {stats.total_rejected}; {len(bad)} bad row(s) skipped"
         )
 
 

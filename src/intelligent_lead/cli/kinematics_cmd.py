@@ -10,6 +10,25 @@ from __future__ import annotations
 import typer
 
 _DEFAULT_JOINTS = "0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"
+MAX_REVOLUTE_RAD = 4 * 3.141592653589793
+"""Largest |angle| of a revolute joint (two turns either way; beyond it cos/sin of a huge
+float carry no information, e.g. 1e20 rad)."""
+MAX_PRISMATIC_M = 10.0
+"""Largest |travel| of a prismatic joint, m."""
+
+
+def _check_range(values: list[float], chain: object) -> None:
+    from intelligent_lead.errors import InvalidInputError
+    from intelligent_lead.kinematics.dh import JointType
+
+    links = getattr(chain, "links", ())
+    for k, (v, link) in enumerate(zip(values, links, strict=False), start=1):
+        prismatic = link.joint_type is JointType.PRISMATIC
+        limit, unit = (MAX_PRISMATIC_M, "m") if prismatic else (MAX_REVOLUTE_RAD, "rad")
+        if not abs(v) <= limit:
+            raise InvalidInputError(
+                f"--joints: joint {k} = {v:g} {unit} is beyond ±{limit:g} {unit}"
+            )
 
 
 def _parse_joints(text: str, n: int) -> list[float]:
@@ -56,7 +75,10 @@ def kinematics(
 
     chain = THESIS_LEAD_MODIFIED if modified else THESIS_LEAD
     try:
-        q = np.array(_parse_joints(joints, chain.n_joints))
+        values = _parse_joints(joints, chain.n_joints)
+        if all(map(math.isfinite, values)):  # non-finite values keep their own message below
+            _check_range(values, chain)
+        q = np.array(values)
         pose = forward_kinematics(chain, q)
         position, rpy = pose_to_position_euler(pose)
         jac = geometric_jacobian(chain, q)
