@@ -7,6 +7,8 @@ encoders' quantisation (``J_v Σ_θ J_vᵀ``).
 
 from __future__ import annotations
 
+import math
+
 import typer
 
 _DEFAULT_JOINTS = "0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"
@@ -42,6 +44,9 @@ def _parse_joints(text: str, n: int) -> list[float]:
         ) from exc
     if len(values) != n:
         raise InvalidInputError(f"--joints needs {n} values (rad), got {len(values)}")
+    for k, v in enumerate(values, start=1):
+        if not math.isfinite(v):
+            raise InvalidInputError(f"--joints: joint {k} = {v} is not finite")
     return values
 
 
@@ -76,8 +81,7 @@ def kinematics(
     chain = THESIS_LEAD_MODIFIED if modified else THESIS_LEAD
     try:
         values = _parse_joints(joints, chain.n_joints)
-        if all(map(math.isfinite, values)):  # non-finite values keep their own message below
-            _check_range(values, chain)
+        _check_range(values, chain)
         q = np.array(values)
         pose = forward_kinematics(chain, q)
         position, rpy = pose_to_position_euler(pose)
