@@ -53,8 +53,8 @@ BASE: dict[str, Any] = {
     },
     "terrain": {"roughness": 0.5, "wavelength_min": 0.2, "n_components": 8},
 }
-CHOICES = {"mode", "robot", "user.behaviour"}  # strings naming a member of a closed set
-POINT_LISTS = {"waypoints", "user.route"}
+CHOICES = ("mode", "robot", "user.behaviour")  # strings naming a member of a closed set
+POINT_LISTS = ("waypoints", "user.route")
 
 
 def _toml_value(value: Any) -> str:
