@@ -12,8 +12,10 @@ __all__ = [
     "config_json",
     "drivers",
     "foxglove",
+    "mcap_crc",
     "msgdefs",
     "ros_convert",
     "serial_port",
+    "stamps",
 ]
 """The public modules (imported on use, not here: each pulls only what it needs)."""

@@ -22,6 +22,7 @@ __all__ = [
     "sensors_gps",
     "sensors_imu",
     "sensors_landmark",
+    "sensors_link_imu",
     "sensors_laser",
     "sensors_odometry",
     "sensors_skeleton",
