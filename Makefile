@@ -38,7 +38,7 @@ browser:
 # The long studies (every BARN world, the whole generated family) are marked `study`:
 # CI runs a sample of each (the `slow` tests), `make study` runs them all.
 unit: $(VENV)/.dev browser
-	$(BIN)/python -m pytest -q -p no:cacheprovider -n 2 -m "not study"
+	$(BIN)/python -m pytest -q -p no:cacheprovider -m "not study"
 
 study: $(VENV)/.dev
 	$(BIN)/python -m pytest -q -p no:cacheprovider -m study
