@@ -150,7 +150,9 @@ def test_late_inputs_keep_their_hand_over_tick(live_run: LiveRun) -> None:
     """Why the bag time is the hand-over tick: the IMU model delivers one sample late.
 
     A sample stamped exactly at a tick reaches the live loop in the *next* tick's batch;
-    delivering it by its own stamp would hand it over one tick early.
+    delivering it by its own stamp would hand it over one tick early. The IMU is stamped at
+    the physics step it samples (steps 8 and 12 ms apart), so about a quarter of its
+    samples fall exactly on a control tick; each of those is checked.
     """
     records = list(LogReader(live_run.log).messages(["/lead/imu"]))
     assert records
@@ -163,7 +165,7 @@ def test_late_inputs_keep_their_hand_over_tick(live_run: LiveRun) -> None:
         if round(stamp * 1e9) in ticks:
             assert rec.t == pytest.approx(stamp + 0.05)
             late += 1
-    assert late >= 90
+    assert late >= 40
 
 
 @pytest.mark.slow
