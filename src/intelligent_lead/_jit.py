@@ -19,6 +19,7 @@ with a numpy implementation of the same maths:
 from __future__ import annotations
 
 import os
+import types
 from collections.abc import Callable
 from typing import Any
 
@@ -52,12 +53,20 @@ class Kernel:
     Args:
         loops: the plain-loop implementation (numba-compilable).
         fallback: the numpy implementation with the same signature and results.
+        helpers: plain functions ``loops`` calls (by their global name); they are compiled
+            with it, while the fallback keeps calling them as Python.
     """
 
-    __slots__ = ("_fallback", "_fn", "_loops", "_reason", "name")
+    __slots__ = ("_fallback", "_fn", "_helpers", "_loops", "_reason", "name")
 
-    def __init__(self, loops: Callable[..., Any], fallback: Callable[..., Any]) -> None:
+    def __init__(
+        self,
+        loops: Callable[..., Any],
+        fallback: Callable[..., Any],
+        helpers: tuple[Callable[..., Any], ...] = (),
+    ) -> None:
         self._loops = loops
+        self._helpers = helpers
         self._fallback = fallback
         self._fn: Callable[..., Any] | None = None
         self._reason = "not used yet"
@@ -75,8 +84,8 @@ class Kernel:
         if njit is None:
             self._fn, self._reason = self._fallback, "numpy (numba off or not installed)"
             return self._fallback(*args)
-        compiled = njit(cache=True, nogil=True)(self._loops)
         try:
+            compiled = njit(cache=True, nogil=True)(self._with_compiled_helpers(njit))
             result = compiled(*args)  # compiles (or loads the on-disk cache) here
         except Exception as exc:  # a typing/compile failure: keep the numpy version
             self._fn = self._fallback
@@ -84,6 +93,19 @@ class Kernel:
             return self._fallback(*args)
         self._fn, self._reason = compiled, "numba"
         return result
+
+    def _with_compiled_helpers(self, njit: Callable[..., Any]) -> Callable[..., Any]:
+        """``loops`` with its helpers' global names bound to their compiled versions."""
+        if not self._helpers:
+            return self._loops
+        loops = self._loops
+        names = {h.__name__: njit(cache=True, nogil=True)(h) for h in self._helpers}
+        fn = types.FunctionType(
+            loops.__code__, {**loops.__globals__, **names}, loops.__name__, loops.__defaults__
+        )
+        fn.__qualname__ = loops.__qualname__
+        fn.__module__ = loops.__module__
+        return fn
 
     @property
     def implementation(self) -> str:

@@ -14,13 +14,25 @@ from numpy.typing import NDArray
 from scipy.linalg import block_diag, cho_factor, cho_solve
 
 from intelligent_lead import _jit
+from intelligent_lead.estimation._lead_kernels import (
+    ACCEPTED,
+    INFLATED,
+    REJECTED,
+    propagate,
+    update,
+)
 from intelligent_lead.estimation.ekf_kernels import (
     innovation,
     joseph_covariance,
     predict_covariance,
 )
-from intelligent_lead.kinematics._fk_kernels import revolute_frames
-from intelligent_lead.kinematics.dh import _cumulative, _link_matrices
+from intelligent_lead.kinematics._fk_kernels import revolute_frames, revolute_wrist
+from intelligent_lead.kinematics.dh import (
+    _cumulative,
+    _link_matrices,
+    forward_kinematics,
+    geometric_jacobian,
+)
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 
 F = NDArray[np.float64]
@@ -132,3 +144,91 @@ def test_compiled_when_numba_is_there() -> None:
     P = np.eye(2)
     predict_covariance(P, P, np.eye(2), np.ones(2), 1.0)
     assert _jit.status()["predict_covariance"] == "numba"
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_revolute_wrist_against_dh_jacobian(path: str) -> None:
+    """Tool pose, geometric Jacobian and det(J_v J_vᵀ) against the general D-H routines."""
+    rng = np.random.default_rng(7)
+    c = THESIS_LEAD
+    for _ in range(20):
+        q = rng.uniform(-1.5, 1.5, c.n_joints)
+        T, J, det = _call(  # type: ignore[misc]
+            revolute_wrist, path, c._theta, q, c._lk0, c._lkc, c._lks, c.base, c.tool, 0
+        )
+        np.testing.assert_allclose(T, forward_kinematics(c, q), rtol=1e-12, atol=1e-14)
+        J_ref = geometric_jacobian(c, q)
+        np.testing.assert_allclose(J, J_ref, rtol=1e-12, atol=1e-14)
+        Jv = J_ref[:3]
+        assert det == pytest.approx(float(np.linalg.det(Jv @ Jv.T)), rel=1e-9, abs=1e-18)
+
+
+def _state(rng: np.random.Generator) -> tuple[F, F]:
+    x = np.concatenate((rng.normal(size=3), rng.normal(size=3), rng.normal(size=4)))
+    x[6:] /= np.linalg.norm(x[6:])
+    return x, _spd(rng, 10) * 1e-3
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_propagate_against_the_written_out_step(path: str) -> None:
+    """Φ = I + A dt with the exact R(δq) block plus the base term B; Q_d = G Q_c Gᵀ dt."""
+    from intelligent_lead.estimation import _quat
+    from intelligent_lead.estimation.lead_model import lead_dynamics, lead_jacobian
+
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        x, P = _state(rng)
+        w, f = rng.normal(size=3), rng.normal(size=3) + np.array([0.0, 0.0, 9.8])
+        g, dt = np.array([0.0, 0.0, -9.81]), 0.004
+        B = 0.01 * rng.normal(size=(3, 6))
+        var_v, var_g = 2e-3, 3e-5
+        x1, P1 = _call(propagate, path, x, P, w, f, g, dt, var_v, var_g, B)  # type: ignore[misc]
+        phi = np.eye(10) + lead_jacobian(x, w, g) * dt
+        phi[6:, 6:] = _quat.right_matrix(_quat.delta_quat(w, dt))
+        phi[3:6, :6] += B
+        G = np.vstack([_quat.skew(x[3:6]), 0.5 * _quat.xi(x[6:])])
+        Q = np.zeros((10, 10))
+        Q[3:, 3:] = var_g * dt * (G @ G.T)
+        Q[3:6, 3:6] += var_v * dt * np.eye(3)
+        np.testing.assert_allclose(P1, phi @ P @ phi.T + Q, rtol=1e-11, atol=1e-15)
+        np.testing.assert_array_equal(P1, P1.T)
+        x_ref = x + lead_dynamics(x, w, f, g) * dt
+        np.testing.assert_allclose(x1[:6], x_ref[:6], rtol=1e-12, atol=1e-14)
+        q_ref = _quat.right_matrix(_quat.delta_quat(w, dt)) @ x[6:]
+        q_ref *= np.sign(q_ref[0]) / np.linalg.norm(q_ref)  # the scalar part kept ≥ 0
+        np.testing.assert_allclose(x1[6:], q_ref, atol=1e-15)
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_update_against_the_textbook_kalman_step(path: str) -> None:
+    """K = P Hᵀ S⁻¹, x + K e renormalised, Joseph form with the renormalisation's Jacobian."""
+    rng = np.random.default_rng(9)
+    H = np.eye(10)[[0, 1, 2, 6, 7, 8, 9]]
+    for _ in range(10):
+        x, P = _state(rng)
+        R, e = _spd(rng, 7) * 1e-4, 0.01 * rng.normal(size=7)
+        x1, P1, S, d2, scale, status = _call(  # type: ignore[misc]
+            update, path, x, P, H, R, e, np.inf, False
+        )
+        S_ref = H @ P @ H.T + R
+        K = P @ H.T @ np.linalg.inv(S_ref)
+        x_ref = x + K @ e
+        x_ref[6:] /= np.linalg.norm(x_ref[6:])
+        q = x_ref[6:]
+        M = block_diag(np.eye(6), np.eye(4) - np.outer(q, q))
+        L = M @ (np.eye(10) - K @ H)
+        P_ref = L @ P @ L.T + (M @ K) @ R @ (M @ K).T
+        P_ref[6:, 6:] += 1e-12 * np.outer(q, q)
+        assert status == ACCEPTED
+        assert scale == 1.0
+        assert d2 == pytest.approx(float(e @ cho_solve(cho_factor(S_ref), e)), rel=1e-10)
+        np.testing.assert_allclose(S, S_ref, rtol=1e-12)
+        np.testing.assert_allclose(x1, x_ref, rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(P1, P_ref, rtol=1e-9, atol=1e-16)
+        # a gate below d² rejects (state untouched) or inflates S to meet it
+        *_, st = _call(update, path, x, P, H, R, e, 0.5 * d2, True)  # type: ignore[misc]
+        assert st == REJECTED
+        _, _, S2, _, scale2, st2 = _call(update, path, x, P, H, R, e, 0.5 * d2, False)  # type: ignore[misc]
+        assert st2 == INFLATED
+        assert scale2 == pytest.approx(2.0)
+        np.testing.assert_allclose(S2, 2.0 * S_ref, rtol=1e-12)

@@ -461,7 +461,7 @@ def quick_check_covariance(P: FloatArray, name: str = "P") -> FloatArray:
     """
     d = P.diagonal()
     # The sum is NaN/inf exactly when an entry is (barring overflow, which is as bad).
-    if not (d.min() > 0.0 and math.isfinite(P.sum())):
+    if not (min(d.tolist()) > 0.0 and math.isfinite(P.sum())):
         raise NotPositiveDefiniteError(
             f"{name} lost positive definiteness (diagonal {np.array2string(d, precision=3)})"
         )

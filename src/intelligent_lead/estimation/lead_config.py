@@ -74,6 +74,11 @@ class LeadEKFConfig:
             a stuck encoder (a passive lead moved by a walking user hardly leaves one
             joint still while the handle turns; a false alarm costs only that joint's
             information, and it ends at the reading's next change).
+        stuck_evidence: ... and while the FK innovations since the reading froze point
+            along that joint's column: ``|Σ u_jᵀ S⁻¹ e| / √(Σ u_jᵀ S⁻¹ u_j)`` (a
+            sequential score, ≈ N(0, 1) for a joint that is merely still and white
+            innovations; a filter's model errors are not white, hence the margin) at
+            least this.
         fk_reset_distance: an FK position innovation larger than this (m) counts as a
             disagreement with the absolute encoders.
         fk_reset_after: after this long (s) of continuous disagreement (or of every FK
@@ -110,6 +115,7 @@ class LeadEKFConfig:
     faulty_joint_std: float = 1.0
     stuck_after: float = 0.5
     stuck_rotation: float = 0.1
+    stuck_evidence: float = 6.0
     fk_reset_distance: float = 0.02
     fk_reset_after: float = 0.25
     attachment_policy: QualityPolicy = field(
@@ -135,6 +141,7 @@ class LeadEKFConfig:
             "fk_reset_distance": self.fk_reset_distance,
             "stuck_after": self.stuck_after,
             "stuck_rotation": self.stuck_rotation,
+            "stuck_evidence": self.stuck_evidence,
             "fk_reset_after": self.fk_reset_after,
             "gravity": self.gravity,
         }

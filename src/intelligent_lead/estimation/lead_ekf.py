@@ -48,6 +48,12 @@ from intelligent_lead.errors import (
     NotPositiveDefiniteError,
 )
 from intelligent_lead.estimation import _quat
+from intelligent_lead.estimation._lead_kernels import (
+    INFLATED,
+    NOT_POSITIVE_DEFINITE,
+    REJECTED,
+    update,
+)
 from intelligent_lead.estimation.ekf import (
     FilterStats,
     Gate,
@@ -58,10 +64,7 @@ from intelligent_lead.estimation.ekf import (
     UpdateReport,
     quick_check_covariance,
 )
-from intelligent_lead.estimation.ekf_kernels import (
-    innovation,
-    joseph_covariance,
-)
+from intelligent_lead.estimation.ekf_kernels import innovation
 from intelligent_lead.estimation.lead_config import LeadEKFConfig
 from intelligent_lead.estimation.lead_model import (
     BaseMotion,
@@ -97,9 +100,24 @@ _NAME_WRIST = "wrist_position"
 
 _COLS_P = slice(0, 3)
 _COLS_PQ = np.array([0, 1, 2, 6, 7, 8, 9])
-_EYE10 = np.eye(10)
+_H_P: FloatArray = np.eye(10)[:3]
+_H_PQ: FloatArray = np.eye(10)[_COLS_PQ]
+
+
+def _selection(m: int, cols: slice | FloatArray) -> FloatArray:
+    """``H`` of a measurement of the state's ``cols`` (m of them) themselves."""
+    if m == 3 and isinstance(cols, slice) and cols == _COLS_P:
+        return _H_P
+    if m == 7 and cols is _COLS_PQ:
+        return _H_PQ
+    H = np.zeros((m, 10))
+    H[:, cols] = np.eye(m)
+    return H
+
+
 _EYE4 = np.eye(4)
 _EYE3 = np.eye(3)
+_ZERO3 = np.zeros(3)
 
 
 class LeadEKF:
@@ -136,6 +154,8 @@ class LeadEKF:
         self._last_theta: FloatArray | None = None
         self._still_since = np.zeros(0)
         self._turned = np.zeros(0)
+        self._evidence = np.zeros((2, 0))  # Σ u_jᵀS⁻¹e and Σ u_jᵀS⁻¹u_j since j froze
+        self._marginalised = np.zeros(0, dtype=bool)
         self._disagree_since: float | None = None
         self._resets = 0
         self._detached = False
@@ -157,6 +177,8 @@ class LeadEKF:
         other._counter = self._counter.copy()
         other._still_since = self._still_since.copy()
         other._turned = self._turned.copy()
+        other._evidence = self._evidence.copy()
+        other._marginalised = self._marginalised.copy()
         memo[id(self)] = other
         return other
 
@@ -297,6 +319,9 @@ class LeadEKF:
                     self._propagate(sample.angular_velocity, sample.specific_force, 0.0, True)
         if self._last_imu is not None and self._turned.size and t > self._last_imu.t:
             w = sample.angular_velocity
+            if self._base is not None and self._initialized:
+                # the handle turning with the robot needs no joint to move
+                w = w - _quat.dcm_nb(self._x[6:]) @ self._base.angular_velocity
             self._turned += math.sqrt(float(w @ w)) * (t - self._last_imu.t)
         self._t = t
         self._last_imu = sample
@@ -336,40 +361,25 @@ class LeadEKF:
             for _ in range(steps):
                 self._propagate(omega, f, dt / steps, True)
             return
-        # Plain-float assembly of Φ, Q_d and f(x): the same model as lead_dynamics and
-        # lead_jacobian, in a few numpy calls instead of a few dozen.
         base = self._base if with_imu else None
-        if base is not None:
-            assert omega is not None
-            assert f is not None
-            omega, f = compensate_imu(self._x, omega, f, base)
         if with_imu:
             assert omega is not None
             assert f is not None
-            w0, w1, w2 = omega.tolist()
-            f0, f1, f2 = f.tolist()
-            g0, g1, g2 = self._g_n.tolist()
+            if base is not None:
+                omega, f = compensate_imu(self._x, omega, f, base)
+            g = self._g_n
             var_a, var_g = self._var_acc, self._var_gyro
             if not self._base_known:
                 var_a += self._var_unknown_acc
                 var_g += self._var_unknown_rate
         else:
-            w0 = w1 = w2 = f0 = f1 = f2 = g0 = g1 = g2 = 0.0
+            omega = f = g = _ZERO3
             var_a, var_g = cfg.no_imu_accel_density**2, cfg.no_imu_gyro_density**2
         x_new, P = propagate_step(
-            self._x,
-            self._P,
-            (w0, w1, w2),
-            (f0, f1, f2),
-            (g0, g1, g2),
-            dt,
-            var_a,
-            var_g,
-            base,
-            self._var_base,
+            self._x, self._P, omega, f, g, dt, var_a, var_g, base, self._var_base
         )
         self._x = x_new
-        self._P = quick_check_covariance(0.5 * (P + P.T))
+        self._P = quick_check_covariance(P)
         self._counter.predictions += 1
 
     # --- measurement updates --------------------------------------------------------
@@ -409,7 +419,7 @@ class LeadEKF:
         m = 7 if cfg.use_fk_orientation else 3
         if self._initialized and self._t is not None and tf < self._t - cfg.max_measurement_lag:
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
-        stuck = self._stuck_joints(tf, theta)
+        self._track_still(tf, theta)
         if self._detached:
             return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
         kin = wrist_kinematics(cfg.chain, theta, self._revolute)
@@ -426,7 +436,7 @@ class LeadEKF:
         e, R, cols = self._fk_innovation(kin, decision.r_scale)
         gate = cfg.fk_gate
         if cfg.isolate_faulty_joint:
-            faulty = set(stuck)
+            faulty = set(self._stuck_joints(tf, e, R, cols, kin.jacobian))
             if gate is not None:
                 j = self._isolate(theta, e, cols, R, kin.jacobian, gate, decision.r_scale)
                 if j is not None:
@@ -434,7 +444,9 @@ class LeadEKF:
             self._faulty = min(faulty) if faulty else None
             # Marginalising needs a motion model that can carry the joint's direction: with
             # the base's motion unknown the IMU cannot, and the reading is kept (flagged).
+            self._marginalised[:] = False
             if faulty and self._base_known:
+                self._marginalised[sorted(faulty)] = True
                 kin, e, R = self._marginalise(theta, sorted(faulty), decision.r_scale, cols)
         report = self._apply(e, cols, None, R, _NAME_FK, gate, decision.r_scale)
         self._watch_disagreement(tf, report, e, kin.transform, kin.jacobian, m)
@@ -463,20 +475,53 @@ class LeadEKF:
         e[3:] = dq - float(q @ dq) * q
         return e, R * r_scale, _COLS_PQ
 
-    def _stuck_joints(self, t: float, theta: FloatArray) -> list[int]:
-        """Joints whose reading is frozen while the handle turns (module docstring)."""
+    def _track_still(self, t: float, theta: FloatArray) -> None:
+        """Note when each joint's reading last changed (the stuck detector's clock)."""
         last = self._last_theta
         if last is None or last.shape != theta.shape:
             self._last_theta = theta.copy()
             self._still_since = np.full(theta.shape, t)
             self._turned = np.zeros(theta.shape)
-            return []
+            self._evidence = np.zeros((2, theta.size))
+            self._marginalised = np.zeros(theta.size, dtype=bool)
+            return
         moved = np.abs(theta - last) > 1e-12
         self._still_since[moved] = t
         self._turned[moved] = 0.0
+        self._evidence[:, moved] = 0.0
         self._last_theta = theta.copy()
+
+    def _stuck_joints(
+        self, t: float, e: FloatArray, R: FloatArray, cols: slice | FloatArray, J: FloatArray
+    ) -> list[int]:
+        """Joints whose reading is frozen while the handle turns and the FK disagrees.
+
+        Time and rotation alone also flag a joint that is merely still while the others
+        carry the handle's motion (a redundant chain does that often). The sequential score
+        ``|Σ a_k| / √(Σ b_k)``, with ``a = u_jᵀ S⁻¹ e`` and ``b = u_jᵀ S⁻¹ u_j`` (``var a = b``
+        for white innovations), stays near N(0, 1) for a still joint and grows with the
+        motion a stuck one misses. With the base's motion unknown the IMU cannot carry the
+        joint, the innovations cannot tell, and time and rotation alone flag it (the reading
+        is then kept, see :meth:`update_joint_angles`).
+        """
+        if not self._still_since.size:
+            return []
+        still = self._still_since < t
+        if not still.any():
+            return []
         cfg = self._cfg
         frozen = ((t - self._still_since) >= cfg.stuck_after) & (self._turned >= cfg.stuck_rotation)
+        if self._base_known:
+            # A marginalised joint no longer drags the state, so its innovations grow by
+            # themselves: its score stays where it was until the reading changes.
+            acc = still & ~self._marginalised
+            if acc.any():
+                U = self._joint_columns(J, e.size)[:, acc]
+                SiU = np.linalg.solve(self._P[cols][:, cols] + R, U)
+                self._evidence[0, acc] += e @ SiU
+                self._evidence[1, acc] += np.einsum("ij,ij->j", U, SiU)
+            a, b = self._evidence
+            frozen &= np.abs(a) >= cfg.stuck_evidence * np.sqrt(b)
         return [int(j) for j in np.flatnonzero(frozen)]
 
     def _joint_columns(self, J: FloatArray, m: int) -> FloatArray:
@@ -506,11 +551,9 @@ class LeadEKF:
         smallest ``d²`` is returned when that passes the gate and the full innovation does
         not.
         """
-        S = self._P[cols][:, cols] + R
-        S_inv = np.linalg.inv(S)
         thr = gate.threshold(e.size)
-        d2 = float(e @ S_inv @ e)
-        if d2 <= thr:
+        _, _, S_inv, d2 = innovation(self._P, _selection(e.size, cols), R, e)
+        if not d2 > thr:  # passes (or NaN: _apply raises)
             return None
         U = self._joint_columns(J, e.size)
         SiU = S_inv @ U
@@ -595,11 +638,15 @@ class LeadEKF:
         tf = self._check_t(t)
         z = np.asarray(position, dtype=np.float64)
         R = np.asarray(covariance, dtype=np.float64)
-        if z.shape != (3,) or not math.isfinite(float(z.sum())):
+        if z.shape != (3,) or not all(map(math.isfinite, z.tolist())):
             raise InvalidInputError(f"position must be a finite (3,) vector, got {position!r}")
-        if R.shape != (3, 3) or not math.isfinite(float(R.sum())):
+        if R.shape != (3, 3):
             raise InvalidInputError("covariance must be a finite (3, 3) matrix")
-        if not (float(np.abs(R - R.T).max()) <= 1e-12 * float(np.abs(R).max()) and R[0, 0] > 0):
+        (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+        if not all(map(math.isfinite, (a, b, c, d, e, f, g, h, i))):
+            raise InvalidInputError("covariance must be a finite (3, 3) matrix")
+        tol = 1e-12 * max(abs(a), abs(b), abs(c), abs(d), abs(e), abs(f), abs(g), abs(h), abs(i))
+        if not (abs(b - d) <= tol and abs(c - g) <= tol and abs(f - h) <= tol and a > 0):
             raise InvalidInputError("covariance must be symmetric positive definite")
         if not self._initialized:
             return self._dropped(_NAME_WRIST, UpdateReason.NOT_INITIALIZED, 3)
@@ -712,37 +759,23 @@ class LeadEKF:
         ``L P Lᵀ + (J K) R (J K)ᵀ`` with ``L = J (I − K H)`` — the Joseph form composed
         with the Jacobian ``J = I − q qᵀ`` (q block) of the renormalisation.
         """
-        P = self._P
-        H = np.zeros((e.size, 10))
-        H[:, cols] = _EYE10[: e.size, : e.size] if H_small is None else H_small
-        PHt, S, S_inv, d2 = innovation(P, H, R, e)
-        if not math.isfinite(d2):
+        if H_small is None:
+            H = _selection(e.size, cols)
+        else:
+            H = np.zeros((e.size, 10))
+            H[:, cols] = H_small
+        thr = math.inf if gate is None else gate.threshold(e.size)
+        reject = gate is not None and gate.action is GateAction.REJECT
+        x, P, S, d2, scale, status = update(self._x, self._P, H, R, e, thr, reject)
+        if status == NOT_POSITIVE_DEFINITE:
             raise NotPositiveDefiniteError(
                 f"{name}: innovation covariance is not positive definite"
             )
-        S0 = S - R
-        reason = UpdateReason.ACCEPTED
-        scale = 1.0
-        if gate is not None:
-            thr = gate.threshold(e.size)
-            if d2 > thr:
-                if gate.action is GateAction.REJECT:
-                    report = UpdateReport(False, e, S, d2, UpdateReason.GATED, name)
-                    self._counter.record(report)
-                    return report
-                scale = d2 / thr  # S → κ S, as in ekf.update's INFLATE
-                S = scale * S
-                S_inv = S_inv / scale
-                R = S - S0
-                reason = UpdateReason.INFLATED
-        K = PHt @ S_inv
-        x = self._x + K @ e
-        q = _quat.normalize(x[6:])
-        x[6:] = q
-        qq = q[:, None] * q[None, :]
-        # L = J (I − K H), J = I − q qᵀ on the q rows (the renormalisation's Jacobian)
-        P = joseph_covariance(P, K, H, R, _EYE4 - qq, 6)
-        P[6:, 6:] += 1e-12 * qq
+        if status == REJECTED:
+            report = UpdateReport(False, e, S, d2, UpdateReason.GATED, name)
+            self._counter.record(report)
+            return report
+        reason = UpdateReason.INFLATED if status == INFLATED else UpdateReason.ACCEPTED
         self._x = x
         self._P = quick_check_covariance(P)
         report = UpdateReport(True, e, S, d2, reason, name, scale * r_scale)

@@ -32,6 +32,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation import _quat
+from intelligent_lead.estimation._lead_kernels import propagate
+from intelligent_lead.kinematics._fk_kernels import revolute_wrist
 from intelligent_lead.kinematics.dh import DHChain, DHConvention, JointType, joint_transforms
 
 __all__ = [
@@ -47,7 +49,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-_V_DIAG = (np.arange(3, 6), np.arange(3, 6))
+_NO_BASE = np.zeros((3, 6))
 
 
 def _vec3(name: str, value: ArrayLike) -> FloatArray:
@@ -164,6 +166,19 @@ def wrist_kinematics(
         joint_angles: joint values (n,), rad (m for prismatic joints).
         revolute: which joints are revolute (n,), when the caller has it cached.
     """
+    if chain._all_revolute and joint_angles.shape == (chain.n_joints,):
+        T, J, det = revolute_wrist(
+            chain._theta,
+            joint_angles,
+            chain._lk0,
+            chain._lkc,
+            chain._lks,
+            chain.base,
+            chain.tool,
+            0 if chain.convention is DHConvention.STANDARD else 1,
+        )
+        if math.isfinite(det):  # else a bad angle: joint_transforms says which
+            return WristKinematics(T, J, math.sqrt(max(0.0, det)))  # (3.46)
     frames = joint_transforms(chain, joint_angles)
     n = chain.n_joints
     T = frames[n] @ chain.tool  # (2.7)
@@ -276,9 +291,9 @@ def half_xi_dcm(q: FloatArray) -> FloatArray:
 def propagate_step(
     x: FloatArray,
     P_in: FloatArray,
-    omega: tuple[float, float, float],
-    f: tuple[float, float, float],
-    g_n: tuple[float, float, float],
+    omega: FloatArray,
+    f: FloatArray,
+    g_n: FloatArray,
     dt: float,
     var_a: float,
     var_g: float,
@@ -287,106 +302,15 @@ def propagate_step(
 ) -> tuple[FloatArray, FloatArray]:
     """One Euler step of (3.34), (3.38), (3.39) and ``P = Φ P Φᵀ + Q_d`` (docs/errata.md E7).
 
-    Plain-float assembly of Φ, Q_d and f(x): the same model as :func:`lead_dynamics` and
-    :func:`lead_jacobian` (a test checks them against each other), in a few numpy calls
-    instead of a few dozen. ``omega`` and ``f`` are the (compensated) IMU inputs; with
-    ``base`` its :func:`base_motion_jacobian` is added to Φ and ``var_base`` to the
-    velocity noise. Returns the new state and the (unsymmetrised) covariance.
+    The compiled :data:`~intelligent_lead.estimation._lead_kernels.propagate`: the same
+    model as :func:`lead_dynamics` and :func:`lead_jacobian` (a test checks them against
+    each other). ``omega`` and ``f`` are the (compensated) IMU inputs; with ``base`` its
+    :func:`base_motion_jacobian` is added to Φ and ``var_base`` to the velocity noise.
+    Returns the new state and the symmetric covariance.
     """
-    p0, p1, p2, v0, v1, v2, q0, q1, q2, q3 = x.tolist()
-    w0, w1, w2 = omega
-    f0, f1, f2 = f
-    g0, g1, g2 = g_n
-    # C_n^b(q), (2.17) = (3.45)
-    c00 = 1 - 2 * (q2 * q2 + q3 * q3)
-    c01 = 2 * (q0 * q3 + q1 * q2)
-    c02 = 2 * (q1 * q3 - q0 * q2)
-    c10 = 2 * (q1 * q2 - q0 * q3)
-    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
-    c12 = 2 * (q0 * q1 + q2 * q3)
-    c20 = 2 * (q0 * q2 + q1 * q3)
-    c21 = 2 * (q2 * q3 - q0 * q1)
-    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
-    # exact rotation quaternion of the step (delta_quat)
-    wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-    half = 0.5 * wn * dt
-    if half < 1e-8:
-        d0, sh = 1.0, 0.5 * dt
+    if base is None:
+        B, var_v = _NO_BASE, var_a
     else:
-        d0, sh = math.cos(half), math.sin(half) / wn
-    d1, d2, d3 = sh * w0, sh * w1, sh * w2
-    # ∂(C_b^n v)/∂q (3.44) = rotate_jacobian(q, v), times dt (t = 2 dt holds its 2)
-    t = 2.0 * dt
-    dv = q1 * v0 + q2 * v1 + q3 * v2
-    # ∂(C_n^b g)/∂q (3.44): rotate_jacobian(q*, g) with columns 1–3 negated, times dt
-    dg = -q1 * g0 - q2 * g1 - q3 * g2
-    # fmt: off
-    phi = np.array((
-        1.0, 0.0, 0.0, c00 * dt, c10 * dt, c20 * dt,  # (3.42)
-        t * (q0 * v0 + q2 * v2 - q3 * v1), t * dv,
-        t * (q1 * v1 - v0 * q2 + q0 * v2), t * (q1 * v2 - v0 * q3 - q0 * v1),
-        0.0, 1.0, 0.0, c01 * dt, c11 * dt, c21 * dt,
-        t * (q0 * v1 + q3 * v0 - q1 * v2), t * (q2 * v0 - v1 * q1 - q0 * v2),
-        t * dv, t * (q2 * v2 - v1 * q3 + q0 * v0),
-        0.0, 0.0, 1.0, c02 * dt, c12 * dt, c22 * dt,
-        t * (q0 * v2 + q1 * v1 - q2 * v0), t * (q3 * v0 - v2 * q1 + q0 * v1),
-        t * (q3 * v1 - v2 * q2 - q0 * v0), t * dv,
-        0.0, 0.0, 0.0, 1.0, w2 * dt, -w1 * dt,  # −S(ω)
-        t * (q0 * g0 - q2 * g2 + q3 * g1), -t * dg,
-        -t * (-q1 * g1 + g0 * q2 + q0 * g2), -t * (-q1 * g2 + g0 * q3 - q0 * g1),
-        0.0, 0.0, 0.0, -w2 * dt, 1.0, w0 * dt,
-        t * (q0 * g1 - q3 * g0 + q1 * g2), -t * (-q2 * g0 + g1 * q1 - q0 * g2),
-        -t * dg, -t * (-q2 * g2 + g1 * q3 + q0 * g0),
-        0.0, 0.0, 0.0, w1 * dt, -w0 * dt, 1.0,
-        t * (q0 * g2 - q1 * g1 + q2 * g0), -t * (-q3 * g0 + g2 * q1 + q0 * g1),
-        -t * (-q3 * g1 + g2 * q2 - q0 * g0), -t * dg,
-        # exact ∂(q ⊗ δq)/∂q = R(δq): the ½Ω(ω) block of (3.42) integrated over the step
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d0, -d1, -d2, -d3,
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d1, d0, d3, -d2,
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d2, -d3, d0, d1,
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d3, d2, -d1, d0,
-    )).reshape(10, 10)
-    # Process noise: accelerometer white noise on v'; gyro noise on v' (via −ω × v)
-    # and on q' (via ½ Ξ(q)): Q_d = G Q_c Gᵀ dt.
-    G = np.array((
-        0.0, -v2, v1,
-        v2, 0.0, -v0,
-        -v1, v0, 0.0,
-        -0.5 * q1, -0.5 * q2, -0.5 * q3,
-        0.5 * q0, -0.5 * q3, 0.5 * q2,
-        0.5 * q3, 0.5 * q0, -0.5 * q1,
-        -0.5 * q2, 0.5 * q1, 0.5 * q0,
-    )).reshape(7, 3)
-    # fmt: on
-    if base is not None:
-        phi[3:6, :6] += dt * base_motion_jacobian(x, base)
-    P = phi @ P_in @ phi.T
-    P[3:, 3:] += (var_g * dt) * (G @ G.T)
-    P[_V_DIAG] += (var_a + (var_base if base is not None else 0.0)) * dt
-    # (3.38): v' = f + C_n^b g_n − ω × v
-    a0 = f0 + (c00 * g0 + c01 * g1 + c02 * g2) - (w1 * v2 - w2 * v1)
-    a1 = f1 + (c10 * g0 + c11 * g1 + c12 * g2) - (w2 * v0 - w0 * v2)
-    a2 = f2 + (c20 * g0 + c21 * g1 + c22 * g2) - (w0 * v1 - w1 * v0)
-    # (3.39): q ⊗ δq = R(δq) q, renormalised
-    n0 = d0 * q0 - d1 * q1 - d2 * q2 - d3 * q3
-    n1 = d1 * q0 + d0 * q1 + d3 * q2 - d2 * q3
-    n2 = d2 * q0 - d3 * q1 + d0 * q2 + d1 * q3
-    n3 = d3 * q0 + d2 * q1 - d1 * q2 + d0 * q3
-    nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-    if n0 < 0:
-        nn = -nn
-    x_new = np.array(
-        (
-            p0 + (c00 * v0 + c10 * v1 + c20 * v2) * dt,  # (3.34): p' = C_b^n v
-            p1 + (c01 * v0 + c11 * v1 + c21 * v2) * dt,
-            p2 + (c02 * v0 + c12 * v1 + c22 * v2) * dt,
-            v0 + a0 * dt,
-            v1 + a1 * dt,
-            v2 + a2 * dt,
-            n0 / nn,
-            n1 / nn,
-            n2 / nn,
-            n3 / nn,
-        )
-    )
-    return x_new, P
+        B, var_v = dt * base_motion_jacobian(x, base), var_a + var_base
+    out: tuple[FloatArray, FloatArray] = propagate(x, P_in, omega, f, g_n, dt, var_v, var_g, B)
+    return out

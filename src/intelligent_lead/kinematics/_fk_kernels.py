@@ -5,6 +5,11 @@ kinematics.dh.DHChain` precomputes) and ``T_i = base A_1 ⋯ A_i`` (thesis (2.7)
 call: 4 × 4 products of an 8-joint chain cost a few hundred nanoseconds compiled against
 ≈ 1 µs of numpy overhead each. Compiled with numba on first use (see
 :mod:`intelligent_lead._jit`); the numpy version is the fallback and the reference.
+
+:data:`revolute_wrist` adds what the lead EKF needs of the same call: the tool pose
+``T = T_n tool`` (2.7), the geometric Jacobian with columns ``[z_i × (p − o_i); z_i]`` about
+the joint axes (frames ``T_0 … T_{n−1}`` for the standard convention, ``T_1 … T_n`` for the
+modified one) and ``det(J_v J_vᵀ)``, the square of the MOM (3.46).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead._jit import Kernel
 
-__all__ = ["revolute_frames"]
+__all__ = ["revolute_frames", "revolute_wrist"]
 
 FloatArray = NDArray[np.float64]
 
@@ -68,3 +73,71 @@ def _revolute_frames_np(
 
 revolute_frames = Kernel(_revolute_frames, _revolute_frames_np)
 """``revolute_frames(θ₀, q, K0, Kc, Ks, base)`` → ``[T_0, …, T_n]`` (n+1, 4, 4), (2.7)."""
+
+
+def _revolute_wrist(
+    theta0: FloatArray,
+    q: FloatArray,
+    k0: FloatArray,
+    kc: FloatArray,
+    ks: FloatArray,
+    base: FloatArray,
+    tool: FloatArray,
+    axis0: int,
+) -> tuple[FloatArray, FloatArray, float]:
+    frames = _revolute_frames(theta0, q, k0, kc, ks, base)
+    n = q.shape[0]
+    T = np.empty((4, 4))
+    for r in range(4):
+        for col in range(4):
+            acc = 0.0
+            for m in range(4):
+                acc += frames[n, r, m] * tool[m, col]
+            T[r, col] = acc
+    J = np.empty((6, n))
+    for i in range(n):
+        f = frames[axis0 + i]
+        zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
+        dx, dy, dz = T[0, 3] - f[0, 3], T[1, 3] - f[1, 3], T[2, 3] - f[2, 3]
+        J[0, i] = zy * dz - zz * dy
+        J[1, i] = zz * dx - zx * dz
+        J[2, i] = zx * dy - zy * dx
+        J[3, i], J[4, i], J[5, i] = zx, zy, zz
+    M = np.empty((3, 3))
+    for r in range(3):
+        for col in range(3):
+            acc = 0.0
+            for m in range(n):
+                acc += J[r, m] * J[col, m]
+            M[r, col] = acc
+    det = (
+        M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1])
+        - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
+        + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0])
+    )
+    return T, J, det
+
+
+def _revolute_wrist_np(
+    theta0: FloatArray,
+    q: FloatArray,
+    k0: FloatArray,
+    kc: FloatArray,
+    ks: FloatArray,
+    base: FloatArray,
+    tool: FloatArray,
+    axis0: int,
+) -> tuple[FloatArray, FloatArray, float]:
+    frames = _revolute_frames_np(theta0, q, k0, kc, ks, base)
+    n = q.shape[0]
+    T = frames[n] @ tool
+    axes = frames[axis0 : axis0 + n]
+    z = axes[:, :3, 2]
+    J = np.vstack((np.cross(z, T[:3, 3] - axes[:, :3, 3]).T, z.T))
+    Jv = J[:3]
+    return T, J, float(np.linalg.det(Jv @ Jv.T))
+
+
+revolute_wrist = Kernel(_revolute_wrist, _revolute_wrist_np, helpers=(_revolute_frames,))
+"""``revolute_wrist(θ₀, q, K0, Kc, Ks, base, tool, axis0)`` → ``(T, J, det(J_v J_vᵀ))``
+(module docstring); ``axis0`` 0 for the standard convention, 1 for the modified."""

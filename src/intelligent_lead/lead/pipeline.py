@@ -198,6 +198,10 @@ class LeadPipelineConfig:
             :class:`ImuSample` in ``base_link``) for the lead EKF
             (:meth:`LeadEKF.set_base_motion`); None ignores odometry (motion unknown).
         wheel_base: the drive's wheel track for that odometry, m.
+        fk_update_period: an encoder reading closer than this (s) to the last accepted
+            forward-kinematics update only refreshes the stream's freshness; the IMU carries
+            the state in between (0: every reading updates, the encoders' 250 Hz). A robot
+            commanding at 20 Hz loses nothing by updating about once per tick.
     """
 
     arms: ArmLengths = field(default_factory=ArmLengths)
@@ -205,7 +209,7 @@ class LeadPipelineConfig:
     trims: Trims | None = None
     ekf: LeadEKFConfig = field(default_factory=LeadEKFConfig)
     reorder_window: float = 0.05
-    checkpoint_interval: float = 0.01
+    checkpoint_interval: float = 0.05
     encoder_stale: float = 0.05
     imu_stale: float = 0.1
     force_stale: float = 0.5
@@ -220,6 +224,7 @@ class LeadPipelineConfig:
     link_angle: LinkAngleWristConfig = field(default_factory=LinkAngleWristConfig)
     base_motion: BaseMotionConfig | None = None
     wheel_base: float = 0.56
+    fk_update_period: float = 0.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -237,8 +242,10 @@ class LeadPipelineConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigurationError(f"{name} must be positive and finite, got {value!r}")
-        if not (math.isfinite(self.reorder_window) and self.reorder_window >= 0):
-            raise ConfigurationError(f"reorder_window must be ≥ 0, got {self.reorder_window!r}")
+        for name in ("reorder_window", "fk_update_period"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigurationError(f"{name} must be ≥ 0 and finite, got {value!r}")
         if self.skeleton_lost < self.skeleton_stale:
             raise ConfigurationError("skeleton_lost must be at least skeleton_stale")
 
@@ -387,6 +394,7 @@ class LeadPipeline:
             arm = Joint.LEFT_SHOULDER
         self._arm_joint = arm
         self._angle_table: FloatArray | None = None
+        self._fk_period = cfg.fk_update_period
 
     @property
     def config(self) -> LeadPipelineConfig:
@@ -521,12 +529,14 @@ class LeadPipeline:
             elif isinstance(msg, EncoderReading):
                 if msg.frame is not Frame.LEAD_BASE:
                     raise FrameError(f"encoder reading in {msg.frame}, expected lead_base")
-                angles = self._angles_of(msg.counts)
-                report = core.estimator.update_joint_angles(msg.t, angles)
-                if report.accepted:
-                    core.last_fk_t = msg.t
-                else:
-                    core.fk_rejected += 1
+                last_fk = core.last_fk_t
+                if last_fk is None or not 0.0 <= msg.t - last_fk < self._fk_period:
+                    angles = self._angles_of(msg.counts)
+                    report = core.estimator.update_joint_angles(msg.t, angles)
+                    if report.accepted:
+                        core.last_fk_t = msg.t
+                    else:
+                        core.fk_rejected += 1
             elif isinstance(msg, SkeletonFrame):
                 self._apply_skeleton(core, msg)
             elif isinstance(msg, ForceReading):

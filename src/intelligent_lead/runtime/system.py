@@ -124,10 +124,13 @@ def default_lead_config() -> LeadPipelineConfig:
     :data:`WEIGHTED_MANIPULABILITY`) and never gated: the absolute encoders are the
     reference, while the handle IMU's model (thesis §3.3: the lead base taken as an inertial
     frame) is violated whenever the robot turns or brakes, so an innovation gate would side
-    with the drifting IMU. The unmodelled base motion enters as process noise.
+    with the drifting IMU. The unmodelled base motion enters as process noise. The
+    encoders update the filter about once per control tick (every 40 ms, the IMU carrying
+    the state in between): the commands are computed at 20 Hz.
     """
     return LeadPipelineConfig(
         skeleton_lost=5.0,
+        fk_update_period=0.04,
         ekf=LeadEKFConfig(
             manipulability_policy=WEIGHTED_MANIPULABILITY,
             fk_gate=None,
