@@ -85,7 +85,7 @@ class Kernel:
             self._fn, self._reason = self._fallback, "numpy (numba off or not installed)"
             return self._fallback(*args)
         try:
-            compiled = njit(cache=True, nogil=True)(self._with_compiled_helpers(njit))
+            compiled = njit(cache=True)(self._with_compiled_helpers(njit))
             result = compiled(*args)  # compiles (or loads the on-disk cache) here
         except Exception as exc:  # a typing/compile failure: keep the numpy version
             self._fn = self._fallback
@@ -99,7 +99,7 @@ class Kernel:
         if not self._helpers:
             return self._loops
         loops = self._loops
-        names = {h.__name__: njit(cache=True, nogil=True)(h) for h in self._helpers}
+        names = {h.__name__: njit(cache=True)(h) for h in self._helpers}
         fn = types.FunctionType(
             loops.__code__, {**loops.__globals__, **names}, loops.__name__, loops.__defaults__
         )

@@ -18,7 +18,7 @@ import socket
 import struct
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +46,7 @@ pytest.importorskip("serial")
 from tests.io.emulators.base import Fault
 from tests.io.emulators.hokuyo import HokuyoEmulator
 from tests.io.emulators.leadboard import LeadBoardEmulator
+from tests.io.emulators.remote import RemoteEmulator
 from tests.io.emulators.servo import ServoEmulator
 from tests.io.emulators.skeleton import SkeletonEmulator
 from tests.io.emulators.stargazer import StarGazerEmulator
@@ -115,10 +116,11 @@ class StillImu(XsensEmulator):
 
 
 class OpenRoom(HokuyoEmulator):
-    """Nothing within 6 m: the robot may drive."""
+    """Walls 6 m away: the robot may drive. Each echo jitters by a few millimetres, as a
+    real scanner's do (identical scans are the signature of a frozen driver)."""
 
     def scan_ranges(self, scan_index: int) -> list[int]:
-        return [6000 for _ in super().scan_ranges(scan_index)]
+        return [6000 + self.rng.randint(-3, 3) for _ in super().scan_ranges(scan_index)]
 
 
 def _free_udp_port() -> int:
@@ -129,24 +131,26 @@ def _free_udp_port() -> int:
 
 @pytest.fixture
 def robot(still_user: StillUser) -> Iterator[dict[str, Any]]:
-    """Every emulated device of the robot, started; device name → emulator."""
+    """Every emulated device of the robot, started, each in its own process (as real
+    devices are outside the host: in-process emulator threads would compete with the loop
+    for the interpreter lock); device name → emulator."""
     port = _free_udp_port()
-    lead = LeadBoardEmulator(pose=lambda _t: still_user.counts, period=BOARD_PERIOD)
+    counts = still_user.counts
     # landmark 1 of the guide-dog room sits at (1.5, 1.5); the robot starts at
     # (1.5, 1.3) facing +y: the camera is 0.2 m behind the landmark, turned 90°
-    emus: dict[str, Any] = {
-        "lead": lead,
-        "xsens": StillImu(still_user.specific_force),
-        "hokuyo": OpenRoom(),
-        "stargazer": StarGazerEmulator([(1, 90.0, 0.0, -20.0, 250.0)]),
-        "servo": ServoEmulator(),
+    factories: dict[str, Callable[[], Any]] = {
+        "lead": lambda: LeadBoardEmulator(pose=lambda _t: counts, period=BOARD_PERIOD),
+        "xsens": lambda: StillImu(still_user.specific_force),
+        "hokuyo": OpenRoom,
+        "stargazer": lambda: StarGazerEmulator([(1, 90.0, 0.0, -20.0, 250.0)]),
+        "servo": ServoEmulator,
+        "skeleton": lambda: SkeletonEmulator(port, still_user.camera_joints, clock_offset=-777.0),
     }
-    for emu in emus.values():
-        emu.start()
-    emus["skeleton"] = SkeletonEmulator(port, still_user.camera_joints, clock_offset=-777.0)
-    emus["skeleton"].start()
-    emus["skeleton_port"] = port
+    emus: dict[str, Any] = {}
     try:
+        for name, factory in factories.items():
+            emus[name] = RemoteEmulator(factory)
+        emus["skeleton_port"] = port
         yield emus
     finally:
         for name, emu in emus.items():
@@ -223,7 +227,7 @@ def test_every_mode_runs_live_and_replays(
     _require_real_time(result)
     # once every stream the mode needs is fresh (and 1 s resume delay) nothing holds it
     free = [s for s in steps if not s.safety.stop]
-    assert free, [sorted(r.value for r in s.safety.reasons) for s in steps[-5:]]
+    assert free, [e for s in steps for e in s.safety.events][:12]  # why it never ran
     if mode is not DriveMode.AUTONOMOUS:
         assert any(s.lead is not None and s.lead.state is UserState.TRACKING for s in steps)
         latency = result.latency
