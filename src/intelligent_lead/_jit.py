@@ -23,7 +23,7 @@ import types
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["JIT_ENV", "Kernel", "jit_enabled", "status"]
+__all__ = ["JIT_ENV", "Kernel", "jit_enabled", "read_only", "status", "warm_up"]
 
 JIT_ENV = "ILEAD_JIT"
 """Environment variable: ``0`` keeps every kernel on its numpy implementation."""
@@ -55,18 +55,22 @@ class Kernel:
         fallback: the numpy implementation with the same signature and results.
         helpers: plain functions ``loops`` calls (by their global name); they are compiled
             with it, while the fallback keeps calling them as Python.
+        examples: argument tuples of the types the package calls it with (numba compiles
+            one version per array layout and read-only flag), for :func:`warm_up`.
     """
 
-    __slots__ = ("_fallback", "_fn", "_helpers", "_loops", "_reason", "name")
+    __slots__ = ("_examples", "_fallback", "_fn", "_helpers", "_loops", "_reason", "name")
 
     def __init__(
         self,
         loops: Callable[..., Any],
         fallback: Callable[..., Any],
         helpers: tuple[Callable[..., Any], ...] = (),
+        examples: Callable[[], list[tuple[Any, ...]]] | None = None,
     ) -> None:
         self._loops = loops
         self._helpers = helpers
+        self._examples = examples
         self._fallback = fallback
         self._fn: Callable[..., Any] | None = None
         self._reason = "not used yet"
@@ -119,6 +123,23 @@ class Kernel:
     def loops(self, *args: Any) -> Any:
         """Call the loop implementation uncompiled (slow; for tests)."""
         return self._loops(*args)
+
+
+def read_only(a: Any) -> Any:
+    """``a`` marked read-only (as the package's message arrays are), for examples."""
+    a.flags.writeable = False
+    return a
+
+
+def warm_up() -> dict[str, str]:
+    """Resolve every kernel that has an example now (import numba, load or compile the
+    machine code), so that a real-time loop does not pay it on its first tick; returns
+    :func:`status`."""
+    for kernel in _KERNELS:
+        if kernel._examples is not None:
+            for args in kernel._examples():
+                kernel(*args)
+    return status()
 
 
 def status() -> dict[str, str]:

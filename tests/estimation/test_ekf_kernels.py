@@ -232,3 +232,33 @@ def test_update_against_the_textbook_kalman_step(path: str) -> None:
         assert st2 == INFLATED
         assert scale2 == pytest.approx(2.0)
         np.testing.assert_allclose(S2, 2.0 * S_ref, rtol=1e-12)
+
+
+def test_warm_up_covers_what_the_lead_ekf_calls() -> None:
+    """After warm_up, a lead EKF cycle (base motion unknown and known) compiles nothing new:
+    the examples have the array layouts and read-only flags the package passes."""
+    pytest.importorskip("numba", reason="numba is not installed")
+    if not _jit.jit_enabled():
+        pytest.skip("ILEAD_JIT=0 in the environment")
+    from intelligent_lead.estimation.lead_ekf import BaseMotion, LeadEKF
+    from intelligent_lead.messages import Frame, ImuSample
+
+    _jit.warm_up()
+    kernels = [k for k in _jit._KERNELS if k._examples is not None]
+    before = {k.name: len(k._fn.signatures) for k in kernels}  # type: ignore[union-attr]
+    q0 = np.array([0.0, 0.2, 0.6, 0.3, 0.1, 0.5, 0.2, 0.4])
+    for base in (None, BaseMotion(np.array([0.0, 0.0, 0.3]), np.zeros(3), np.zeros(3))):
+        ekf = LeadEKF()
+        ekf.set_base_motion(base)
+        ekf.update_joint_angles(0.0, q0)
+        imu = ImuSample(
+            t=0.004,
+            angular_velocity=np.array([0.1, 0.0, 0.2]),
+            specific_force=np.array([0.0, 0.1, 9.8]),
+            frame=Frame.LEAD_SENSOR,
+        )
+        ekf.predict_imu(imu)
+        ekf.update_joint_angles(0.008, q0 + 0.01)
+        ekf.update_wrist_position(0.009, ekf.wrist_position, 1e-6 * np.eye(3))
+    after = {k.name: len(k._fn.signatures) for k in kernels}  # type: ignore[union-attr]
+    assert after == before

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from intelligent_lead._jit import Kernel
+from intelligent_lead._jit import Kernel, read_only
 from intelligent_lead.estimation.ekf_kernels import (
     _innovation,
     _joseph_covariance,
@@ -204,7 +204,25 @@ def _propagate_np(
     return x_new, 0.5 * (out + out.T)
 
 
-propagate = Kernel(_propagate, _propagate_np, helpers=(_step_terms,))
+def _example_state() -> tuple[FloatArray, FloatArray]:
+    x = np.zeros(10)
+    x[6] = 1.0
+    return x, np.eye(10)
+
+
+def _example_propagate() -> list[tuple[object, ...]]:
+    # IMU inputs straight from a message (read-only) or compensated for the base (not)
+    x, P = _example_state()
+    B, z, ro = np.zeros((3, 6)), np.zeros(3), read_only(np.zeros(3))
+    return [(x, P, w, w, z, 0.01, 1.0, 1.0, B) for w in (z, ro)]
+
+
+def _example_update() -> list[tuple[object, ...]]:
+    x, P = _example_state()
+    return [(x, P, np.eye(10)[:3], np.eye(3), np.zeros(3), math.inf, False)]
+
+
+propagate = Kernel(_propagate, _propagate_np, helpers=(_step_terms,), examples=_example_propagate)
 """``propagate(x, P, ω, f, g, dt, var_v, var_g, B)`` → ``(x⁺, P⁺)`` (module docstring)."""
 
 
@@ -283,7 +301,12 @@ def _update_np(
     return x_new, out, S, d2, scale, status
 
 
-update = Kernel(_update, _update_np, helpers=(_innovation, _gate, _finish, _joseph_covariance))
+update = Kernel(
+    _update,
+    _update_np,
+    helpers=(_innovation, _gate, _finish, _joseph_covariance),
+    examples=_example_update,
+)
 """``update(x, P, H, R, e, threshold, reject)`` → ``(x⁺, P⁺, S, d², scale, status)``;
 ``threshold`` inf means no gate; on REJECTED and NOT_POSITIVE_DEFINITE x and P come back
 unchanged (module docstring)."""

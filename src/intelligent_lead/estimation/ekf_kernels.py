@@ -65,7 +65,11 @@ def _predict_covariance_np(
     return 0.5 * (out + out.T)
 
 
-predict_covariance = Kernel(_predict_covariance, _predict_covariance_np)
+predict_covariance = Kernel(
+    _predict_covariance,
+    _predict_covariance_np,
+    examples=lambda: [(np.eye(10), np.eye(10), np.zeros((10, 6)), np.ones(6), 0.01)],
+)
 """``predict_covariance(Φ, P, G, q_c, dt)`` → ``Φ P Φᵀ + G diag(q_c) Gᵀ dt`` (n, n)."""
 
 
@@ -144,7 +148,11 @@ def _innovation_np(
     return PHt, S, Si, float(e @ Si @ e)
 
 
-innovation = Kernel(_innovation, _innovation_np)
+innovation = Kernel(
+    _innovation,
+    _innovation_np,
+    examples=lambda: [(np.eye(10), np.eye(10)[:3], np.eye(3), np.zeros(3))],
+)
 """``innovation(P, H, R, e)`` → ``(P Hᵀ, S, S⁻¹, eᵀ S⁻¹ e)``; ``S⁻¹`` NaN and the distance
 NaN when ``S`` is not positive definite (the caller raises)."""
 
@@ -219,7 +227,11 @@ def _joseph_covariance_np(
     return 0.5 * (out + out.T)
 
 
-joseph_covariance = Kernel(_joseph_covariance, _joseph_covariance_np)
+joseph_covariance = Kernel(
+    _joseph_covariance,
+    _joseph_covariance_np,
+    examples=lambda: [(np.eye(10), np.zeros((10, 3)), np.eye(10)[:3], np.eye(3), np.eye(4), 6)],
+)
 """``joseph_covariance(P, K, H, R, J, j0)`` → ``L P Lᵀ + (M K) R (M K)ᵀ``,
 ``L = M (I − K H)``, ``M`` = identity with the block ``J`` on rows ``j0 … j0 + len(J)``
 (``J`` of shape (0, 0): the plain Joseph form)."""

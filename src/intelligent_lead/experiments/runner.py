@@ -27,6 +27,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from intelligent_lead._jit import warm_up
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.experiments.definitions import (
     ExperimentDefinition,
@@ -452,6 +453,7 @@ def simulate(
         return bool(fired_at) and record.t >= fired_at[0] + definition.settle - 1e-9
 
     plant = _HeldPlant(sim) if definition.hold_still else sim
+    warm_up()  # load the compiled kernels outside the measured loop
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     try:

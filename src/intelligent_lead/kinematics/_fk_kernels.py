@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from intelligent_lead._jit import Kernel
+from intelligent_lead._jit import Kernel, read_only
 
 __all__ = ["revolute_frames", "revolute_wrist"]
 
@@ -71,7 +71,17 @@ def _revolute_frames_np(
     return out
 
 
-revolute_frames = Kernel(_revolute_frames, _revolute_frames_np)
+def _chain_example() -> tuple[FloatArray, ...]:
+    """A chain's (read-only) constants and a joint vector, as :class:`DHChain` passes them."""
+    k = [read_only(np.zeros((2, 4, 4))) for _ in range(3)]
+    return read_only(np.zeros(2)), np.zeros(2), *k, read_only(np.eye(4))
+
+
+revolute_frames = Kernel(
+    _revolute_frames,
+    _revolute_frames_np,
+    examples=lambda: [_chain_example()],
+)
 """``revolute_frames(θ₀, q, K0, Kc, Ks, base)`` → ``[T_0, …, T_n]`` (n+1, 4, 4), (2.7)."""
 
 
@@ -138,6 +148,11 @@ def _revolute_wrist_np(
     return T, J, float(np.linalg.det(Jv @ Jv.T))
 
 
-revolute_wrist = Kernel(_revolute_wrist, _revolute_wrist_np, helpers=(_revolute_frames,))
+revolute_wrist = Kernel(
+    _revolute_wrist,
+    _revolute_wrist_np,
+    helpers=(_revolute_frames,),
+    examples=lambda: [(*_chain_example(), read_only(np.eye(4)), 0)],
+)
 """``revolute_wrist(θ₀, q, K0, Kc, Ks, base, tool, axis0)`` → ``(T, J, det(J_v J_vᵀ))``
 (module docstring); ``axis0`` 0 for the standard convention, 1 for the modified."""

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from intelligent_lead._jit import warm_up
 from intelligent_lead.errors import ConfigurationError, DeviceError, IntelligentLeadError
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.runtime.live import (
@@ -273,6 +274,7 @@ def run_live_session(
             f"running {plan.config.mode.value} live at {plan.clock.rate_hz:g} Hz"
             + (" until Ctrl-C" if forever else f" for {request.duration:g} s")
         )
+        warm_up()  # the compiled kernels load before the clock starts, not on tick 1
         run_live(plant, system, request.duration, plan.clock, hooks)
     except KeyboardInterrupt:
         interrupted = True
