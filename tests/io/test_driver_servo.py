@@ -1,9 +1,9 @@
-"""Servo frame: CRC, codec, resync, fuzzing, keep-alive and the 200 ms watchdog live."""
+"""Servo frame: CRC, codec, resync, fuzzing; keep-alive, watchdog and faults on a manual
+clock (exact timing); the serial path on a pseudo-terminal."""
 
 from __future__ import annotations
 
 import random
-import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from intelligent_lead.errors import DeviceError, InvalidInputError
-from intelligent_lead.io.drivers import ServoConfig, ServoDriver, open_device
+from intelligent_lead.io.drivers import ManualClock, ServoConfig, ServoDriver, open_device
 from intelligent_lead.io.drivers.servo import (
     ServoDecoder,
     ServoFrame,
@@ -22,9 +22,9 @@ from intelligent_lead.io.drivers.servo import (
     encode_frame,
     encode_odometry,
 )
-from intelligent_lead.io.serial_port import PySerialPort, open_serial
+from intelligent_lead.io.serial_port import SerialPort
 from intelligent_lead.messages import WheelCommand, WheelOdometry
-from tests.io.emulators.base import Fault, poll_repeatedly
+from tests.io.emulators.base import Fault, hang, poll_for, poll_repeatedly
 from tests.io.emulators.servo import ServoEmulator, crc16, frame
 
 
@@ -95,21 +95,27 @@ def emulator() -> Iterator[ServoEmulator]:
         emu.stop()
 
 
-def poll_for(driver: ServoDriver, seconds: float) -> list[WheelOdometry]:
-    out: list[WheelOdometry] = []
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        for msg in driver.poll(0.02):
-            assert isinstance(msg, WheelOdometry)
-            out.append(msg)
-    return out
+def on_clock(config: ServoConfig | None = None) -> tuple[ManualClock, ServoEmulator, ServoDriver]:
+    """A driver and an emulator sharing a manual clock (exact timing, no wall time)."""
+    cfg = config or ServoConfig()
+    clock = ManualClock(100.0)
+    emulator = ServoEmulator(clock=clock)
+    driver = open_device("servo", emulator.port(cfg.read_timeout), cfg, clock)
+    assert isinstance(driver, ServoDriver)
+    return clock, emulator, driver
+
+
+def odometry(messages: list[object]) -> list[WheelOdometry]:
+    assert all(isinstance(m, WheelOdometry) for m in messages)
+    return messages  # type: ignore[return-value]
 
 
 class RecordingPort:
     """A SerialPort that stamps every SET_SPEED frame the host writes (host-side timing)."""
 
-    def __init__(self, port: PySerialPort) -> None:
+    def __init__(self, port: SerialPort, clock: ManualClock) -> None:
         self._port = port
+        self._clock = clock
         self.set_speed_times: list[float] = []
 
     def read(self, n: int) -> bytes:
@@ -117,7 +123,7 @@ class RecordingPort:
 
     def write(self, data: bytes) -> int:
         if data[3] == 0x01:
-            self.set_speed_times.append(time.monotonic())
+            self.set_speed_times.append(self._clock.now())
         return self._port.write(data)
 
     def close(self) -> None:
@@ -131,39 +137,84 @@ class RecordingPort:
         self._port.reset_input_buffer()
 
 
-def test_live_command_keepalive_and_watchdog(emulator: ServoEmulator) -> None:
-    port = RecordingPort(open_serial(emulator.path, 115200, 0.01))
-    with open_device("servo", port, ServoConfig(timeout=0.5)) as driver:
+def test_command_keepalive_and_watchdog() -> None:
+    clock = ManualClock(100.0)
+    emulator = ServoEmulator(clock=clock)
+    config = ServoConfig(timeout=0.5)
+    port = RecordingPort(emulator.port(config.read_timeout), clock)
+    with open_device("servo", port, config, clock) as driver:
         assert isinstance(driver, ServoDriver)
         driver.command(WheelCommand(t=0.0, left=0.5, right=-0.25))
-        odo = poll_for(driver, 0.5)
+        odo = odometry(poll_for(driver, clock, 0.5))
         assert (odo[-1].left, odo[-1].right) == (0.5, -0.25)
         gaps = np.diff(port.set_speed_times)
-        assert len(gaps) >= 5
-        # configured 20 Hz (≥ 10 Hz required); slack for a loaded test machine, the hard
-        # bound is the controller's 200 ms watchdog, which must not have tripped
-        assert float(np.median(gaps)) < 0.07
-        assert gaps.max() < 0.15
+        assert len(gaps) >= 8
+        # repeated from the polling loop: every keep-alive period, late by at most one
+        # read timeout (the loop's granularity); well inside the 200 ms watchdog
+        assert gaps.min() >= config.keepalive_period - 1e-9
+        assert gaps.max() <= config.keepalive_period + config.read_timeout + 1e-9
         assert emulator.trips == 0
-        time.sleep(0.4)  # the host program "hangs": no keep-alive → the controller stops
+        hang(emulator, clock, 0.4)  # the host program "hangs": no keep-alive → it stops
         assert emulator.trips == 1
-        odo = poll_for(driver, 0.2)
+        assert emulator.speeds == (0, 0)
+        odo = odometry(poll_for(driver, clock, 0.2))
         assert driver.watchdog_trips == 1
         t = np.array([o.t for o in odo])
         assert np.all(np.diff(t) > 0)
-    end = time.monotonic() + 1.0
-    while emulator.stops < 2 and time.monotonic() < end:
-        time.sleep(0.005)
     assert emulator.stops == 2  # at start-up and on close
 
 
-def test_saturation_and_invalid_command(emulator: ServoEmulator) -> None:
+@pytest.mark.parametrize("fault", [Fault.CORRUPT, Fault.TRUNCATE, Fault.GARBAGE])
+def test_faults_counted(fault: Fault) -> None:
+    clock, emulator, driver = on_clock()
+    with driver:
+        good = poll_for(driver, clock, 0.05)
+        emulator.set_fault(fault, frames=3)
+        after = poll_for(driver, clock, 0.2)
+        stats = driver.stats
+    # 50 Hz: ten frames in 0.2 s; garbage in front of a frame leaves it intact, the
+    # other faults lose the three frames they damage
+    assert (len(good), len(after)) == (3, 10 if fault is Fault.GARBAGE else 7)
+    if fault is Fault.CORRUPT:
+        assert stats.checksum_errors == 3
+    elif fault is Fault.TRUNCATE:
+        assert stats.truncated == 3
+    else:
+        assert stats.bytes_discarded > 0
+
+
+def test_stall_raises_at_the_timeout_and_unplug_raises() -> None:
+    config = ServoConfig(timeout=0.2)
+    clock, emulator, driver = on_clock(config)
+    with driver:
+        last = odometry(poll_for(driver, clock, 0.05))[-1].t
+        emulator.set_fault(Fault.STALL)
+        with pytest.raises(DeviceError, match="no valid data"):
+            poll_repeatedly(driver)
+        # detected on the first read after the timeout has passed
+        assert config.timeout < clock.now() - last <= config.timeout + config.read_timeout + 1e-9
+        emulator.set_fault(Fault.UNPLUG)
+        with pytest.raises(DeviceError):
+            poll_repeatedly(driver)
+
+
+# ------------------------------------------------------------- live on a pseudo-terminal
+def poll_live(driver: ServoDriver, n: int) -> list[WheelOdometry]:
+    """The next ``n`` odometry frames (a stall raises after the driver's timeout)."""
+    out: list[WheelOdometry] = []
+    while len(out) < n:
+        out += odometry(driver.poll(0.1))
+    return out
+
+
+def test_live_command_reaches_the_controller(emulator: ServoEmulator) -> None:
     with open_device("servo", emulator.path) as driver:
         assert isinstance(driver, ServoDriver)
         driver.command(WheelCommand(t=0.0, left=3.0, right=-0.1))
         assert driver.saturated_count == 1
-        odo = poll_for(driver, 0.2)
-        assert odo[-1].left == 1.5
+        odo = poll_live(driver, 20)
+        assert (odo[-1].left, odo[-1].right) == (1.5, -0.1)
+        assert emulator.trips == 0
         with pytest.raises(InvalidInputError):
             driver.command(WheelCommand(t=0.0, left=float("nan"), right=0.0))
 
@@ -173,29 +224,9 @@ def test_bad_keepalive_period_refused(emulator: ServoEmulator) -> None:
         open_device("servo", emulator.path, ServoConfig(keepalive_period=0.3))
 
 
-@pytest.mark.parametrize("fault", [Fault.CORRUPT, Fault.TRUNCATE, Fault.GARBAGE])
-def test_live_faults_counted(emulator: ServoEmulator, fault: Fault) -> None:
+def test_live_unplug_raises(emulator: ServoEmulator) -> None:
     with open_device("servo", emulator.path) as driver:
-        poll_for(driver, 0.05)
-        emulator.set_fault(fault, frames=3)
-        poll_for(driver, 0.2)
-        stats = driver.stats
-    if fault is Fault.CORRUPT:
-        assert stats.checksum_errors == 3
-    elif fault is Fault.TRUNCATE:
-        assert stats.truncated == 3
-    else:
-        assert stats.bytes_discarded > 0
-
-
-def test_live_stall_and_unplug(emulator: ServoEmulator) -> None:
-    with open_device("servo", emulator.path, ServoConfig(timeout=0.2)) as driver:
-        poll_for(driver, 0.05)
-        emulator.set_fault(Fault.STALL)
-        start = time.monotonic()
-        with pytest.raises(DeviceError, match="no valid data"):
-            poll_repeatedly(driver)
-        assert time.monotonic() - start < 0.2 + 0.25
+        poll_live(driver, 2)
         emulator.set_fault(Fault.UNPLUG)
         with pytest.raises(DeviceError):
             poll_repeatedly(driver)

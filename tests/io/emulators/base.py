@@ -1,8 +1,18 @@
-"""A pseudo-terminal device emulator running in a thread, with fault injection.
+"""A device emulator with fault injection, on a pseudo-terminal or on a manual clock.
 
-The driver under test opens :attr:`PtyEmulator.path` (the pty slave) through pyserial;
-the emulator owns the master side. It answers host commands (:meth:`on_command`) and,
-while streaming, sends one frame every ``period`` seconds (:meth:`next_frame`).
+The emulator answers host commands (:meth:`PtyEmulator.on_bytes`) and, while streaming,
+sends one frame every ``period`` seconds (:meth:`PtyEmulator.next_frame`). It runs in one
+of two ways:
+
+- on the wall clock (the default): a thread serves a pty; the driver under test opens
+  :attr:`PtyEmulator.path` (the slave) through pyserial. This exercises the real serial
+  path, so its tests must not assert wall-clock durations (a loaded machine stretches them).
+- on a :class:`~intelligent_lead.io.drivers.ManualClock`: no thread, no pty. The driver
+  talks to :meth:`PtyEmulator.port`, a :class:`~intelligent_lead.io.serial_port.SerialPort`
+  that serves the emulator inside each call and, when nothing is waiting, moves the clock
+  on to the next frame (at most one read timeout), as a blocking read would. Driver and
+  emulator share the clock, so timeouts, watchdogs and stamps are exact and the test
+  takes no wall time.
 """
 
 from __future__ import annotations
@@ -17,6 +27,9 @@ import time
 import tty
 from enum import Enum
 from typing import Any, Protocol
+
+from intelligent_lead.errors import DeviceError
+from intelligent_lead.io.drivers import ManualClock
 
 
 class Fault(Enum):
@@ -36,14 +49,16 @@ class Fault(Enum):
 
 
 class PtyEmulator(abc.ABC):
-    """Base class: pty, thread, output queue, faults.
+    """Base class: output queue, faults, and the pty thread or the manual-clock port.
 
     Args:
         period: streaming period, s.
         seed: seed of the garbage generator.
+        clock: run on this manual clock (talk to it through :meth:`port`); None: serve a
+            pty from a thread on the monotonic clock.
     """
 
-    def __init__(self, period: float, seed: int = 0) -> None:
+    def __init__(self, period: float, seed: int = 0, clock: ManualClock | None = None) -> None:
         self.period = period
         self.rng = random.Random(seed)
         self.streaming = False
@@ -54,20 +69,33 @@ class PtyEmulator(abc.ABC):
         self._rx = bytearray()
         self._stop = threading.Event()
         self._lock = threading.Lock()
-        master, slave = os.openpty()
-        tty.setraw(slave)
-        self._master: int | None = master
-        self._slave: int | None = slave
-        os.set_blocking(master, False)
-        self.path = os.ttyname(slave)
-        self._t0 = time.monotonic()
+        self._clock = clock
+        self._master: int | None = None
+        self._slave: int | None = None
+        self.path = ""
+        """The pty slave's path (wall-clock emulators only)."""
+        if clock is None:
+            master, slave = os.openpty()
+            tty.setraw(slave)
+            self._master, self._slave = master, slave
+            os.set_blocking(master, False)
+            self.path = os.ttyname(slave)
+        self._t0 = self._host_now()
+        self._next_t = 0.0
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     # --- lifecycle -------------------------------------------------------------------
     def start(self) -> PtyEmulator:
-        """Start the thread; returns self."""
-        self._thread.start()
+        """Start the thread (a no-op on a manual clock); returns self."""
+        if self._clock is None:
+            self._thread.start()
         return self
+
+    def port(self, read_timeout: float = 0.02) -> EmulatedPort:
+        """The serial port of a manual-clock emulator (``read_timeout``: s per empty read)."""
+        if self._clock is None:
+            raise ValueError("a wall-clock emulator is reached through its pty path")
+        return EmulatedPort(self, self._clock, read_timeout)
 
     def stop(self) -> None:
         """Stop the thread and close both pty ends."""
@@ -85,9 +113,24 @@ class PtyEmulator(abc.ABC):
                 os.close(self._master)
                 self._master = None
 
+    def _host_now(self) -> float:
+        return time.monotonic() if self._clock is None else self._clock.now()
+
     def now(self) -> float:
         """Seconds since the emulator was created."""
-        return time.monotonic() - self._t0
+        return self._host_now() - self._t0
+
+    @property
+    def unplugged(self) -> bool:
+        """Whether the UNPLUG fault is on (the host's reads and writes fail)."""
+        return self._fault is Fault.UNPLUG
+
+    def next_due(self) -> float:
+        """Emulator time of the next streamed frame, s (inf when not streaming)."""
+        if not self.streaming:
+            return float("inf")
+        now = self.now()
+        return now if now - self._next_t > self.period else self._next_t
 
     def set_fault(self, fault: Fault, frames: int | None = None) -> None:
         """Apply ``fault`` to the next ``frames`` streamed frames (None: until changed)."""
@@ -136,8 +179,21 @@ class PtyEmulator(abc.ABC):
         garbage = bytes(self.rng.randrange(256) for _ in range(self.rng.randrange(1, 40)))
         return garbage + frame
 
+    def serve(self) -> None:
+        """Answer the received commands, run the watchdogs, queue the frame that is due."""
+        if self._rx:
+            self.on_bytes(self._rx)
+        self.on_tick()
+        now = self.now()
+        if self.streaming and now >= self._next_t - 1e-9:  # tolerance: clock sums round
+            if now - self._next_t > self.period:
+                self._next_t = now  # (re)started streaming: no burst of catch-up frames
+            self._next_t += self.period
+            frame = self._faulted(self.next_frame())
+            self.send(frame)
+
     def _run(self) -> None:
-        next_t = self.now()
+        self._next_t = self.now()
         while not self._stop.is_set():
             if self._fault is Fault.UNPLUG:
                 self._close_master()
@@ -149,14 +205,7 @@ class PtyEmulator(abc.ABC):
             if readable:
                 with contextlib.suppress(OSError):  # no slave open right now
                     self._rx.extend(os.read(master, 4096))
-                self.on_bytes(self._rx)
-            self.on_tick()
-            if self.streaming and self.now() >= next_t:
-                if self.now() - next_t > self.period:
-                    next_t = self.now()  # (re)started streaming: no burst of catch-up frames
-                next_t += self.period
-                frame = self._faulted(self.next_frame())
-                self.send(frame)
+            self.serve()
             if self._tx and self._fault is not Fault.STALL:
                 try:
                     n = os.write(master, bytes(self._tx[:4096]))
@@ -167,6 +216,69 @@ class PtyEmulator(abc.ABC):
                 self._tx.clear()  # host not reading: the device overruns
 
 
+class EmulatedPort:
+    """A :class:`~intelligent_lead.io.serial_port.SerialPort` wired to a manual-clock emulator.
+
+    A write hands the bytes to the emulator (its reply is queued at once); a read serves
+    the emulator and, if nothing is waiting, advances the shared clock to the next frame
+    or by ``read_timeout``, whichever comes first, as a blocking read would wait.
+
+    Args:
+        emulator: the emulator (built with ``clock``).
+        clock: the clock shared with the driver under test.
+        read_timeout: the port's read timeout, s.
+    """
+
+    def __init__(self, emulator: PtyEmulator, clock: ManualClock, read_timeout: float) -> None:
+        self._emu = emulator
+        self._clock = clock
+        self._read_timeout = read_timeout
+        self.closed = False
+
+    def _check(self) -> None:
+        if self._emu.unplugged:
+            raise DeviceError("emulated port: device unplugged")
+        if self.closed:
+            raise DeviceError("emulated port: port is closed")
+
+    def read(self, n: int) -> bytes:
+        """Up to ``n`` bytes; waits (on the clock) for at most the read timeout."""
+        self._check()
+        emu = self._emu
+        emu.serve()
+        if not emu._tx:
+            wait = min(self._read_timeout, max(0.0, emu.next_due() - emu.now()))
+            self._clock.advance(wait)
+            emu.serve()
+            self._check()
+        out = bytes(emu._tx[:n])
+        del emu._tx[:n]
+        return out
+
+    def write(self, data: bytes) -> int:
+        """Hand ``data`` to the emulator."""
+        self._check()
+        self._emu._rx.extend(data)
+        self._emu.serve()
+        return len(data)
+
+    def close(self) -> None:
+        """Close the port (the emulator keeps its state)."""
+        self.closed = True
+
+    @property
+    def in_waiting(self) -> int:
+        """Bytes the emulator has queued for the host."""
+        self._check()
+        self._emu.serve()
+        return len(self._emu._tx)
+
+    def reset_input_buffer(self) -> None:
+        """Discard what the emulator queued."""
+        self._check()
+        self._emu._tx.clear()
+
+
 class _Pollable(Protocol):
     def poll(self, timeout: float | None = None) -> list[Any]: ...
 
@@ -175,3 +287,22 @@ def poll_repeatedly(device: _Pollable, step: float = 0.05, attempts: int = 200) 
     """Poll ``device`` in ``step`` s slices ``attempts`` times (a test expects it to raise)."""
     for _ in range(attempts):
         device.poll(step)
+
+
+def poll_for(
+    device: _Pollable, clock: ManualClock, seconds: float, step: float = 0.02
+) -> list[Any]:
+    """Everything ``device`` decodes in the next ``seconds`` of ``clock`` (``step`` s polls)."""
+    out: list[Any] = []
+    end = clock.now() + seconds
+    while clock.now() < end - 1e-9:
+        out += device.poll(min(step, end - clock.now()))
+    return out
+
+
+def hang(emulator: PtyEmulator, clock: ManualClock, seconds: float) -> None:
+    """The host stops talking for ``seconds``; the emulated device keeps running."""
+    end = clock.now() + seconds
+    while clock.now() < end - 1e-9:
+        clock.advance(min(emulator.period, end - clock.now()))
+        emulator.serve()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 
+from intelligent_lead.io.drivers import ManualClock
 from tests.io.emulators.base import PtyEmulator
 
 PP = {
@@ -53,8 +54,8 @@ class HokuyoEmulator(PtyEmulator):
         seed: garbage seed.
     """
 
-    def __init__(self, start_ms: int = 0, seed: int = 0) -> None:
-        super().__init__(period=0.025, seed=seed)
+    def __init__(self, start_ms: int = 0, seed: int = 0, clock: ManualClock | None = None) -> None:
+        super().__init__(period=0.025, seed=seed, clock=clock)
         self.start_ms = start_ms
         self.laser_on = False
         self.md: tuple[bytes, int, int, int] | None = None

@@ -12,6 +12,7 @@ import struct
 import threading
 from collections.abc import Callable, Sequence
 
+from intelligent_lead.io.drivers import ManualClock
 from tests.io.emulators.base import PtyEmulator
 from tests.io.emulators.servo import crc16
 
@@ -38,6 +39,7 @@ class LeadBoardEmulator(PtyEmulator):
         start_seq: first sequence number (near 65535 to test wrapping).
         start_us: board clock at start, µs (near 2^32 to test wrapping).
         period: frame period, s (the board's is 4 ms).
+        clock: run on this manual clock (see :class:`~tests.io.emulators.base.PtyEmulator`).
     """
 
     def __init__(
@@ -47,8 +49,9 @@ class LeadBoardEmulator(PtyEmulator):
         start_us: int = 0,
         seed: int = 0,
         period: float = 0.004,
+        clock: ManualClock | None = None,
     ) -> None:
-        super().__init__(period=period, seed=seed)
+        super().__init__(period=period, seed=seed, clock=clock)
         self.streaming = True
         self.pose = pose
         self.seq = start_seq

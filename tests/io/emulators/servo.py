@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import struct
 
+from intelligent_lead.io.drivers import ManualClock
 from tests.io.emulators.base import PtyEmulator
 
 
@@ -31,8 +32,8 @@ class ServoEmulator(PtyEmulator):
 
     WATCHDOG_S = 0.2
 
-    def __init__(self, seed: int = 0) -> None:
-        super().__init__(period=0.02, seed=seed)
+    def __init__(self, seed: int = 0, clock: ManualClock | None = None) -> None:
+        super().__init__(period=0.02, seed=seed, clock=clock)
         self.streaming = True
         self.speeds = (0, 0)
         self.last_command_t = self.now()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from intelligent_lead.io.drivers import ManualClock
 from tests.io.emulators.base import PtyEmulator
 
 
@@ -23,8 +24,9 @@ class StarGazerEmulator(PtyEmulator):
         poses: list[tuple[int, float, float, float, float]],
         dead_every: int = 0,
         seed: int = 0,
+        clock: ManualClock | None = None,
     ) -> None:
-        super().__init__(period=0.05, seed=seed)
+        super().__init__(period=0.05, seed=seed, clock=clock)
         self.poses = poses
         self.dead_every = dead_every
         self.parameters: dict[str, str] = {"MarkType": "HLD1S", "MarkMode": "Alone"}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import struct
 
+from intelligent_lead.io.drivers import ManualClock
 from tests.io.emulators.base import PtyEmulator
 
 
@@ -26,8 +27,10 @@ class XsensEmulator(PtyEmulator):
 
     DEVICE_ID = 0x03780123
 
-    def __init__(self, start_ticks: int = 0, seed: int = 0) -> None:
-        super().__init__(period=0.01, seed=seed)
+    def __init__(
+        self, start_ticks: int = 0, seed: int = 0, clock: ManualClock | None = None
+    ) -> None:
+        super().__init__(period=0.01, seed=seed, clock=clock)
         self.start_ticks = start_ticks
         self.counter = 0
         self.output_configuration = b""
