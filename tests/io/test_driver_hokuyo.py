@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from intelligent_lead.errors import DeviceError
-from intelligent_lead.io.drivers import HokuyoConfig, HokuyoDriver, open_device
+from intelligent_lead.io.drivers import HokuyoConfig, HokuyoDriver, ManualClock, open_device
 from intelligent_lead.io.drivers.hokuyo import (
     ScipDecoder,
     ScipResponse,
@@ -207,11 +207,7 @@ def collect(driver: HokuyoDriver, n: int) -> list[LaserScan]:
     return out
 
 
-def test_live_scans_match_emulator(emulator: HokuyoEmulator) -> None:
-    with open_device("hokuyo", emulator.path, HokuyoConfig(timeout=1.0)) as driver:
-        assert isinstance(driver, HokuyoDriver)
-        assert driver.version["PROT"] == "SCIP 2.0"
-        scans = collect(driver, 10)
+def check_scans_match(scans: list[LaserScan], emulator: HokuyoEmulator) -> None:
     for k, scan in enumerate(scans):
         sent = np.array(emulator.sent_scans[k][1], dtype=float)
         expected = np.where(sent < 20, np.inf, sent / 1000.0)
@@ -220,17 +216,35 @@ def test_live_scans_match_emulator(emulator: HokuyoEmulator) -> None:
         assert scan.angle_min == pytest.approx(-0.75 * math.pi)
         assert scan.angle_increment == pytest.approx(2 * math.pi / 1440)
         assert scan.scan_time == pytest.approx(0.025)
-    dt = np.diff([s.t for s in scans])
-    # the 24-bit stamp wrapped ~120 ms after start: host steps follow the device steps
-    # (mod 2^24 ms) up to the min-latency offset settling (it only shrinks, by the
-    # latency jitter of the first scans: a few ms, more on a loaded machine)
+    stamps = np.array([emulator.sent_scans[k][0] for k in range(len(scans))])
+    assert np.any(np.diff(stamps) < 0)  # the 24-bit stamp wrapped ~120 ms after start
+    assert np.all(np.diff([s.t for s in scans]) > 0)
+
+
+def test_live_scans_match_emulator(emulator: HokuyoEmulator) -> None:
+    with open_device("hokuyo", emulator.path, HokuyoConfig(timeout=1.0)) as driver:
+        assert isinstance(driver, HokuyoDriver)
+        assert driver.version["PROT"] == "SCIP 2.0"
+        scans = collect(driver, 10)
+    check_scans_match(scans, emulator)
+    assert wait_for(lambda: not emulator.streaming)  # QT sent on close
+
+
+def test_scans_stamped_on_the_host_clock_across_the_wrap() -> None:
+    clock = ManualClock(100.0)
+    emulator = HokuyoEmulator(start_ms=(1 << 24) - 120, clock=clock)
+    config = HokuyoConfig(timeout=1.0)
+    with open_device("hokuyo", emulator.port(config.read_timeout), config, clock) as driver:
+        assert isinstance(driver, HokuyoDriver)
+        scans = collect(driver, 10)
+    assert not emulator.streaming  # QT sent on close
+    check_scans_match(scans, emulator)
+    # host steps follow the device steps (mod 2^24 ms): the stamps are whole ms, so
+    # they agree to 1 ms; the newest scan is stamped within 1 ms of its arrival
     stamps = np.array([emulator.sent_scans[k][0] for k in range(len(scans))])
     device_dt = (np.diff(stamps) % (1 << 24)) / 1000.0
-    assert np.any(np.diff(stamps) < 0)  # it did wrap
-    assert np.all(dt > 0)
-    np.testing.assert_allclose(dt, device_dt, atol=0.02)
-    assert abs(scans[-1].t - time.monotonic()) < 0.5
-    assert wait_for(lambda: not emulator.streaming)  # QT sent on close
+    np.testing.assert_allclose(np.diff([s.t for s in scans]), device_dt, atol=1e-3 + 1e-9)
+    assert 0.0 <= clock.now() - scans[-1].t <= 1e-3 + 1e-9
 
 
 @pytest.mark.parametrize("fault", [Fault.CORRUPT, Fault.TRUNCATE, Fault.GARBAGE])
@@ -252,14 +266,18 @@ def test_live_faults_are_counted_and_recovered(emulator: HokuyoEmulator, fault: 
     assert emulator.faulted_frames == 3
 
 
-def test_live_stall_raises_within_timeout(emulator: HokuyoEmulator) -> None:
-    with open_device("hokuyo", emulator.path, HokuyoConfig(timeout=0.3)) as driver:
+def test_stall_raises_at_the_timeout() -> None:
+    clock = ManualClock(100.0)
+    emulator = HokuyoEmulator(clock=clock)
+    config = HokuyoConfig(timeout=0.3)
+    with open_device("hokuyo", emulator.port(config.read_timeout), config, clock) as driver:
         collect(driver, 1)
+        last = clock.now()
         emulator.set_fault(Fault.STALL)
-        start = time.monotonic()
         with pytest.raises(DeviceError, match="no valid data"):
             poll_repeatedly(driver)
-        assert time.monotonic() - start < 0.3 + 0.25
+        # detected on the first read after the timeout has passed
+        assert config.timeout < clock.now() - last <= config.timeout + config.read_timeout + 1e-9
 
 
 def test_live_unplug_raises(emulator: HokuyoEmulator) -> None:

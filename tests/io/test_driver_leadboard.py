@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import random
-import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -22,7 +21,7 @@ from intelligent_lead.io.drivers.leadboard import (
     encode_lead_frame,
 )
 from intelligent_lead.messages import EncoderReading, ForceReading, InputMessage, TrimPressed
-from tests.io.emulators.base import Fault, poll_repeatedly
+from tests.io.emulators.base import Fault, poll_for, poll_repeatedly
 from tests.io.emulators.leadboard import LeadBoardEmulator, lead_frame
 
 COUNTS = (0, 1, 4095, 2048, 100, 200, 300, 0x8ABC)
@@ -259,48 +258,60 @@ def board() -> Iterator[LeadBoardEmulator]:
         emu.stop()
 
 
-def _collect(driver: LeadBoardDriver, seconds: float) -> list[InputMessage]:
-    out: list[InputMessage] = []
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        out += driver.poll(0.02)
-    return out
-
-
-def test_live_board_counts_force_and_faults(board: LeadBoardEmulator) -> None:
-    driver = open_device("lead", board.path, LeadBoardConfig(timeout=1.0))
+def test_board_counts_force_and_faults() -> None:
+    clock = ManualClock(100.0)
+    board = LeadBoardEmulator(start_seq=65400, start_us=2**32 - 300_000, clock=clock)
+    config = LeadBoardConfig(timeout=1.0)
+    driver = open_device("lead", board.port(config.read_timeout), config, clock)
     assert isinstance(driver, LeadBoardDriver)
     try:
-        msgs = _collect(driver, 0.4)  # crosses the seq and µs wraps
+        msgs = poll_for(driver, clock, 0.4)  # crosses the seq and µs wraps
         board.skip(5)
-        msgs += _collect(driver, 0.1)
+        msgs += poll_for(driver, clock, 0.1)
         board.duplicate(3)
         board.swap(2)
-        msgs += _collect(driver, 0.1)
+        msgs += poll_for(driver, clock, 0.1)
         board.set_fault(Fault.GARBAGE, 10)
-        msgs += _collect(driver, 0.1)
+        msgs += poll_for(driver, clock, 0.1)
         board.set_fault(Fault.CORRUPT, 4)
-        msgs += _collect(driver, 0.2)
+        msgs += poll_for(driver, clock, 0.2)
     finally:
         driver.close()
     enc = [m for m in msgs if isinstance(m, EncoderReading)]
-    assert len(enc) >= 40  # ≈ 225 at 250 Hz over 0.9 s; a loaded machine starves the pty
-    with board.frames_lock:
-        sent = {seq: counts for seq, _, counts in board.sent}
+    # every frame the board put on the wire is one reading, except the 4 corrupted, the
+    # 2 swapped ones that came late (dropped), and the last, still in flight (the driver's
+    # one-byte read at the window's end took only its first byte); the copies are dropped
+    assert len(enc) == len(board.sent) - 4 - 2 - 1
+    sent = {seq: counts for seq, _, counts in board.sent}
     # every reading is exactly one frame the board sent (matched by its counts)
     sent_counts = set(sent.values())
     assert all(tuple(int(c) for c in m.counts) in sent_counts for m in enc)
     b = driver.board_stats
-    assert b.lost >= 5
+    assert b.lost == 5 + 2 + 4  # seq gaps: skipped, swapped (late), corrupted
     assert b.duplicates == 3
     assert b.out_of_order == 2
-    assert driver.stats.checksum_errors >= 4
+    assert driver.stats.checksum_errors == 4
     assert driver.stats.resyncs >= 1
     times = np.array([m.t for m in enc])
     assert np.all(np.diff(times) > 0)
     force = [m for m in msgs if isinstance(m, ForceReading)]
     assert force
     assert all(m.force == pytest.approx(8.0) and m.attached for m in force)
+
+
+def test_live_board_streams_over_the_pty(board: LeadBoardEmulator) -> None:
+    driver = open_device("lead", board.path, LeadBoardConfig(timeout=1.0))
+    assert isinstance(driver, LeadBoardDriver)
+    enc: list[EncoderReading] = []
+    try:
+        while len(enc) < 50:  # a stall raises after the driver's timeout
+            enc += [m for m in driver.poll(0.1) if isinstance(m, EncoderReading)]
+    finally:
+        driver.close()
+    with board.frames_lock:
+        sent_counts = {counts for _, _, counts in board.sent}
+    assert all(tuple(int(c) for c in m.counts) in sent_counts for m in enc)
+    assert np.all(np.diff([m.t for m in enc]) > 0)
 
 
 def test_stalled_and_unplugged_board_raise(board: LeadBoardEmulator) -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 import math
 import random
-import time
 from collections.abc import Iterator
 
 import pytest
@@ -13,7 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from intelligent_lead.errors import DeviceError
-from intelligent_lead.io.drivers import StarGazerConfig, StarGazerDriver, open_device
+from intelligent_lead.io.drivers import (
+    ManualClock,
+    StarGazerConfig,
+    StarGazerDriver,
+    open_device,
+)
 from intelligent_lead.io.drivers.stargazer import (
     LandmarkPose,
     StarGazerAck,
@@ -192,14 +196,22 @@ def test_live_faults_counted(emulator: StarGazerEmulator, fault: Fault) -> None:
         assert stats.bytes_discarded > 0
 
 
-def test_live_stall_and_unplug(emulator: StarGazerEmulator) -> None:
-    with open_device("stargazer", emulator.path, CONFIG) as driver:
+def test_stall_raises_at_the_timeout() -> None:
+    clock = ManualClock(100.0)
+    emulator = StarGazerEmulator(POSES, dead_every=4, clock=clock)
+    with open_device("stargazer", emulator.port(CONFIG.read_timeout), CONFIG, clock) as driver:
         collect(driver, 1)
+        last = clock.now()
         emulator.set_fault(Fault.STALL)
-        start = time.monotonic()
         with pytest.raises(DeviceError, match="no valid data"):
             poll_repeatedly(driver)
-        assert time.monotonic() - start < CONFIG.timeout + 0.25
+        # detected on the first read after the timeout has passed
+        assert CONFIG.timeout < clock.now() - last <= CONFIG.timeout + CONFIG.read_timeout + 1e-9
+
+
+def test_live_unplug_raises(emulator: StarGazerEmulator) -> None:
+    with open_device("stargazer", emulator.path, CONFIG) as driver:
+        collect(driver, 1)
         emulator.set_fault(Fault.UNPLUG)
         with pytest.raises(DeviceError):
             poll_repeatedly(driver)

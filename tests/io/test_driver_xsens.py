@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import random
 import struct
-import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -190,14 +189,25 @@ def test_live_faults_counted(emulator: XsensEmulator, fault: Fault) -> None:
         assert stats.bytes_discarded > 0
 
 
-def test_live_stall_and_unplug(emulator: XsensEmulator) -> None:
-    with open_device("xsens", emulator.path, XsensConfig(timeout=0.3)) as driver:
-        collect(driver, 1)
+def test_stall_raises_at_the_timeout() -> None:
+    clock = ManualClock(100.0)
+    emulator = XsensEmulator(clock=clock)
+    config = XsensConfig(timeout=0.3)
+    with open_device("xsens", emulator.port(config.read_timeout), config, clock) as driver:
+        samples = collect(driver, 20)
+        last = clock.now()
+        # 100 Hz on the device clock (10 kHz ticks), mapped onto the host clock exactly
+        np.testing.assert_allclose(np.diff([s.t for s in samples]), 0.01, atol=1e-4 + 1e-9)
         emulator.set_fault(Fault.STALL)
-        start = time.monotonic()
         with pytest.raises(DeviceError, match="no valid data"):
             poll_repeatedly(driver)
-        assert time.monotonic() - start < 0.3 + 0.25
+        # detected on the first read after the timeout has passed
+        assert config.timeout < clock.now() - last <= config.timeout + config.read_timeout + 1e-9
+
+
+def test_live_unplug_raises(emulator: XsensEmulator) -> None:
+    with open_device("xsens", emulator.path) as driver:
+        collect(driver, 1)
         emulator.set_fault(Fault.UNPLUG)
         with pytest.raises(DeviceError):
             poll_repeatedly(driver)
