@@ -175,7 +175,7 @@ def test_udp_source_join_loss_reacquisition_and_clock_offset() -> None:
             clock.advance(1 / 30)
             # the datagram leaves the tracker 2-6 ms after the frame time (network)
             tracker.send(clock.now() - 0.002 - 0.004 * (k % 2), user, TrackerAxes.OPTICAL)
-            for _ in range(200):  # wait for the datagram on a loaded machine
+            for _ in range(5000):  # wait (up to ~5 s) for the datagram on a loaded machine
                 msgs = source.poll(0.0)
                 if msgs or user is None:
                     break
@@ -215,7 +215,7 @@ def test_udp_source_drops_bad_and_late_datagrams_and_times_out() -> None:
         ]:
             sock.sendto(data, dest)
         got = []
-        for _ in range(200):
+        for _ in range(2500):  # up to ~5 s for the datagrams on a loaded machine
             got += source.poll(0.0)
             if source.out_of_order and source.skeleton_stats.malformed:
                 break
