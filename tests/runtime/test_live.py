@@ -1,8 +1,9 @@
 """Live plant: device threads, hand-over at the ticks, servo forwarding, mode checks.
 
-The first tests use fake devices (the Device protocol); the last runs the whole loop on
-the drivers against helper H's protocol emulators over pseudo-terminals, records it and
-replays the log bit for bit.
+The first tests use fake devices (the Device protocol) on a stepped host clock injected
+into the plant (``tests/runtime/stepped.py``): pacing and hand-over are exact and take no
+wall time. The last runs the whole loop in real time on the drivers against the protocol
+emulators over pseudo-terminals, records it and replays the log bit for bit.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from intelligent_lead.messages import (
     LaserScan,
     Source,
     WheelCommand,
-    WheelOdometry,
 )
 from intelligent_lead.runtime.live import (
     DEVICE_SOURCES,
@@ -35,49 +35,14 @@ from intelligent_lead.runtime.live import (
 )
 from intelligent_lead.runtime.loop import ControlClock
 from intelligent_lead.runtime.system import GuideRobotSystem, SystemConfig
+from tests.runtime.stepped import SteppedClock, SteppedSource
 
 
-class FakeSource:
-    """Produces one message per ``period`` s of the monotonic clock, stamped at production."""
-
-    def __init__(self, period: float = 0.01, fail_after: float = 0.0, backlog: int = 0) -> None:
-        self.period = period
-        self.fail_after = fail_after
-        self.closed = False
-        self.polls = 0
-        self.created = time.monotonic()
-        self._next = self.created
-        self._backlog: list[InputMessage] = [
-            WheelOdometry(t=self.created, left=0.0, right=0.0)
-        ] * backlog
-        """Decoded during the start-up handshake, before the run started."""
-
-    def poll(self, timeout: float | None = None) -> list[InputMessage]:
-        self.polls += 1
-        if self.fail_after and time.monotonic() - self.created > self.fail_after:
-            raise DeviceError("fake: cable pulled")
-        if self._backlog:
-            backlog, self._backlog = self._backlog, []
-            return backlog
-        now = time.monotonic()
-        if now - self._next > self.period:
-            self._next = now  # no catch-up burst
-        if now < self._next:
-            time.sleep(min(self._next - now, timeout or 0.0))
-            return []
-        self._next += self.period
-        out: list[InputMessage] = [WheelOdometry(t=time.monotonic(), left=0.1, right=0.2)]
-        return out
-
-    def close(self) -> None:
-        self.closed = True
-
-
-class FakeServo(FakeSource):
+class FakeServo(SteppedSource):
     """A message source that also takes commands; checks it is never entered twice."""
 
-    def __init__(self) -> None:
-        super().__init__(period=0.02)
+    def __init__(self, clock: SteppedClock) -> None:
+        super().__init__(clock, period=1 / 64)
         self.commands: list[WheelCommand] = []
         self.stops = 0
         self._busy = threading.Lock()
@@ -87,7 +52,7 @@ class FakeServo(FakeSource):
         if not self._busy.acquire(blocking=False):
             self.overlaps += 1
             return
-        time.sleep(0.0005)
+        time.sleep(0.0005)  # widen the window a second caller would hit
         self._busy.release()
 
     def poll(self, timeout: float | None = None) -> list[InputMessage]:
@@ -102,65 +67,100 @@ class FakeServo(FakeSource):
         self.stops += 1
 
 
+def stepped_plant(
+    clock: SteppedClock,
+    devices: dict[str, SteppedSource],
+    actuator: FakeServo | None = None,
+    config: LiveConfig | None = None,
+) -> LivePlant:
+    return LivePlant(devices, actuator, config, clock=clock, sleep=clock.sleep)
+
+
 def test_hand_over_at_ticks_restamped_from_start() -> None:
-    source = FakeSource(period=0.01, backlog=3)
-    plant = LivePlant({"servo": source}, None)
-    time.sleep(0.03)  # the backlog is stamped before the start: dropped
-    t0 = time.monotonic()
+    clock = SteppedClock(1000.0)
+    period = 1 / 128  # binary fractions: production times and ticks add up exactly
+    source = SteppedSource(clock, period=period, backlog=3)
+    plant = stepped_plant(clock, {"servo": source})
+    clock.advance(0.03)  # the backlog and the first three messages precede the start
+    t0 = clock.now()
     plant.start()
-    batches = [plant.advance(k * 0.05) for k in range(1, 7)]
-    elapsed = time.monotonic() - t0
+    ticks = [k / 16 for k in range(1, 7)]
+    batches = [plant.advance(t) for t in ticks]
     plant.close()
-    # paced to the wall clock: the last tick (0.3 s) is not handed over before 0.3 s from
-    # the start, less the 5 ms delivery margin (slack for a loaded machine's timer: 25 ms)
-    assert elapsed >= 0.3 - 0.005 - 0.025
+    margin = plant.config.delivery_margin
+    # paced: each tick waits for the host clock to reach it plus the delivery margin
+    assert clock.slept == pytest.approx([ticks[0] + margin] + [1 / 16] * 5)
+    assert plant.now() == pytest.approx(ticks[-1] + margin)
     assert source.closed
+    # each tick hands over exactly what was produced since the last one, restamped from
+    # the start; what arrived within the margin past a tick waits for the next
+    produced = [1000.0 + j * period for j in range(1, 100)]
+    stamps = [round((p - t0) * 1e9) / 1e9 for p in produced]
     previous = 0.0
-    for k, batch in enumerate(batches, start=1):
-        for msg in batch:
-            assert previous <= msg.t <= k * 0.05  # stamped ≤ the tick, on the run's clock
-            previous = msg.t
-    count = sum(len(b) for b in batches)
-    assert 10 <= count <= 32  # ≈ 100 Hz over 0.3 s (fewer on a loaded machine)
-    assert plant.stats.received["servo"] >= count
-    assert plant.stats.before_start == 3
+    for tick, batch in zip(ticks, batches, strict=True):
+        assert [m.t for m in batch] == [t for t in stamps if previous < t <= tick]
+        previous = tick
+    assert plant.stats.before_start == 3 + 3
+    assert plant.stats.received["servo"] == 3 + 3 + sum(1 for t in stamps if 0 < t <= 0.38)
+    assert (plant.stats.late, plant.stats.overruns) == (0, 0)
+    assert plant.stats.max_lag == pytest.approx(margin)
 
 
 def test_unpaced_plant_does_not_wait() -> None:
-    plant = LivePlant({}, None, LiveConfig(pace=False))
+    clock = SteppedClock()
+    plant = stepped_plant(clock, {}, config=LiveConfig(pace=False))
     plant.start()
-    t0 = time.monotonic()
     assert plant.advance(100.0) == []
-    assert time.monotonic() - t0 < 0.5
+    assert clock.slept == []
+    assert plant.stats.overruns == 0
+    plant.close()
+
+
+def test_overrun_is_counted_not_waited() -> None:
+    clock = SteppedClock()
+    plant = stepped_plant(clock, {})
+    plant.start()
+    plant.advance(0.05)
+    clock.advance(0.2)  # the loop's compute took four ticks
+    plant.advance(0.1)
+    assert clock.slept == pytest.approx([0.055])
+    assert plant.stats.overruns == 1
+    assert plant.stats.max_lag == pytest.approx(0.155)
     plant.close()
 
 
 def test_servo_commands_and_polls_never_overlap() -> None:
-    servo = FakeServo()
-    plant = LivePlant({"servo": servo}, servo)
+    clock = SteppedClock()
+    servo = FakeServo(clock)
+    plant = stepped_plant(clock, {"servo": servo}, servo)
     plant.start()
+    received = 0
     for k in range(1, 11):
-        plant.advance(k * 0.02)
-        plant.apply(WheelCommand(t=k * 0.02, left=0.1 * k, right=0.0))
+        received += len(plant.advance(k / 32))
+        plant.apply(WheelCommand(t=k / 32, left=0.1 * k, right=0.0))
     plant.close()
     assert servo.overlaps == 0
     assert [c.left for c in servo.commands] == pytest.approx([0.1 * k for k in range(1, 11)])
     assert servo.stops == 1  # close() stops the wheels
     assert plant.stats.commands == 10
+    assert received == 20  # 64 Hz for 10/32 s, every one handed over at its tick
     assert servo.polls > 10
 
 
 def test_device_failure_stops_the_run_and_the_wheels() -> None:
-    servo = FakeServo()
-    flaky = FakeSource(period=0.01, fail_after=0.2)
+    clock = SteppedClock()
+    servo = FakeServo(clock)
+    flaky = SteppedSource(clock, period=0.01, fail_after=0.2)
     config = SystemConfig(mode=DriveMode.MOBILE_JOYSTICK)
-    plant = LivePlant({"servo": servo, "laser": flaky}, servo)
+    plant = stepped_plant(clock, {"servo": servo, "laser": flaky}, servo)
     with pytest.raises(DeviceError, match="cable pulled"):
         run_live(plant, GuideRobotSystem(config), 5.0)
     assert servo.stops >= 1
     assert flaky.closed
     assert servo.closed
-    assert 0 < len(servo.commands) < 20
+    # the laser fails at the poll after 0.2 s (tick 0.20 + margin): ticks 0.05-0.15
+    # commanded the wheels, the fourth tick raised
+    assert len(servo.commands) == 3
 
 
 def test_advance_needs_start_and_start_is_once() -> None:
@@ -175,25 +175,23 @@ def test_advance_needs_start_and_start_is_once() -> None:
 
 
 def test_scans_are_rounded_to_what_the_log_keeps() -> None:
-    class Laser(FakeSource):
-        def poll(self, timeout: float | None = None) -> list[InputMessage]:
-            time.sleep(0.005)
-            return [
-                LaserScan(
-                    t=time.monotonic(),
-                    angle_min=-2.356194490192345,
-                    angle_increment=math.radians(0.25),
-                    range_min=0.023,
-                    range_max=30.0,
-                    ranges=np.array([0.523, 1.001, math.inf]),
-                )
-            ]
+    class Laser(SteppedSource):
+        def make(self, t: float) -> InputMessage:
+            return LaserScan(
+                t=t,
+                angle_min=-2.356194490192345,
+                angle_increment=math.radians(0.25),
+                range_min=0.023,
+                range_max=30.0,
+                ranges=np.array([0.523, 1.001, math.inf]),
+            )
 
-    plant = LivePlant({"hokuyo": Laser()}, None)
+    clock = SteppedClock()
+    plant = stepped_plant(clock, {"hokuyo": Laser(clock, period=0.025)})
     plant.start()
     scans = [m for m in plant.advance(0.05) if isinstance(m, LaserScan)]
     plant.close()
-    assert scans
+    assert len(scans) == 2  # 40 Hz for 50 ms
     scan = scans[0]
     np.testing.assert_array_equal(
         scan.ranges, np.array([0.523, 1.001, np.inf], np.float32).astype(float)

@@ -221,7 +221,7 @@ class LivePlant:
             then shares a lock with :meth:`apply`).
         config: settings.
         clock: the host clock the drivers stamp with (monotonic by default).
-        sleep: sleeper, s (injected for tests).
+        sleep: the pacing wait, s (injected with ``clock`` for tests).
     """
 
     def __init__(
@@ -279,7 +279,8 @@ class LivePlant:
                 if shared:
                     with self._lock:
                         messages = device.poll(timeout)
-                    self._sleep(self.config.servo_poll_pause)
+                    # a real pause (not the pacing sleeper): it only lets a command in
+                    self._stop.wait(self.config.servo_poll_pause)
                 else:
                     messages = device.poll(timeout)
             except DeviceError as exc:
