@@ -1,5 +1,7 @@
 """Without pyserial (the ``[drivers]`` extra), the tests that open a real or pseudo serial
-port skip with the reason; the decoders' and the fake port's tests still run."""
+port skip with the reason: those on a pty emulator (the ``emulator`` and ``board``
+fixtures, or an emulator's ``.path``) and those calling ``open_serial``. The decoders',
+the fake port's and the manual-clock emulator tests (``emulator.port()``) still run."""
 
 from __future__ import annotations
 
@@ -8,7 +10,8 @@ import re
 
 import pytest
 
-_OPENS_A_PORT = re.compile(r"\bopen_(serial|device|hokuyo|xsens|servo|stargazer)\b|\bemulator\b")
+_PTY_FIXTURES = frozenset({"emulator", "board"})
+_OPENS_A_PORT = re.compile(r"\bopen_serial\(|\b(emu|emulator|board)\.path\b")
 
 
 def _has_pyserial() -> bool:
@@ -25,5 +28,8 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     skip = pytest.mark.skip(reason="opens a serial port: needs pyserial (the [drivers] extra)")
     for item in items:
         function = getattr(item, "function", None)
-        if function is not None and _OPENS_A_PORT.search(inspect.getsource(function)):
+        if function is None:
+            continue
+        fixtures = set(getattr(item, "fixturenames", ()))
+        if fixtures & _PTY_FIXTURES or _OPENS_A_PORT.search(inspect.getsource(function)):
             item.add_marker(skip)
