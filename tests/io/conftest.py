@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import inspect
 import re
+from pathlib import Path
 
 import pytest
 
+_HERE = Path(__file__).parent
 _PTY_FIXTURES = frozenset({"emulator", "board"})
 _OPENS_A_PORT = re.compile(r"\bopen_serial\(|\b(emu|emulator|board)\.path\b")
 
@@ -28,7 +30,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     skip = pytest.mark.skip(reason="opens a serial port: needs pyserial (the [drivers] extra)")
     for item in items:
         function = getattr(item, "function", None)
-        if function is None:
+        if function is None or not item.path.is_relative_to(_HERE):  # the hook sees all items
             continue
         fixtures = set(getattr(item, "fixturenames", ()))
         if fixtures & _PTY_FIXTURES or _OPENS_A_PORT.search(inspect.getsource(function)):
