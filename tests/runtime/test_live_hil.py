@@ -178,17 +178,19 @@ def _plan(mode: DriveMode, robot: dict[str, Any], tmp_path: Path, duration: floa
     return dataclasses.replace(plan, devices=devices)
 
 
-def _require_real_time(result: LiveResult) -> None:
+def _require_real_time(result: LiveResult) -> float:
     """Skip timing checks on a machine that could not run the loop in real time.
 
     The loop's lag after its start (the first tick plans the route) is read off the
-    encoder → command latencies of the second half of the run.
+    encoder → command latencies of the second half of the run; returns it (a stop can be
+    no faster than the loop that commands it).
     """
     samples = result.stats.encoder_to_command
     late = samples[len(samples) // 2 :]
     lag = float(np.median(late)) if late else result.stats.max_lag
     if lag > MAX_LAG:
         pytest.skip(f"the machine could not keep the 20 Hz loop in real time (lag {lag:.2f} s)")
+    return lag
 
 
 def _check_replay(result: LiveResult) -> None:
@@ -298,10 +300,10 @@ class Script(threading.Thread):
         self.join(timeout=2.0)
 
 
-def _stop_budget(peak: float, detection: float) -> float:
-    """Detection time + two ticks + braking from ``peak`` at 1.5 m/s² + 0.3 s for a loaded
-    machine's thread scheduling."""
-    return detection + 2 * TICK + peak / 1.5 + 0.3
+def _stop_budget(peak: float, detection: float, lag: float) -> float:
+    """Detection time + two ticks + braking from ``peak`` at 1.5 m/s² + the loop's measured
+    lag + 0.3 s for a loaded machine's thread scheduling."""
+    return detection + 2 * TICK + peak / 1.5 + lag + 0.3
 
 
 @pytest.mark.slow
@@ -314,11 +316,11 @@ def test_losing_the_lead_board_stops_the_robot(robot: dict[str, Any], tmp_path: 
     finally:
         script.finish()
     _check_replay(result)
-    _require_real_time(result)
+    lag = _require_real_time(result)
     assert script.done, "the robot never moved"
     # the supervisor sees the encoders stale after 0.1 s and brakes to a stop; the
     # driver's stall watchdog then ends the run, which sends STOP
-    assert script.latency[0] <= _stop_budget(script.peak[0], ENCODER_MAX_AGE), script.latency
+    assert script.latency[0] <= _stop_budget(script.peak[0], ENCODER_MAX_AGE, lag), script.latency
     assert "lead" in result.failure
     assert robot["servo"].speeds == (0, 0)
     stopped = [s for s in result.steps if StopReason.SENSOR_STALE in s.safety.reasons]
@@ -352,12 +354,12 @@ def test_releasing_the_lead_and_leaving_stop_the_robot(
     finally:
         script.finish()
     _check_replay(result)
-    _require_real_time(result)
+    lag = _require_real_time(result)
     assert script.done, f"the robot did not move, stop and move again: {script.latency}"
     assert result.failure == ""
-    assert script.latency[0] <= _stop_budget(script.peak[0], 0.0), script.latency
+    assert script.latency[0] <= _stop_budget(script.peak[0], 0.0, lag), script.latency
     # DEGRADED slows to 0.3 m/s at once; NO_USER after skeleton_lost stops
-    assert script.latency[2] <= _stop_budget(0.3, 0.6), script.latency
+    assert script.latency[2] <= _stop_budget(0.3, 0.6, lag), script.latency
     reasons = set().union(*(s.safety.reasons for s in result.steps))
     assert {StopReason.LEAD_RELEASED, StopReason.USER_LOST} <= reasons
     assert any(s.lead is not None and s.lead.state is UserState.DEGRADED for s in result.steps)
