@@ -117,3 +117,40 @@ def test_progress_watch_reports_a_stall_after_its_time() -> None:
     assert watch.update(3.0, 4.45)
     watch.reset(3.0)
     assert not watch.update(4.0, 4.45)
+
+
+def _channel(cells: int, res: float = 0.05) -> OccupancyGrid:
+    """A 3 m × 2 m room split at x = 1.5 m by a wall with a channel ``cells`` cells wide."""
+    rows, cols = round(2.0 / res), round(3.0 / res)
+    occ = np.zeros((rows, cols), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    mid = cols // 2
+    occ[:, mid - 2 : mid + 2] = True
+    lo = rows // 2 - cells // 2
+    occ[lo : lo + cells, mid - 2 : mid + 2] = False
+    return OccupancyGrid(occ, res)
+
+
+@pytest.mark.parametrize("cells", [8, 9, 12])
+def test_margin_zero_refuses_a_channel_narrower_than_the_footprint(cells: int) -> None:
+    # a channel of n cells (n·res wide) is crossed by cell centres; the best one sits
+    # (⌈n/2⌉ − ½)·res from either wall: a disc of that radius fits exactly (touching is
+    # no collision), one 1 mm wider does not
+    res = 0.05
+    grid = _channel(cells, res)
+    fits = (math.ceil(cells / 2) - 0.5) * res
+    start, goal = (0.5, 1.0), (2.5, 1.0)
+    plan = plan_with_fallbacks(
+        grid, start, goal, fits, (0.0,), start_within=0.3, goal_within=1.0, clearance_weight=0.0
+    )
+    # every cell of the path clears every wall square by the radius (brute force)
+    occ_rc = np.argwhere(grid.occupied)
+    centres = grid.cell_to_world(occ_rc.astype(np.float64))
+    for x, y in plan.dense[1:-1]:
+        qx = np.maximum(np.abs(centres[:, 0] - x) - res / 2, 0.0)
+        qy = np.maximum(np.abs(centres[:, 1] - y) - res / 2, 0.0)
+        assert float(np.hypot(qx, qy).min()) >= fits - 1e-9
+    with pytest.raises(NoPathError):
+        plan_with_fallbacks(
+            grid, start, goal, fits + 0.001, (0.0,), start_within=0.3, goal_within=1.0
+        )

@@ -64,7 +64,7 @@ from intelligent_lead.messages import (
 from intelligent_lead.navigation import maps
 from intelligent_lead.navigation.control import ControllerConfig
 from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate, load_map_server
-from intelligent_lead.navigation.path_follow import PathFallbackVFH
+from intelligent_lead.navigation.path_follow import PathFallbackVFH, PathFollowConfig
 from intelligent_lead.navigation.recovery import Recovery, RecoveryConfig
 from intelligent_lead.navigation.replanning import (
     PlannedPath,
@@ -462,7 +462,11 @@ def navigate(
     )
     system_config = _system_config(config, plan.waypoints)
     system = GuideRobotSystem(system_config)
-    vfh = PathFallbackVFH(system_config.vfh)
+    controller = system_config.controller
+    # the admissible speed brakes as the slower of the command ramp and the wheels can
+    decel = min(controller.max_linear_accel, controller.kinematics.max_wheel_accel)
+    follow = PathFollowConfig(cruise_speed=config.max_speed, deceleration=decel)
+    vfh = PathFallbackVFH(system_config.vfh, follow)
     vfh.set_path(plan.dense)
     system.vfh = vfh
     recovery = Recovery(config.recovery, grid, radius)

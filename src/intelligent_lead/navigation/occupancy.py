@@ -31,6 +31,7 @@ __all__ = [
     "CellState",
     "OccupancyGrid",
     "inflate",
+    "inflate_footprint",
     "load_map_server",
     "read_pgm",
 ]
@@ -167,6 +168,30 @@ def inflate(grid: OccupancyGrid, radius: float) -> OccupancyGrid:
         return grid
     dist = ndimage.distance_transform_edt(~occ) * grid.resolution
     grown = (dist <= radius + 1e-9) & ~occ
+    data = grid.data.copy()
+    data[grown] = CellState.OCCUPIED
+    return grid.with_data(data)
+
+
+def inflate_footprint(grid: OccupancyGrid, radius: float) -> OccupancyGrid:
+    """Block every free cell where a disc of ``radius`` (m) centred on the cell centre
+    would overlap an obstacle cell.
+
+    An obstacle cell is a square, not a point: the clearance of a cell centre is its
+    distance to the nearest obstacle cell's centre less half a cell (the clearance the
+    simulator scores a robot by). A cell is blocked when that clearance is below
+    ``radius``; a disc that exactly touches an obstacle is not blocked. :func:`inflate`
+    measures centre to centre, so a cell it leaves free can hold a disc that reaches
+    ``resolution / 2`` into an obstacle cell.
+    """
+    if not (math.isfinite(radius) and radius >= 0):
+        raise InvalidInputError(f"footprint radius must be non-negative, got {radius}")
+    occ = grid.occupied
+    if not occ.any():
+        return grid
+    res = grid.resolution
+    clearance = ndimage.distance_transform_edt(~occ) * res - 0.5 * res
+    grown = (clearance < radius - 1e-9) & ~occ
     data = grid.data.copy()
     data[grown] = CellState.OCCUPIED
     return grid.with_data(data)

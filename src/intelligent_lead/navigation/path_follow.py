@@ -14,17 +14,25 @@ decided on the actual gap geometry of the newest scan rather than on the histogr
 * VFH+ is asked for a direction toward the lookahead point. When its choice lies within
   ``agree_tolerance`` of that direction, VFH+ steers (the thesis's behaviour).
 * Otherwise, when the straight **corridor** from the robot to the lookahead point — the
-  robot disc swept along it, ``robot_radius − laser_tolerance`` wide on each side — holds
-  fewer than ``min_points`` laser end points, the robot follows the path instead: the
-  chosen direction is the lookahead direction and the speed factor falls with the gap
-  margin (the smallest distance of an end point from the corridor's centre line, less the
-  robot radius), from 1 at ``slow_margin`` to ``min_speed_factor`` at contact.
-  ``laser_tolerance`` (default 0.05 m, about 1.7 σ of the simulated Hokuyo's 0.03 m
-  noise) and ``min_points`` keep range noise on a gap's edge from closing a gap the
-  robot fits.
+  robot disc swept along it, ``robot_radius`` wide on each side (the footprint itself) —
+  holds fewer than ``min_points`` laser end points, the robot follows the path instead:
+  the chosen direction is the lookahead direction and the speed factor falls with the gap
+  margin, from 1 at ``slow_margin`` to ``min_speed_factor`` at contact. The gap margin is
+  the ``min_points``-th smallest distance of an end point from the corridor's centre
+  line, less the robot radius: up to ``min_points − 1`` stray points (range noise on a
+  gap's edge) neither close a gap the robot fits nor count toward its margin, and a gap
+  narrower than the footprint is refused (an obstacle of the scanner's resolution is hit
+  by many beams).
 * When the corridor is not clear either, VFH+'s own decision stands (possibly blocked:
   the controller turns on the spot toward the target and the run's progress watch
   starts a recovery).
+* **Admissible speed**, whichever steers: the robot moves along its current heading
+  while it turns toward the chosen direction and needs ``v² / 2a`` to stop. The free
+  travel of the footprint straight along the heading and along the chosen direction
+  (:func:`sweep_distance`, robust to the same stray points) less ``stop_buffer`` and the
+  distance covered in ``reaction_time`` caps the speed at ``√(2 a d)`` (the dynamic
+  window's admissible velocities), so the footprint never grazes an obstacle while the
+  robot swings onto the path.
 
 :attr:`PathFallbackVFH.fallback_ticks` counts the decisions the fallback made.
 """
@@ -47,6 +55,7 @@ __all__ = [
     "PathFollowConfig",
     "corridor_margin",
     "lookahead_point",
+    "sweep_distance",
 ]
 
 Point = tuple[float, float]
@@ -59,39 +68,65 @@ def _wrap(a: float) -> float:
 
 @dataclass(frozen=True, slots=True)
 class PathFollowConfig:
-    """Parameters of the path fallback (m, rad).
+    """Parameters of the path fallback (m, rad, s).
 
     Attributes:
         lookahead: distance along the path to the point followed, m.
         agree_tolerance: VFH+ steers while its choice is this close to the path, rad.
-        laser_tolerance: the corridor is this much narrower than the robot disc, m.
-        min_points: end points inside the corridor that close it.
+        min_points: end points inside the footprint's corridor that close it (fewer are
+            taken for range noise).
         slow_margin: gap margin from which on the fallback drives at full speed, m.
         min_speed_factor: speed factor at zero margin.
         search_window: path points searched ahead of the last nearest one.
+        cruise_speed: the speed a speed factor of 1 commands, m/s.
+        deceleration: braking deceleration of the drive, m/s².
+        stop_buffer: clearance the admissible speed keeps when stopped, m.
+        reaction_time: time from a decision to the drive braking, s.
     """
 
     lookahead: float = 0.35
     agree_tolerance: float = math.radians(10.0)
-    laser_tolerance: float = 0.05
     min_points: int = 3
     slow_margin: float = 0.3
     min_speed_factor: float = 0.2
     search_window: int = 60
+    cruise_speed: float = 0.5
+    deceleration: float = 1.0
+    stop_buffer: float = 0.03
+    reaction_time: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("lookahead", "slow_margin", "min_speed_factor"):
+        for name in (
+            "lookahead",
+            "slow_margin",
+            "min_speed_factor",
+            "cruise_speed",
+            "deceleration",
+        ):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v > 0):
                 raise ConfigurationError(f"{name} must be positive, got {v}")
         if not (0 <= self.agree_tolerance <= math.pi):
             raise ConfigurationError("agree_tolerance must be in [0, π]")
-        if not (math.isfinite(self.laser_tolerance) and self.laser_tolerance >= 0):
-            raise ConfigurationError("laser_tolerance must be ≥ 0")
+        for name in ("stop_buffer", "reaction_time"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigurationError(f"{name} must be ≥ 0, got {v}")
         if self.min_points < 1 or self.search_window < 1:
             raise ConfigurationError("min_points and search_window must be ≥ 1")
         if self.min_speed_factor > 1:
             raise ConfigurationError("min_speed_factor must be ≤ 1")
+
+    def admissible_factor(self, free: float, speed: float) -> float:
+        """Speed factor ``√(2 a d) / cruise_speed`` (≤ 1) for a free travel of ``free`` m
+        at the current ``speed`` (m/s): ``d = free − stop_buffer − |speed| ·
+        reaction_time``, 0 when that is not positive."""
+        if not math.isfinite(free):
+            return 1.0
+        d = free - self.stop_buffer - abs(speed) * self.reaction_time
+        if d <= 0:
+            return 0.0
+        return min(1.0, math.sqrt(2.0 * self.deceleration * d) / self.cruise_speed)
 
 
 def lookahead_point(
@@ -124,14 +159,22 @@ def lookahead_point(
     return (float(path[-1, 0]), float(path[-1, 1])), k
 
 
+def _kth(values: FloatArray, k: int) -> float:
+    """The ``k``-th smallest of ``values`` (1-based), ``inf`` with fewer."""
+    if values.size < k:
+        return math.inf
+    return float(np.partition(values, k - 1)[k - 1])
+
+
 def corridor_margin(
     points: FloatArray, start: Point, end: Point, half_width: float, min_points: int
 ) -> float:
     """Gap margin of the straight corridor from ``start`` to ``end`` among ``points`` (N×2).
 
-    Returns the smallest distance of a point from the segment, less ``half_width``, or
-    ``-inf`` when ``min_points`` or more points lie within ``half_width`` of the segment
-    (the corridor is closed); ``inf`` with no points.
+    Returns the ``min_points``-th smallest distance of a point from the segment, less
+    ``half_width`` (the ``min_points − 1`` nearer ones are taken for noise), or ``-inf``
+    when ``min_points`` or more points lie within ``half_width`` of the segment (the
+    corridor is closed); ``inf`` with fewer than ``min_points`` points.
     """
     if points.shape[0] == 0:
         return math.inf
@@ -142,9 +185,34 @@ def corridor_margin(
     rel = points - a
     s = np.clip(rel @ ab / denom, 0.0, 1.0) if denom > 0 else np.zeros(points.shape[0])
     d = np.hypot(rel[:, 0] - s * ab[0], rel[:, 1] - s * ab[1])
-    if int(np.count_nonzero(d < half_width)) >= min_points:
+    kth = _kth(d, min_points)
+    if kth < half_width:
         return -math.inf
-    return float(d.min()) - half_width
+    return kth - half_width
+
+
+def sweep_distance(
+    points: FloatArray, origin: Point, direction: float, radius: float, min_points: int
+) -> float:
+    """How far a disc of ``radius`` at ``origin`` moves straight along ``direction``
+    (world rad) before it touches the ``min_points``-th of ``points`` (N×2), m.
+
+    A point at ``a`` m along the direction and ``l`` m to its side (``|l| < radius``) is
+    touched after ``a − √(radius² − l²)`` (0 when the disc already overlaps it and it
+    does not lie wholly behind); points the disc passes by or has left behind do not
+    count. ``inf`` when fewer than ``min_points`` points are in the way.
+    """
+    if points.shape[0] == 0:
+        return math.inf
+    ux, uy = math.cos(direction), math.sin(direction)
+    rx = points[:, 0] - origin[0]
+    ry = points[:, 1] - origin[1]
+    along = rx * ux + ry * uy
+    side = -rx * uy + ry * ux
+    half = np.sqrt(np.maximum(radius * radius - side * side, 0.0))
+    in_way = (np.abs(side) < radius) & (along + half > 0.0)
+    touch = np.maximum(along[in_way] - half[in_way], 0.0)
+    return _kth(touch, min_points)
 
 
 class PathFallbackVFH(VFHPlus):
@@ -214,13 +282,31 @@ class PathFallbackVFH(VFHPlus):
         result = super().evaluate(t, heading, along, speed, dist)
         self.decisions += 1
         if result.chosen is not None and abs(_wrap(result.chosen - along)) <= f.agree_tolerance:
-            return result
+            return self._admissible(result, heading, speed)
         radius = self.config.robot_radius
-        half = max(radius - f.laser_tolerance, 0.0)
-        margin = corridor_margin(self._points, (px, py), look, half, f.min_points)
+        margin = corridor_margin(self._points, (px, py), look, radius, f.min_points)
         if not math.isfinite(margin) and margin < 0:
-            return result
-        gap = margin + half - radius  # margin of the true footprint
-        factor = min(1.0, max(f.min_speed_factor, gap / f.slow_margin))
+            return self._admissible(result, heading, speed)
+        factor = min(1.0, max(f.min_speed_factor, margin / f.slow_margin))
         self.fallback_ticks += 1
-        return replace(result, chosen=_wrap(along), speed_factor=factor)
+        return self._admissible(
+            replace(result, chosen=_wrap(along), speed_factor=factor), heading, speed
+        )
+
+    def _admissible(self, result: VFHResult, heading: float, speed: float) -> VFHResult:
+        """``result`` with its speed factor capped by the admissible speed (module
+        docstring)."""
+        if self._position is None or result.chosen is None:
+            return result
+        f = self.follow
+        radius = self.config.robot_radius
+        free = sweep_distance(self._points, self._position, heading, radius, f.min_points)
+        if abs(_wrap(result.chosen - heading)) > 1e-6:
+            free = min(
+                free,
+                sweep_distance(self._points, self._position, result.chosen, radius, f.min_points),
+            )
+        cap = f.admissible_factor(free, speed)
+        if cap >= result.speed_factor:
+            return result
+        return replace(result, speed_factor=cap)

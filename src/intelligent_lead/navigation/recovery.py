@@ -26,7 +26,7 @@ import numpy as np
 
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.messages import Pose2D
-from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate
+from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate_footprint
 
 __all__ = ["Recovery", "RecoveryConfig", "RecoveryPhase", "rear_is_clear"]
 
@@ -91,13 +91,14 @@ class Recovery:
 
     Args:
         config: parameters.
-        grid: the known map (bare); inflated here by ``robot_radius + rear_margin``.
+        grid: the known map (bare); blocked here where the disc of ``robot_radius +
+            rear_margin`` would overlap an obstacle cell.
         robot_radius: footprint radius, m.
     """
 
     def __init__(self, config: RecoveryConfig, grid: OccupancyGrid, robot_radius: float) -> None:
         self.config = config
-        self._inflated = inflate(grid, robot_radius + config.rear_margin)
+        self._inflated = inflate_footprint(grid, robot_radius + config.rear_margin)
         self.phase = RecoveryPhase.DONE
         self._face = 0.0
         self._phase_t = 0.0

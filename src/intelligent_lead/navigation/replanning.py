@@ -2,10 +2,13 @@
 
 What a navigation run needs around plain A* (:mod:`~intelligent_lead.navigation.planner`):
 
-* **Margin ladder.** The map is inflated by the robot radius plus each of ``margins`` in
-  turn (widest first); the first that gives a path wins. Wide margins keep the waypoints
-  clear of VFH+'s enlarged obstacles where the map allows; the narrowest still passes a
-  gap the robot fits through.
+* **Margin ladder.** The map's free cells are kept where the robot disc, grown by each of
+  ``margins`` in turn (widest first), clears every obstacle cell's square
+  (:func:`~intelligent_lead.navigation.occupancy.inflate_footprint`); the first that gives
+  a path wins. Wide margins keep the waypoints clear of VFH+'s enlarged obstacles where
+  the map allows; the narrowest (margin 0) still passes a gap the robot fits through and
+  refuses one it does not: every cell of the path holds the footprint clear of the
+  obstacles.
 * **Clearance cost.** On the winning inflation, A* adds a cost to cells nearer than
   ``preferred_clearance`` to an obstacle (:func:`clearance_cost`), so in a field of
   obstacles the path runs down the middle of the gaps instead of grazing the inflation's
@@ -33,7 +36,7 @@ from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
 from intelligent_lead.errors import ConfigurationError, NoPathError
-from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate
+from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate_footprint
 from intelligent_lead.navigation.planner import astar_cells, line_of_sight, simplify_cells
 
 __all__ = [
@@ -161,8 +164,7 @@ def plan_with_fallbacks(
         else None
     )
     for margin in margins:
-        inflation = robot_radius + margin
-        blocked = inflate(grid, inflation).occupied
+        blocked = inflate_footprint(grid, robot_radius + margin).occupied
         try:
             s = nearest_free(grid, blocked, start, start_within)
             g = nearest_free(grid, blocked, goal, goal_within)

@@ -51,6 +51,8 @@ DEFAULT_BOX_HEIGHT = 0.75
 
 _EPS = 1e-12
 _SPHERE_TRACE_STEPS = 256
+_EXACT_SEARCH_CELLS = 16
+"""Cells searched each way for the exact grid clearance of one point."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,6 +192,7 @@ class World:
         tops = np.concatenate([self._cyl_h, self._box_h])
         self._top_min = float(tops.min()) if tops.size else math.inf
         self._sdf: FloatArray | None = None
+        self._occ: NDArray[np.bool_] | None = None
         self._grid_tf: tuple[float, float, float, float, float] | None = None
         if grid is not None:
             self._prepare_grid(grid)
@@ -226,6 +229,7 @@ class World:
         inside = ndimage.distance_transform_edt(occ) * res - 0.5 * res
         sdf = np.where(occ, -inside, outside).astype(np.float64)
         self._sdf = sdf
+        self._occ = occ
         ox, oy, oyaw = (float(v) for v in grid.origin)
         self._grid_tf = (ox, oy, math.cos(oyaw), math.sin(oyaw), res)
 
@@ -416,11 +420,19 @@ class World:
 
         Returns:
             (N,) signed distances; walls are thin (never negative); ``inf`` in an empty
-            world. Grid clearance is exact to half a cell.
+            world. Grid clearance is the lookup of the point's cell (off by up to
+            ``resolution/√2``); :meth:`clearance_at` is exact near a grid's obstacles.
         """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if pts.shape[0] == 1 and not self._box_c.shape[0] and self._sdf is None:
             return np.array((self._clearance_one(*pts[0].tolist()),))
+        best = self._shape_clearance(pts)
+        if self._sdf is not None:
+            best = np.minimum(best, self._grid_clearance(pts, outside=np.inf))
+        return best
+
+    def _shape_clearance(self, pts: FloatArray) -> FloatArray:
+        """:meth:`clearance` of (N, 2) points to the walls, cylinders and boxes only."""
         if not np.all(np.isfinite(pts)):
             raise InvalidInputError("clearance points must be finite")
         px = pts[:, 0:1]
@@ -444,15 +456,60 @@ class World:
             out = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
             d = out + np.minimum(np.maximum(qx, qy), 0.0)
             best = np.minimum(best, d.min(axis=1))
-        if self._sdf is not None:
-            best = np.minimum(best, self._grid_clearance(pts, outside=np.inf))
         return best
 
     def clearance_at(self, x: float, y: float) -> float:
-        """:meth:`clearance` of one point (m), without building arrays where it can."""
+        """:meth:`clearance` of one point (m), without building arrays where it can.
+
+        Near a grid's obstacles the grid part is exact: the distance from the point
+        itself (not its cell's centre) to the nearest occupied cell's square (see
+        :meth:`_grid_clearance_exact`); the collision checks score a robot by it.
+        """
         if not self._box_c.shape[0] and self._sdf is None:
             return self._clearance_one(x, y)
-        return float(self.clearance(np.array([[x, y]]))[0])
+        if self._sdf is None:
+            return float(self.clearance(np.array([[x, y]]))[0])
+        shapes = (
+            float(self._shape_clearance(np.array([[x, y]]))[0])
+            if self._box_c.shape[0]
+            else self._clearance_one(x, y)
+        )
+        return min(shapes, self._grid_clearance_exact(x, y))
+
+    def _grid_clearance_exact(self, x: float, y: float) -> float:
+        """Distance from ``(x, y)`` to the nearest occupied cell (a square), m.
+
+        The cell lookup of :meth:`_grid_clearance` scores the cell's centre (off by up to
+        ``resolution/√2`` from the point). The point's exact distance is at most that
+        value plus ``resolution/√2``, so every square that can be nearer lies within
+        ``⌈value/resolution + 1.75⌉`` cells; those are searched when that is at most
+        ``_EXACT_SEARCH_CELLS`` (farther from obstacles the lookup stands). Inside an
+        occupied cell, and outside the grid, the lookup's value is returned.
+        """
+        assert self._sdf is not None
+        assert self._occ is not None
+        assert self._grid_tf is not None
+        ox, oy, ca, sa, res = self._grid_tf
+        rx, ry = x - ox, y - oy
+        u = ca * rx + sa * ry
+        v = -sa * rx + ca * ry
+        col, row = math.floor(u / res), math.floor(v / res)
+        rows, cols = self._sdf.shape
+        if not (0 <= row < rows and 0 <= col < cols):
+            return math.inf
+        approx = float(self._sdf[row, col])
+        if approx <= 0.0:
+            return approx
+        k = math.ceil(approx / res + 1.75)
+        if k > _EXACT_SEARCH_CELLS:
+            return approx
+        r0, c0 = max(0, row - k), max(0, col - k)
+        rr, cc = np.nonzero(self._occ[r0 : row + k + 1, c0 : col + k + 1])
+        if rr.size == 0:
+            return approx
+        qx = np.maximum(np.abs(u - (cc + c0 + 0.5) * res) - 0.5 * res, 0.0)
+        qy = np.maximum(np.abs(v - (rr + r0 + 0.5) * res) - 0.5 * res, 0.0)
+        return float(np.hypot(qx, qy).min())
 
     def _clearance_one(self, px: float, py: float) -> float:
         """:meth:`clearance` of one point of a world of walls and cylinders, in floats."""
