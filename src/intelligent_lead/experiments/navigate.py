@@ -63,7 +63,12 @@ from intelligent_lead.messages import (
 )
 from intelligent_lead.navigation import maps
 from intelligent_lead.navigation.control import ControllerConfig
-from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate, load_map_server
+from intelligent_lead.navigation.occupancy import (
+    OccupancyGrid,
+    inflate,
+    load_map_server,
+    obstacle_outline,
+)
 from intelligent_lead.navigation.path_follow import PathFallbackVFH, PathFollowConfig
 from intelligent_lead.navigation.recovery import Recovery, RecoveryConfig
 from intelligent_lead.navigation.replanning import (
@@ -467,6 +472,7 @@ def navigate(
     decel = min(controller.max_linear_accel, controller.kinematics.max_wheel_accel)
     follow = PathFollowConfig(cruise_speed=config.max_speed, deceleration=decel)
     vfh = PathFallbackVFH(system_config.vfh, follow)
+    vfh.set_known_obstacles(obstacle_outline(grid))
     vfh.set_path(plan.dense)
     system.vfh = vfh
     recovery = Recovery(config.recovery, grid, radius)

@@ -33,6 +33,7 @@ __all__ = [
     "inflate",
     "inflate_footprint",
     "load_map_server",
+    "obstacle_outline",
     "read_pgm",
 ]
 
@@ -195,6 +196,41 @@ def inflate_footprint(grid: OccupancyGrid, radius: float) -> OccupancyGrid:
     data = grid.data.copy()
     data[grown] = CellState.OCCUPIED
     return grid.with_data(data)
+
+
+def obstacle_outline(grid: OccupancyGrid, spacing: float = 0.01) -> FloatArray:
+    """Points (N×2, world, m) on every edge of an obstacle cell that faces a free cell,
+    ``spacing`` m apart at most, corners included: the obstacles' outline as a scanner
+    without noise would see it (cells beyond the grid count as obstacles)."""
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise InvalidInputError(f"outline spacing must be positive, got {spacing}")
+    occ = grid.occupied
+    padded = np.pad(occ, 1, constant_values=True)
+    res = grid.resolution
+    n = max(2, math.ceil(res / spacing) + 1)
+    along = np.linspace(-0.5, 0.5, n)
+    parts = []
+    # (neighbour slice of the padded grid, edge offset across, edge along x?) per side
+    sides = (
+        (padded[1:-1, 2:], (0.5, 0.0)),  # east neighbour: edge at +x
+        (padded[1:-1, :-2], (-0.5, 0.0)),  # west
+        (padded[2:, 1:-1], (0.0, 0.5)),  # north (row + 1 = +y)
+        (padded[:-2, 1:-1], (0.0, -0.5)),  # south
+    )
+    for neighbour, (ox, oy) in sides:
+        rc = np.argwhere(occ & ~neighbour).astype(np.float64)
+        if rc.size == 0:
+            continue
+        # cell-frame offsets (x = col, y = row) of the samples on this edge
+        ex = np.full(n, ox) if ox else along
+        ey = np.full(n, oy) if oy else along
+        cols = rc[:, 1:2] + ex[None, :]
+        rows = rc[:, 0:1] + ey[None, :]
+        parts.append(np.stack([rows.ravel(), cols.ravel()], axis=-1))
+    if not parts:
+        return np.zeros((0, 2))
+    cells = np.concatenate(parts)
+    return grid.cell_to_world(cells)
 
 
 def read_pgm(path: Path) -> NDArray[np.uint8]:

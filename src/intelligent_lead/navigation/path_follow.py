@@ -34,6 +34,14 @@ decided on the actual gap geometry of the newest scan rather than on the histogr
   window's admissible velocities), so the footprint never grazes an obstacle while the
   robot swings onto the path.
 
+**Known obstacles.** Up to ``min_points − 1`` laser points are taken for noise, so an
+obstacle that reaches into the footprint's band by a few millimetres — a cell corner
+seen by one or two beams — would be ignored. With a map (:meth:`PathFallbackVFH.
+set_known_obstacles`, the outline of its obstacle cells,
+:func:`~intelligent_lead.navigation.occupancy.obstacle_outline`) both tests also take
+every outline point near the robot, without noise and none ignored: the laser adds the
+obstacles the map does not hold, the map keeps the footprint clear of the ones it does.
+
 :attr:`PathFallbackVFH.fallback_ticks` counts the decisions the fallback made.
 """
 
@@ -60,6 +68,10 @@ __all__ = [
 
 Point = tuple[float, float]
 FloatArray = NDArray[np.float64]
+
+_KNOWN_REACH = 1.0
+"""m beyond lookahead + radius within which known outline points are tested (the
+admissible speed of 1 m/s at 1 m/s² needs 0.5 m)."""
 
 
 def _wrap(a: float) -> float:
@@ -232,6 +244,29 @@ class PathFallbackVFH(VFHPlus):
         self._position: Point | None = None
         self.fallback_ticks = 0
         self.decisions = 0
+        self._known: FloatArray | None = None
+        self._near_known = np.zeros((0, 2))
+
+    def set_known_obstacles(self, points: FloatArray | None) -> None:
+        """Outline points (N×2, world, m) of the known obstacles; None: the laser only."""
+        if points is None:
+            self._known = None
+            return
+        arr = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        if not np.all(np.isfinite(arr)):
+            raise InvalidInputError("known obstacle points must be finite")
+        self._known = arr
+
+    def _nearby_known(self) -> None:
+        """The known outline points within reach of this tick's tests."""
+        if self._known is None or self._position is None:
+            self._near_known = np.zeros((0, 2))
+            return
+        reach = self.follow.lookahead + self.config.robot_radius + _KNOWN_REACH
+        px, py = self._position
+        k = self._known
+        near = (np.abs(k[:, 0] - px) < reach) & (np.abs(k[:, 1] - py) < reach)
+        self._near_known = k[near]
 
     def set_path(self, path: Sequence[Point] | None) -> None:
         """Follow ``path`` (world (x, y) points, m) from now on; None: plain VFH+."""
@@ -279,12 +314,16 @@ class PathFallbackVFH(VFHPlus):
         if dist < 1e-6:
             return super().evaluate(t, heading, target_direction, speed, target_distance)
         along = math.atan2(look[1] - py, look[0] - px)
+        self._nearby_known()
         result = super().evaluate(t, heading, along, speed, dist)
         self.decisions += 1
         if result.chosen is not None and abs(_wrap(result.chosen - along)) <= f.agree_tolerance:
             return self._admissible(result, heading, speed)
         radius = self.config.robot_radius
-        margin = corridor_margin(self._points, (px, py), look, radius, f.min_points)
+        margin = min(
+            corridor_margin(self._points, (px, py), look, radius, f.min_points),
+            corridor_margin(self._near_known, (px, py), look, radius, 1),
+        )
         if not math.isfinite(margin) and margin < 0:
             return self._admissible(result, heading, speed)
         factor = min(1.0, max(f.min_speed_factor, margin / f.slow_margin))
@@ -300,11 +339,20 @@ class PathFallbackVFH(VFHPlus):
             return result
         f = self.follow
         radius = self.config.robot_radius
-        free = sweep_distance(self._points, self._position, heading, radius, f.min_points)
-        if abs(_wrap(result.chosen - heading)) > 1e-6:
+        free = math.inf
+        directions = (
+            (heading,)
+            if abs(_wrap(result.chosen - heading)) <= 1e-6
+            else (
+                heading,
+                result.chosen,
+            )
+        )
+        for direction in directions:
             free = min(
                 free,
-                sweep_distance(self._points, self._position, result.chosen, radius, f.min_points),
+                sweep_distance(self._points, self._position, direction, radius, f.min_points),
+                sweep_distance(self._near_known, self._position, direction, radius, 1),
             )
         cap = f.admissible_factor(free, speed)
         if cap >= result.speed_factor:
