@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from intelligent_lead.errors import ConfigurationError
+from intelligent_lead.messages import LaserScan, Pose2D
 from intelligent_lead.navigation.vfh import VFHConfig, VFHPlus
 from intelligent_lead.navigation.vfh_gap import GapAwareVFH, make_vfh
 
@@ -86,3 +87,71 @@ def test_factory_and_validation() -> None:
         VFHConfig(safety_distance=0.1, gap_safety_distance=0.1)
     with pytest.raises(ConfigurationError):
         GapAwareVFH(VFHConfig())
+
+
+# ---------------------------------------------------------------- no reversal in a gap
+def _pocket() -> np.ndarray:
+    """Full-certainty walls 0.7 m north, south and east of the robot: open to the west only."""
+    grid = np.zeros((W, W))
+    grid[C + 7, :] = grid[C - 7, :] = 15.0
+    grid[C - 7 : C + 8, C + 7] = 15.0
+    return grid
+
+
+def _scan(walls_y: float, across_x: float | None) -> LaserScan:
+    """A 270° scan from the window's centre facing east: walls at y = ±walls_y (and one
+    across at x = across_x), exact ranges."""
+    angles = np.radians(np.arange(-135.0, 135.01, 0.25))
+    s = np.abs(np.sin(angles))
+    ranges = np.where(s > 1e-9, walls_y / np.maximum(s, 1e-12), np.inf)
+    if across_x is not None:
+        c = np.cos(angles)
+        ranges = np.minimum(ranges, np.where(c > 1e-9, across_x / np.maximum(c, 1e-12), np.inf))
+    ranges = np.where(ranges < 30.0, ranges, np.inf)
+    return LaserScan(0.0, float(angles[0]), math.radians(0.25), 0.02, 30.0, ranges)
+
+
+_POSE = Pose2D(0.0, (C + 0.5) * 0.1, (C + 0.5) * 0.1, 0.0)  # the centre of cell (C, C)
+
+
+def _reversed_decision(scan: LaserScan | None) -> tuple[GapAwareVFH, float | None, float]:
+    vfh = GapAwareVFH(CONFIG)
+    vfh.set_certainty(_corridor(5), (C, C))
+    first = vfh.evaluate(0.0, 0.0, 0.0, 0.0)
+    assert first.chosen == pytest.approx(0.0, abs=1e-9)  # east, through the gap
+    if scan is not None:
+        vfh.update_grid(scan, _POSE, (0.0, 0.0, 0.0))
+    vfh.set_certainty(_pocket(), (C, C))  # the grid now closes the way east
+    second = vfh.evaluate(0.1, 0.0, 0.0, 0.0)
+    return vfh, second.chosen, second.speed_factor
+
+
+def test_a_reversal_goes_ahead_without_scan_points() -> None:
+    _, chosen, _ = _reversed_decision(None)
+    assert chosen is not None
+    assert abs(chosen) > math.pi / 2
+
+
+def test_no_reversal_while_the_scan_keeps_the_way_on_open() -> None:
+    # walls 0.8 m to either side: the disc of r_{r+s} = 0.55 m travels 0.5 m east with a
+    # margin of 0.25 m; VFH's distance factor on 0.25 + d_s = 0.40 m beyond the radius
+    vfh, chosen, factor = _reversed_decision(_scan(0.8, None))
+    assert vfh.holds == 1
+    assert chosen == pytest.approx(0.0, abs=1e-12)
+    cfg = CONFIG
+    expected = (0.25 + cfg.safety_distance - cfg.stop_clearance) / (
+        cfg.slow_clearance - cfg.stop_clearance
+    )
+    assert factor == pytest.approx(expected)
+
+
+@pytest.mark.parametrize(("walls_y", "across_x"), [(0.8, 0.9), (0.54, None)])
+def test_the_reversal_goes_ahead_once_the_scan_closes_the_way(
+    walls_y: float, across_x: float | None
+) -> None:
+    # a wall across 0.9 m ahead (the disc touches it after 0.35 m < 0.5 m), or side walls
+    # nearer than r_{r+s}: the previous direction is not kept
+    vfh, chosen, _ = _reversed_decision(_scan(walls_y, across_x))
+    assert vfh.holds == 0
+    assert chosen is not None
+    assert abs(chosen) > math.pi / 2
