@@ -213,3 +213,31 @@ def test_fallback_gap_exactly_the_footprint_passes(gap: float, passes: bool) -> 
         assert factor > 0.0
     else:
         assert follower.fallback_ticks == 0
+
+
+def _empty_scan() -> LaserScan:
+    angles = np.radians(np.arange(-135.0, 135.01, 0.25))
+    return LaserScan(
+        0.0, float(angles[0]), math.radians(0.25), 0.02, 30.0, np.full(angles.size, np.inf)
+    )
+
+
+def test_known_obstacles_are_tested_without_ignoring_a_point() -> None:
+    # the laser sees nothing; one known outline point 0.15 m ahead, 0.195 m to the side
+    # (5 mm inside the 0.2 m footprint's band): the footprint touches it after
+    # 0.15 − √(0.2² − 0.195²); the admissible speed is √(2·1·(that − 0.03)) of 1 m/s.
+    # A single laser point there would be taken for noise (min_points 3).
+    cfg = VFHConfig(robot_radius=0.2)
+    follow = PathFollowConfig(cruise_speed=1.0, deceleration=1.0, reaction_time=0.0)
+    pose = Pose2D(0.0, 0.0, 0.0, 0.0)
+    plain = PathFallbackVFH(cfg, follow)
+    plain.set_path([(0.0, 0.0), (3.0, 0.0)])
+    plain.update_grid(_empty_scan(), pose, (0.0, 0.0, 0.0))
+    assert plain.evaluate(0.0, 0.0, 0.0, 0.0, 3.0).speed_factor == pytest.approx(1.0)
+    known = PathFallbackVFH(cfg, follow)
+    known.set_path([(0.0, 0.0), (3.0, 0.0)])
+    known.set_known_obstacles(np.array([[0.15, 0.195]]))
+    known.update_grid(_empty_scan(), pose, (0.0, 0.0, 0.0))
+    touch = 0.15 - math.sqrt(0.2**2 - 0.195**2)
+    expected = math.sqrt(2.0 * (touch - 0.03))
+    assert known.evaluate(0.0, 0.0, 0.0, 0.0, 3.0).speed_factor == pytest.approx(expected)

@@ -11,7 +11,7 @@ from scipy import ndimage
 
 from intelligent_lead.errors import ConfigurationError, NoPathError
 from intelligent_lead.navigation import maps
-from intelligent_lead.navigation.occupancy import OccupancyGrid
+from intelligent_lead.navigation.occupancy import OccupancyGrid, obstacle_outline
 from intelligent_lead.navigation.planner import astar_cells
 from intelligent_lead.navigation.replanning import (
     ProgressWatch,
@@ -154,3 +154,26 @@ def test_margin_zero_refuses_a_channel_narrower_than_the_footprint(cells: int) -
         plan_with_fallbacks(
             grid, start, goal, fits + 0.001, (0.0,), start_within=0.3, goal_within=1.0
         )
+
+
+def test_obstacle_outline_is_the_exposed_cell_edges() -> None:
+    occ = np.zeros((20, 20), dtype=bool)
+    occ[10, 10] = occ[10, 11] = True  # two cells side by side: [0.5, 0.6] × [0.5, 0.55]
+    grid = OccupancyGrid(occ, 0.05)
+    pts = obstacle_outline(grid, spacing=0.01)
+    # every point lies on the union's boundary, none on the shared inner edge x = 0.55
+    on_x = np.isclose(pts[:, 0], 0.5) | np.isclose(pts[:, 0], 0.6)
+    on_y = np.isclose(pts[:, 1], 0.5) | np.isclose(pts[:, 1], 0.55)
+    inside_x = (pts[:, 0] > 0.5 - 1e-9) & (pts[:, 0] < 0.6 + 1e-9)
+    inside_y = (pts[:, 1] > 0.5 - 1e-9) & (pts[:, 1] < 0.55 + 1e-9)
+    assert np.all((on_x & inside_y) | (on_y & inside_x))
+    assert not np.any(np.isclose(pts[:, 0], 0.55) & (pts[:, 1] > 0.501) & (pts[:, 1] < 0.549))
+    # the nearest outline point is the exact distance to the rectangle (closed form),
+    # to the sampling's sagitta
+    rng = np.random.default_rng(0)
+    for x, y in rng.uniform(0.0, 1.0, size=(50, 2)):
+        exact = math.hypot(max(0.5 - x, 0.0, x - 0.6), max(0.5 - y, 0.0, y - 0.55))
+        if exact < 0.1:
+            continue
+        got = float(np.hypot(pts[:, 0] - x, pts[:, 1] - y).min())
+        assert got == pytest.approx(exact, abs=2e-4)
