@@ -11,7 +11,7 @@ from scipy import ndimage
 
 from intelligent_lead.errors import ConfigurationError, NoPathError
 from intelligent_lead.navigation import maps
-from intelligent_lead.navigation.occupancy import OccupancyGrid
+from intelligent_lead.navigation.occupancy import OccupancyGrid, obstacle_outline
 from intelligent_lead.navigation.planner import astar_cells
 from intelligent_lead.navigation.replanning import (
     ProgressWatch,
@@ -117,3 +117,63 @@ def test_progress_watch_reports_a_stall_after_its_time() -> None:
     assert watch.update(3.0, 4.45)
     watch.reset(3.0)
     assert not watch.update(4.0, 4.45)
+
+
+def _channel(cells: int, res: float = 0.05) -> OccupancyGrid:
+    """A 3 m × 2 m room split at x = 1.5 m by a wall with a channel ``cells`` cells wide."""
+    rows, cols = round(2.0 / res), round(3.0 / res)
+    occ = np.zeros((rows, cols), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    mid = cols // 2
+    occ[:, mid - 2 : mid + 2] = True
+    lo = rows // 2 - cells // 2
+    occ[lo : lo + cells, mid - 2 : mid + 2] = False
+    return OccupancyGrid(occ, res)
+
+
+@pytest.mark.parametrize("cells", [8, 9, 12])
+def test_margin_zero_refuses_a_channel_narrower_than_the_footprint(cells: int) -> None:
+    # a channel of n cells (n·res wide) is crossed by cell centres; the best one sits
+    # (⌈n/2⌉ − ½)·res from either wall: a disc of that radius fits exactly (touching is
+    # no collision), one 1 mm wider does not
+    res = 0.05
+    grid = _channel(cells, res)
+    fits = (math.ceil(cells / 2) - 0.5) * res
+    start, goal = (0.5, 1.0), (2.5, 1.0)
+    plan = plan_with_fallbacks(
+        grid, start, goal, fits, (0.0,), start_within=0.3, goal_within=1.0, clearance_weight=0.0
+    )
+    # every cell of the path clears every wall square by the radius (brute force)
+    occ_rc = np.argwhere(grid.occupied)
+    centres = grid.cell_to_world(occ_rc.astype(np.float64))
+    for x, y in plan.dense[1:-1]:
+        qx = np.maximum(np.abs(centres[:, 0] - x) - res / 2, 0.0)
+        qy = np.maximum(np.abs(centres[:, 1] - y) - res / 2, 0.0)
+        assert float(np.hypot(qx, qy).min()) >= fits - 1e-9
+    with pytest.raises(NoPathError):
+        plan_with_fallbacks(
+            grid, start, goal, fits + 0.001, (0.0,), start_within=0.3, goal_within=1.0
+        )
+
+
+def test_obstacle_outline_is_the_exposed_cell_edges() -> None:
+    occ = np.zeros((20, 20), dtype=bool)
+    occ[10, 10] = occ[10, 11] = True  # two cells side by side: [0.5, 0.6] × [0.5, 0.55]
+    grid = OccupancyGrid(occ, 0.05)
+    pts = obstacle_outline(grid, spacing=0.01)
+    # every point lies on the union's boundary, none on the shared inner edge x = 0.55
+    on_x = np.isclose(pts[:, 0], 0.5) | np.isclose(pts[:, 0], 0.6)
+    on_y = np.isclose(pts[:, 1], 0.5) | np.isclose(pts[:, 1], 0.55)
+    inside_x = (pts[:, 0] > 0.5 - 1e-9) & (pts[:, 0] < 0.6 + 1e-9)
+    inside_y = (pts[:, 1] > 0.5 - 1e-9) & (pts[:, 1] < 0.55 + 1e-9)
+    assert np.all((on_x & inside_y) | (on_y & inside_x))
+    assert not np.any(np.isclose(pts[:, 0], 0.55) & (pts[:, 1] > 0.501) & (pts[:, 1] < 0.549))
+    # the nearest outline point is the exact distance to the rectangle (closed form),
+    # to the sampling's sagitta
+    rng = np.random.default_rng(0)
+    for x, y in rng.uniform(0.0, 1.0, size=(50, 2)):
+        exact = math.hypot(max(0.5 - x, 0.0, x - 0.6), max(0.5 - y, 0.0, y - 0.55))
+        if exact < 0.1:
+            continue
+        got = float(np.hypot(pts[:, 0] - x, pts[:, 1] - y).min())
+        assert got == pytest.approx(exact, abs=2e-4)

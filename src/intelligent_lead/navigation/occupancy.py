@@ -31,7 +31,9 @@ __all__ = [
     "CellState",
     "OccupancyGrid",
     "inflate",
+    "inflate_footprint",
     "load_map_server",
+    "obstacle_outline",
     "read_pgm",
 ]
 
@@ -170,6 +172,65 @@ def inflate(grid: OccupancyGrid, radius: float) -> OccupancyGrid:
     data = grid.data.copy()
     data[grown] = CellState.OCCUPIED
     return grid.with_data(data)
+
+
+def inflate_footprint(grid: OccupancyGrid, radius: float) -> OccupancyGrid:
+    """Block every free cell where a disc of ``radius`` (m) centred on the cell centre
+    would overlap an obstacle cell.
+
+    An obstacle cell is a square, not a point: the clearance of a cell centre is its
+    distance to the nearest obstacle cell's centre less half a cell (the clearance the
+    simulator scores a robot by). A cell is blocked when that clearance is below
+    ``radius``; a disc that exactly touches an obstacle is not blocked. :func:`inflate`
+    measures centre to centre, so a cell it leaves free can hold a disc that reaches
+    ``resolution / 2`` into an obstacle cell.
+    """
+    if not (math.isfinite(radius) and radius >= 0):
+        raise InvalidInputError(f"footprint radius must be non-negative, got {radius}")
+    occ = grid.occupied
+    if not occ.any():
+        return grid
+    res = grid.resolution
+    clearance = ndimage.distance_transform_edt(~occ) * res - 0.5 * res
+    grown = (clearance < radius - 1e-9) & ~occ
+    data = grid.data.copy()
+    data[grown] = CellState.OCCUPIED
+    return grid.with_data(data)
+
+
+def obstacle_outline(grid: OccupancyGrid, spacing: float = 0.01) -> FloatArray:
+    """Points (N×2, world, m) on every edge of an obstacle cell that faces a free cell,
+    ``spacing`` m apart at most, corners included: the obstacles' outline as a scanner
+    without noise would see it (cells beyond the grid count as obstacles)."""
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise InvalidInputError(f"outline spacing must be positive, got {spacing}")
+    occ = grid.occupied
+    padded = np.pad(occ, 1, constant_values=True)
+    res = grid.resolution
+    n = max(2, math.ceil(res / spacing) + 1)
+    along = np.linspace(-0.5, 0.5, n)
+    parts = []
+    # (neighbour slice of the padded grid, edge offset across, edge along x?) per side
+    sides = (
+        (padded[1:-1, 2:], (0.5, 0.0)),  # east neighbour: edge at +x
+        (padded[1:-1, :-2], (-0.5, 0.0)),  # west
+        (padded[2:, 1:-1], (0.0, 0.5)),  # north (row + 1 = +y)
+        (padded[:-2, 1:-1], (0.0, -0.5)),  # south
+    )
+    for neighbour, (ox, oy) in sides:
+        rc = np.argwhere(occ & ~neighbour).astype(np.float64)
+        if rc.size == 0:
+            continue
+        # cell-frame offsets (x = col, y = row) of the samples on this edge
+        ex = np.full(n, ox) if ox else along
+        ey = np.full(n, oy) if oy else along
+        cols = rc[:, 1:2] + ex[None, :]
+        rows = rc[:, 0:1] + ey[None, :]
+        parts.append(np.stack([rows.ravel(), cols.ravel()], axis=-1))
+    if not parts:
+        return np.zeros((0, 2))
+    cells = np.concatenate(parts)
+    return grid.cell_to_world(cells)
 
 
 def read_pgm(path: Path) -> NDArray[np.uint8]:
