@@ -174,6 +174,19 @@ class LeaderConfig:
             against the obstacles, m (a person sees the gap coming and lines the robot up
             before it; the robot needs about a metre to take up a sideways shift).
         cruise_limit: fastest pace the leader asks for, m/s.
+        pace_margin: the most the leader hurries, as a multiple of the lap's planned pace
+            (its path over its lap time): a person running late walks a little faster, it
+            does not run.
+        speed_anticipation: how far ahead (s) the leader judges the robot's speed from its
+            acceleration, ``v + speed_anticipation · a``, when it pushes: a push changes the
+            robot's acceleration, so pushing on the present speed alone overshoots through
+            the delays (a person eases off as the robot speeds up).
+        brake_gesture_gain: the pull per unit speed excess when the robot runs ahead of
+            the pace, m per m/s (firmer than ``UserConfig.speed_gesture_gain``, the push to
+            speed it up: in a turn the user closes in on the lead and the distance control
+            speeds the robot up, which the person has to hold back).
+        escape_length: how far ahead the leader looks for a way out when it steers a
+            stalled robot out of a stop, m.
         noise: 1σ of the hand's tremor on each gesture axis, m.
         noise_time: correlation time of that tremor, s.
         stall_speed: the robot counts as stopped below this speed, m/s.
@@ -194,6 +207,10 @@ class LeaderConfig:
     max_detour: float = 1.0
     detour_horizon: float = 1.5
     cruise_limit: float = 0.6
+    pace_margin: float = 1.5
+    speed_anticipation: float = 0.5
+    brake_gesture_gain: float = 0.6
+    escape_length: float = 0.8
     noise: float = 0.003
     noise_time: float = 0.5
     stall_speed: float = 0.03
@@ -207,6 +224,8 @@ class LeaderConfig:
             "pass_radius",
             "robot_clearance",
             "cruise_limit",
+            "pace_margin",
+            "escape_length",
             "noise_time",
             "stall_speed",
             "stall_time",
@@ -216,6 +235,8 @@ class LeaderConfig:
                 raise ConfigurationError(f"LeaderConfig.{name} must be positive, got {value}")
         for name in (
             "reaction_delay",
+            "speed_anticipation",
+            "brake_gesture_gain",
             "max_detour",
             "detour_horizon",
             "noise",
@@ -300,7 +321,7 @@ class UserConfig:
     bend_angle: float = math.radians(75.0)
     bend_rate: float = 1.5
     gesture_amplitude: float = 0.08
-    speed_gesture_gain: float = 0.6
+    speed_gesture_gain: float = 0.4
     turn_gesture_gain: float = 0.10
     gesture_limit: float = 0.10
     stumble_speed_factor: float = 0.2

@@ -19,15 +19,32 @@ wrist forward = faster. A person doing this watches the *robot*, not their own f
    :attr:`LeaderConfig.detour_horizon` beyond the aim, is :attr:`LeaderConfig.robot_clearance`
    clear (the detour starts while the robot can still take it up). The wrist moves sideways in
    proportion to the bearing error, ``left = turn_gesture_gain · α``, and forward in
-   proportion to the speed error, ``forward = speed_gesture_gain · (v_desired − v)``,
-   both clipped to ``gesture_limit``. The pace asked for is the lap's remaining path over
-   its remaining time, slowed by ``cos α`` in a turn.
+   proportion to the error of the speed the person expects a moment ahead,
+   ``forward = speed_gesture_gain · (v_desired − (v + speed_anticipation · a))`` with ``a``
+   the robot's judged acceleration (``brake_gesture_gain`` in place of the gain when the
+   robot runs ahead of the pace: holding back is firmer than urging on), both clipped to
+   ``gesture_limit``. A push changes the
+   robot's *acceleration* (the controller adds the user's walking speed to its distance
+   PD, and the user walks at the robot's pace), so the speed loop is an integrator behind
+   about a second of delay: the small gain and the anticipation keep it from surging past
+   the pace. The pace asked for is the lap's remaining path over the time left to the
+   lap's deadline on the run's absolute schedule (lap k ends at the sum of the first k
+   lap times), at most ``pace_margin`` times the lap's planned pace (its path over its
+   time) and ``cruise_limit``, slowed by ``cos α`` in a turn.
 4. **Noise.** A slow hand tremor (Ornstein–Uhlenbeck, :attr:`LeaderConfig.noise` 1σ,
    :attr:`LeaderConfig.noise_time`) rides on both axes.
 5. **Recovery.** A robot that stands still for :attr:`LeaderConfig.stall_time` while it
    should move (a safety stop, an obstacle in its stop zone) is steered out: no push but
-   :attr:`LeaderConfig.recovery_push`, the full turn toward the aim point (the supervisor
-   allows turning on the spot during an obstacle stop).
+   :attr:`LeaderConfig.recovery_push`, and a turn toward the *escape heading*: of the
+   headings nearest the bearing of the aim point (10° steps either way) the first whose
+   straight lane ahead (:attr:`LeaderConfig.escape_length`) does not come nearer any known
+   obstacle than the robot already is (or than ``robot_clearance``, where it is farther).
+   A person turns a robot that faces a desk away from it before pushing on. The
+   supervisor allows turning on the spot during an obstacle stop, and creeping once the
+   obstacle is beside or behind the robot, which is what that heading gives; it still
+   never lets the robot drive into an obstacle. The turn is proportional to the heading
+   error (clipped), not a full-deflection bang-bang, which would limit-cycle through the
+   delays around a heading.
 
 Positions are world frame (m), angles rad counter-clockwise; gestures are the wrist offset
 from the neutral grip in the user's body frame (x forward, y left, z up), m.
@@ -62,6 +79,13 @@ _WENT_BY = 0.1
 """A point the robot came near counts as passed once it is this much farther again, m."""
 _MIN_TIME_LEFT = 5.0
 """Remaining lap time below which the leader stops hurrying, s."""
+_ACCEL_TIME = 0.5
+"""Smoothing of the judged robot acceleration, s."""
+_ESCAPE_STEP = math.radians(10.0)
+"""Resolution of the headings searched for a way out of a stall, rad."""
+_ESCAPE_TOLERANCE = 0.02
+"""Lane clearance below the robot's present one still counted as not nearer, m (the
+lane's samples do not fall on the robot's centre)."""
 
 
 class LeaderSteering:
@@ -84,6 +108,10 @@ class LeaderSteering:
         self._index = 0
         self._lap = 0
         self._lap_start: float | None = None
+        self._run_start = 0.0
+        self._lap_path = 0.0
+        self._deadlines = np.cumsum(np.asarray(route.lap_times, dtype=np.float64))
+        self._accel = 0.0
         self._previous: FloatArray | None = None
         self._closest = math.inf
         self._last: tuple[float, FloatArray] | None = None
@@ -92,6 +120,7 @@ class LeaderSteering:
         self._shift = 0.0
         self._planned_at: float | None = None
         self._stalled_for = 0.0
+        self._escape_from: FloatArray | None = None
         self._noise = np.zeros(2)
         self._t: float | None = None
 
@@ -115,6 +144,27 @@ class LeaderSteering:
     def recovering(self) -> bool:
         """The robot has stood still too long and is being steered out."""
         return self._stalled_for >= self._leader.stall_time
+
+    @property
+    def escaping(self) -> bool:
+        """A stalled robot is being steered out along an escape heading (until it is
+        ``robot_clearance`` clear or ``escape_length`` from where it stalled)."""
+        return self._escape_from is not None
+
+    def _update_escape(self, centre: FloatArray, clearance: ClearanceFn | None) -> None:
+        lead = self._leader
+        if clearance is None:
+            self._escape_from = None
+            return
+        if self.recovering and self._escape_from is None:
+            self._escape_from = centre.copy()
+        start = self._escape_from
+        if start is None:
+            return
+        here = float(np.asarray(clearance(centre[None, :]), dtype=np.float64)[0])
+        gone = float(np.linalg.norm(centre - start))
+        if here >= lead.robot_clearance or gone >= lead.escape_length:
+            self._escape_from = None
 
     # ------------------------------------------------------------------ perception
     def observe(self, t: float, anchor: FloatArray) -> None:
@@ -144,7 +194,10 @@ class LeaderSteering:
         if last is not None and t > last[0]:
             step = float(np.linalg.norm(seen[:2] - last[1][:2]))
             moved = step / dt if dt > 0 else 0.0
+            before = self._speed
             self._speed += (moved - self._speed) * (1.0 - math.exp(-dt / _SPEED_TIME))
+            rate = (self._speed - before) / dt if dt > 0 else 0.0
+            self._accel += (rate - self._accel) * (1.0 - math.exp(-dt / _ACCEL_TIME))
         self._last = (t, seen)
         return seen
 
@@ -176,6 +229,7 @@ class LeaderSteering:
                 self._index = 0
                 self._lap += 1
                 self._lap_start = t
+                self._lap_path = self._remaining_path(centre)
 
     def _remaining_path(self, centre: FloatArray) -> float:
         """Path left in this lap from the robot's centre, m."""
@@ -281,8 +335,9 @@ class LeaderSteering:
             return np.array([self._noise[0], self._noise[1], 0.0])
         centre, heading = seen[:2], float(seen[2])
         if self._lap_start is None:
-            self._lap_start = t
+            self._lap_start = self._run_start = t
             self._previous = centre.copy()
+            self._lap_path = self._remaining_path(centre)
         if not self.done:
             self._advance(t, centre)
         if self.done:
@@ -299,11 +354,7 @@ class LeaderSteering:
             aim = aim + self._detour * np.array([-unit[1], unit[0]])
             delta = aim - centre
             alpha = wrap_angle(math.atan2(float(delta[1]), float(delta[0])) - heading)
-            lap_start = self._lap_start
-            time_left = self._route.lap_times[self._lap] - (t - lap_start)
-            desired = min(
-                self._remaining_path(centre) / max(time_left, _MIN_TIME_LEFT), lead.cruise_limit
-            )
+            desired = self.pace(t, centre)
             # stalled: standing although the lap's pace asks for motion (before slowing
             # for the turn, which a robot facing the wrong way needs most)
             if self._speed < lead.stall_speed and desired > lead.stall_speed:
@@ -312,15 +363,74 @@ class LeaderSteering:
                 self._stalled_for = 0.0
             desired *= max(0.25, math.cos(min(abs(alpha), math.pi / 2)))
             left = cfg.turn_gesture_gain * alpha
-            if self.recovering:
+            self._update_escape(centre, clearance)
+            if self.recovering or self._escape_from is not None:
                 forward = lead.recovery_push
-                left = math.copysign(cfg.gesture_limit, alpha) if abs(alpha) > 0.1 else left
+                if clearance is not None:
+                    escape = self.escape_heading(centre, heading + alpha, clearance)
+                    left = cfg.turn_gesture_gain * wrap_angle(escape - heading)
             else:
-                forward = cfg.speed_gesture_gain * (desired - self._speed)
+                forward = self.push(desired)
         limit = cfg.gesture_limit
         forward = float(np.clip(forward, -limit, limit)) + self._noise[0]
         left = float(np.clip(left, -limit, limit)) + self._noise[1]
         return np.array([forward, left, 0.0])
+
+    def push(self, desired: float) -> float:
+        """The forward wrist offset (m, unclipped) that asks the robot for ``desired`` m/s.
+
+        Proportional to the error of the speed expected ``speed_anticipation`` s ahead,
+        ``desired − (v + speed_anticipation · a)``: gently (``speed_gesture_gain``) to speed
+        the robot up, firmly (``LeaderConfig.brake_gesture_gain``) to hold back a robot that
+        runs ahead of the pace, as a person holds a dog that pulls.
+        """
+        cfg, lead = self._config, self._leader
+        error = desired - (self._speed + lead.speed_anticipation * self._accel)
+        gain = cfg.speed_gesture_gain if error >= 0.0 else lead.brake_gesture_gain
+        return gain * error
+
+    def pace(self, t: float, centre: FloatArray) -> float:
+        """The speed the leader asks for at ``t`` with the robot's centre at ``centre``, m/s.
+
+        The lap's remaining path over the time left to its deadline on the absolute schedule
+        (the run's start plus the first ``lap + 1`` lap times; at least ``_MIN_TIME_LEFT``),
+        capped at ``pace_margin`` times the lap's planned pace and at ``cruise_limit``: a
+        person running late hurries a little, not at any speed.
+        """
+        lead = self._leader
+        if self.done or self._lap_start is None:
+            return 0.0
+        lap = self._lap
+        time_left = self._run_start + float(self._deadlines[lap]) - t
+        planned = self._lap_path / self._route.lap_times[lap]
+        wanted = self._remaining_path(centre) / max(time_left, _MIN_TIME_LEFT)
+        return min(wanted, lead.pace_margin * planned, lead.cruise_limit)
+
+    def escape_heading(self, centre: FloatArray, bearing: float, clearance: ClearanceFn) -> float:
+        """The heading (rad) nearest ``bearing`` along which the robot gets no nearer an obstacle.
+
+        Headings ``bearing ± k·10°`` are tried in order of ``k``; the lane along one, sampled
+        every ``_SAMPLE_STEP`` out to ``escape_length``, must keep at least the robot's
+        present clearance (capped at ``robot_clearance``, less ``_ESCAPE_TOLERANCE``). With
+        no such heading the one whose lane keeps the most room wins.
+        """
+        lead = self._leader
+        here = float(np.asarray(clearance(centre[None, :]), dtype=np.float64)[0])
+        need = min(here, lead.robot_clearance) - _ESCAPE_TOLERANCE
+        steps = round(math.pi / _ESCAPE_STEP)
+        offsets = [0.0]
+        for k in range(1, steps + 1):
+            offsets += [k * _ESCAPE_STEP, -k * _ESCAPE_STEP]
+        headings = bearing + np.asarray(offsets)
+        count = max(1, round(lead.escape_length / _SAMPLE_STEP))
+        along = _SAMPLE_STEP * np.arange(1, count + 1)
+        units = np.stack([np.cos(headings), np.sin(headings)], axis=1)
+        lanes = centre[None, None, :] + along[None, :, None] * units[:, None, :]
+        room = np.asarray(clearance(lanes.reshape(-1, 2)), dtype=np.float64)
+        low = room.reshape(len(offsets), count).min(axis=1)
+        ok = np.flatnonzero(low >= need)
+        best = int(ok[0]) if ok.size else int(np.argmax(low))
+        return wrap_angle(float(headings[best]))
 
     def _tremor(self, dt: float) -> None:
         """Advance the hand's Ornstein–Uhlenbeck tremor by ``dt`` s."""
