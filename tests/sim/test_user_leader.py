@@ -14,7 +14,7 @@ import pytest
 
 from intelligent_lead.errors import ConfigurationError
 from intelligent_lead.sim.user import LeaderConfig, LeaderRoute, LeaderSteering, UserConfig
-from intelligent_lead.sim.world import Cylinder, World
+from intelligent_lead.sim.world import Cylinder, Wall, World
 
 DT = 0.02
 QUIET = UserConfig(leader=LeaderConfig(noise=0.0))
@@ -206,3 +206,138 @@ def test_the_detour_keeps_the_robot_s_body_clear_of_the_obstacle() -> None:
     assert shift == pytest.approx(-0.50)
     lane_x = 1.0 - shift * 1.0  # normal of +y is -x
     assert lane_x - 0.6 - 0.25 >= QUIET.leader.robot_clearance
+
+
+def _drive(
+    leader: LeaderSteering,
+    speed: float,
+    seconds: float,
+    accel: float = 0.0,
+    start: tuple[float, float] = (1.0, 1.0),
+) -> tuple[np.ndarray, float]:
+    """Show the leader a robot driving north from ``start`` at ``speed + accel·t``; the
+    last gesture and its time."""
+    gesture = np.zeros(3)
+    t = 0.0
+    for k in range(round(seconds / DT) + 1):
+        t = k * DT
+        y = start[1] + speed * t + 0.5 * accel * t * t
+        leader.observe(t, _anchor(start[0], y, math.pi / 2))
+        gesture = leader.gesture(t, None)
+    return gesture, t
+
+
+def test_the_push_is_proportional_to_the_speed_error_at_a_steady_speed() -> None:
+    # 100 m north in 1000 s: planned pace 0.1 m/s. A robot seen at a steady 0.05 m/s
+    # (no acceleration): forward = speed_gesture_gain · (pace − 0.05), with the pace the
+    # remaining path from the delayed view over the time left to the lap's deadline.
+    leader = _leader(((1.0, 101.0),), laps=(1000.0,))
+    g, t = _drive(leader, 0.05, 10.0)
+    seen_y = 1.0 + 0.05 * (t - QUIET.leader.reaction_delay)
+    pace = (101.0 - seen_y) / (1000.0 - t)
+    assert g[0] == pytest.approx(QUIET.speed_gesture_gain * (pace - 0.05), rel=1e-3)
+
+
+def test_the_leader_holds_back_a_robot_ahead_of_the_pace_more_firmly() -> None:
+    # the same robot seen at 0.2 m/s, twice the pace: the pull uses brake_gesture_gain
+    leader = _leader(((1.0, 101.0),), laps=(1000.0,))
+    g, t = _drive(leader, 0.2, 10.0)
+    seen_y = 1.0 + 0.2 * (t - QUIET.leader.reaction_delay)
+    pace = (101.0 - seen_y) / (1000.0 - t)
+    pull = QUIET.leader.brake_gesture_gain * (pace - 0.2)
+    assert pull < 0.0
+    assert QUIET.leader.brake_gesture_gain > QUIET.speed_gesture_gain
+    assert g[0] == pytest.approx(pull, rel=1e-3)
+
+
+def test_the_push_eases_off_as_the_robot_accelerates() -> None:
+    # a robot accelerating at a: a first-order speed filter (time constant τ) lags a ramp
+    # by a·τ and its derivative tends to a, so the expected speed v_seen − a·τ +
+    # anticipation·a is below the true seen speed by a·(τ − anticipation); the push is
+    # smaller than it would be for a robot cruising at the same seen speed.
+    a = 0.01
+    cfg = QUIET.leader
+    tau = 0.5  # the judged speed's smoothing (user_leader._SPEED_TIME)
+    leader = _leader(((1.0, 101.0),), laps=(1000.0,))
+    g, t = _drive(leader, 0.0, 8.0, accel=a)
+    t_seen = t - cfg.reaction_delay
+    seen_y = 1.0 + 0.5 * a * t_seen**2
+    pace = (101.0 - seen_y) / (1000.0 - t)
+    expected = a * t_seen - a * tau + cfg.speed_anticipation * a
+    assert g[0] == pytest.approx(QUIET.speed_gesture_gain * (pace - expected), abs=2e-4)
+    cruising = QUIET.speed_gesture_gain * (pace - a * t_seen)
+    assert g[0] < cruising + QUIET.speed_gesture_gain * a * (tau - cfg.speed_anticipation) + 2e-4
+
+
+def test_the_pace_follows_the_absolute_lap_schedule_and_is_capped() -> None:
+    # laps of 40 s and 20 s round a 4 m out-and-back route (lap path 4 m from the start)
+    route = ((1.0, 3.0), (1.0, 1.0))
+    leader = _leader(route, laps=(40.0, 20.0))
+    _steer(leader, (1.0, 1.0, math.pi / 2), 0.5)
+    cfg = QUIET.leader
+    centre = np.array([1.0, 2.0])
+    # lap 1, 10 s in, 3 m to go (1 m to the top, 2 m back): 3 m over 30 s; cap 1.5 × 0.1
+    assert leader.pace(10.0, centre) == pytest.approx(3.0 / 30.0)
+    # 35 s in: 3 m over 5 s = 0.6 m/s is capped at pace_margin × 4 m / 40 s
+    assert leader.pace(35.0, centre) == pytest.approx(cfg.pace_margin * 4.0 / 40.0)
+    # lap 2 begins late, at 50 s: its deadline stays 40 + 20 = 60 s from the start
+    _steer(leader, (1.0, 3.0, math.pi / 2), 1.0, t0=1.0)
+    _steer(leader, (1.0, 1.0, -math.pi / 2), 1.0, t0=50.0)
+    assert leader.laps_completed == 1
+    # 2.2 m to go (0.2 m to the top, 2 m back) over 60 − 52 = 8 s: 0.275 m/s, under the
+    # cap of 1.5 × 4 m / 20 s = 0.3 m/s (a lap clock restarted at 50 s would ask 2.2 / 18)
+    assert leader.pace(52.0, np.array([1.0, 2.8])) == pytest.approx(2.2 / 8.0)
+    # 3.5 m to go over 8 s would be 0.44 m/s: capped
+    assert leader.pace(52.0, np.array([1.0, 1.5])) == pytest.approx(cfg.pace_margin * 4.0 / 20.0)
+
+
+def test_the_escape_heading_is_the_nearest_that_gets_no_nearer_the_obstacle() -> None:
+    # a wall 0.55 m east of the robot, the aim straight into it (east). Along heading θ
+    # the clearance is 0.55 − s·cos θ; keeping ≥ 0.55 − 0.02 out to 0.8 m needs
+    # cos θ ≤ 0.025, i.e. θ ≥ 88.6°: on the 10° grid, ±90°, left tried first.
+    world = World(walls=(Wall(0.55, -5.0, 0.55, 5.0),))
+    leader = _leader(((3.0, 0.0),))
+    heading = leader.escape_heading(np.array([0.0, 0.0]), 0.0, world.clearance)
+    assert heading == pytest.approx(math.pi / 2)
+    # with the aim 30° off the wall's normal the nearest clear heading is still 90° away
+    # from the normal, 60° from the aim, on the aim's side
+    assert leader.escape_heading(
+        np.array([0.0, 0.0]), math.radians(-30.0), world.clearance
+    ) == pytest.approx(-math.pi / 2)
+    # open floor: the aim itself
+    open_floor = World(walls=(Wall(5.0, -5.0, 5.0, 5.0),))
+    assert leader.escape_heading(np.array([0.0, 0.0]), 0.3, open_floor.clearance) == pytest.approx(
+        0.3
+    )
+
+
+def test_a_stalled_robot_facing_a_wall_is_turned_along_it_and_crept_out() -> None:
+    # the robot stands 0.55 m from a wall, facing it, with the route beyond the wall's
+    # end: once stalled the leader turns it toward the escape heading (north, +90°) in
+    # proportion to the heading error, pushing only recovery_push, and keeps doing so
+    # after the robot starts moving until it is robot_clearance clear
+    world = World(walls=(Wall(0.55, -5.0, 0.55, 5.0),))
+    leader = _leader(((3.0, 0.0),))
+    cfg = QUIET.leader
+    g = _steer(leader, (0.0, 0.0, 0.0), cfg.stall_time + 1.0, world)
+    assert leader.recovering
+    assert leader.escaping
+    assert g[0] == pytest.approx(cfg.recovery_push)
+    assert g[1] == pytest.approx(min(QUIET.turn_gesture_gain * math.pi / 2, QUIET.gesture_limit))
+    # now facing north and moving along the wall (no longer stalled): still escaping,
+    # no turn back into the wall
+    t0 = cfg.stall_time + 1.0
+    for k in range(round(1.0 / DT)):
+        t = t0 + k * DT
+        leader.observe(t, _anchor(0.0, 0.1 * k * DT, math.pi / 2))
+        g = leader.gesture(t, world.clearance)
+    assert not leader.recovering
+    assert leader.escaping
+    assert g[0] == pytest.approx(cfg.recovery_push)
+    assert abs(g[1]) < 1e-9
+    # far enough along (escape_length from where it stalled): steered normally again
+    for k in range(round(8.0 / DT)):
+        t = t0 + 1.0 + k * DT
+        leader.observe(t, _anchor(0.0, 0.1 + 0.1 * k * DT, math.pi / 2))
+        g = leader.gesture(t, world.clearance)
+    assert not leader.escaping

@@ -120,7 +120,7 @@ class LeaderSteering:
         self._shift = 0.0
         self._planned_at: float | None = None
         self._stalled_for = 0.0
-        self._escape_from: FloatArray | None = None
+        self._escape: tuple[FloatArray, float] | None = None
         self._noise = np.zeros(2)
         self._t: float | None = None
 
@@ -149,22 +149,26 @@ class LeaderSteering:
     def escaping(self) -> bool:
         """A stalled robot is being steered out along an escape heading (until it is
         ``robot_clearance`` clear or ``escape_length`` from where it stalled)."""
-        return self._escape_from is not None
+        return self._escape is not None
 
-    def _update_escape(self, centre: FloatArray, clearance: ClearanceFn | None) -> None:
+    def _update_escape(
+        self, centre: FloatArray, bearing: float, clearance: ClearanceFn | None
+    ) -> None:
+        """Start, keep or end the escape from a stall. The heading is chosen when the
+        stall is noticed and kept (a person picks a way out and takes it; re-choosing it
+        as the aim point swings would turn the robot back and forth)."""
         lead = self._leader
         if clearance is None:
-            self._escape_from = None
+            self._escape = None
             return
-        if self.recovering and self._escape_from is None:
-            self._escape_from = centre.copy()
-        start = self._escape_from
-        if start is None:
+        if self.recovering and self._escape is None:
+            self._escape = (centre.copy(), self.escape_heading(centre, bearing, clearance))
+        if self._escape is None:
             return
         here = float(np.asarray(clearance(centre[None, :]), dtype=np.float64)[0])
-        gone = float(np.linalg.norm(centre - start))
+        gone = float(np.linalg.norm(centre - self._escape[0]))
         if here >= lead.robot_clearance or gone >= lead.escape_length:
-            self._escape_from = None
+            self._escape = None
 
     # ------------------------------------------------------------------ perception
     def observe(self, t: float, anchor: FloatArray) -> None:
@@ -363,12 +367,11 @@ class LeaderSteering:
                 self._stalled_for = 0.0
             desired *= max(0.25, math.cos(min(abs(alpha), math.pi / 2)))
             left = cfg.turn_gesture_gain * alpha
-            self._update_escape(centre, clearance)
-            if self.recovering or self._escape_from is not None:
+            self._update_escape(centre, heading + alpha, clearance)
+            if self.recovering or self._escape is not None:
                 forward = lead.recovery_push
-                if clearance is not None:
-                    escape = self.escape_heading(centre, heading + alpha, clearance)
-                    left = cfg.turn_gesture_gain * wrap_angle(escape - heading)
+                if self._escape is not None:
+                    left = cfg.turn_gesture_gain * wrap_angle(self._escape[1] - heading)
             else:
                 forward = self.push(desired)
         limit = cfg.gesture_limit
