@@ -182,9 +182,15 @@ fixed camera."""
 _CREEP: Mapping[str, object] = {"safety.obstacle_creep_speed": 0.1}
 """Where the user steers, a robot stopped beside an obstacle may creep on at 0.1 m/s (the
 supervisor's ``obstacle_creep_speed``) while the user steers it away."""
-_COLLABORATING_USER = UserConfig(leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0))
+_COLLABORATING_USER = UserConfig(
+    speed_gesture_gain=0.6, leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0)
+)
 """In collaboration the robot drives to each point itself: the person aims it at the point
-(no corner cutting) and moves on only once it is there."""
+(no corner cutting) and moves on only once it is there. The push is firmer (0.6 m per m/s,
+as firm as the hold-back) than in the mobile joystick: there the push integrates into the
+robot's speed and must be gentle, here the controller multiplies its speed by the VFH+
+speed factor, so near the cylinders a push gives only a fraction of the speed it asks for
+and a gentle one leaves the robot crawling."""
 _COMMON = (
     "Robot, user and sensors are simulated (sim.*): the user is a kinematic walker with a "
     "reaction delay holding the handle, not a person; the thesis's hardware numbers set "
