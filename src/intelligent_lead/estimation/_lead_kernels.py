@@ -230,9 +230,7 @@ ACCEPTED, INFLATED, REJECTED, NOT_POSITIVE_DEFINITE = 0, 1, 2, 3
 """The status :data:`update` returns."""
 
 
-def _finish(
-    x: FloatArray, P: FloatArray, K: FloatArray, H: FloatArray, R: FloatArray, e: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _finish(x: FloatArray, K: FloatArray, e: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``x + K e`` with q renormalised, and ``J = I − q qᵀ`` for the Joseph form."""
     x_new = x + K @ e
     q = x_new[6:10]
@@ -243,7 +241,7 @@ def _finish(
     for i in range(4):
         for j in range(4):
             J[i, j] = (1.0 if i == j else 0.0) - x_new[6 + i] * x_new[6 + j]
-    return x_new, J, K
+    return x_new, J
 
 
 def _gate(
@@ -273,7 +271,8 @@ def _update(
     status, scale, S, Si, R = _gate(S, Si, R, d2, threshold, reject)
     if status >= REJECTED:  # or NOT_POSITIVE_DEFINITE: nothing to apply
         return x, P, S, d2, scale, status
-    x_new, J, K = _finish(x, P, PHt @ Si, H, R, e)
+    K = PHt @ Si
+    x_new, J = _finish(x, K, e)
     out = _joseph_covariance(P, K, H, R, J, 6)
     for i in range(4):
         for j in range(4):
@@ -294,7 +293,8 @@ def _update_np(
     status, scale, S, Si, R = _gate(S, Si, R, d2, threshold, reject)
     if status >= REJECTED:
         return x, P, S, d2, scale, status
-    x_new, J, K = _finish(x, P, PHt @ Si, H, R, e)
+    K = PHt @ Si
+    x_new, J = _finish(x, K, e)
     out = joseph_covariance.numpy(P, K, H, R, J, 6)
     q = x_new[6:]
     out[6:, 6:] += 1e-12 * np.outer(q, q)

@@ -115,7 +115,6 @@ def _selection(m: int, cols: slice | FloatArray) -> FloatArray:
     return H
 
 
-_EYE4 = np.eye(4)
 _EYE3 = np.eye(3)
 _ZERO3 = np.zeros(3)
 
