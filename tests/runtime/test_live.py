@@ -129,6 +129,42 @@ def test_overrun_is_counted_not_waited() -> None:
     plant.close()
 
 
+def test_a_loop_behind_the_clock_skips_to_the_newest_tick() -> None:
+    clock = SteppedClock()
+    plant = stepped_plant(clock, {})
+    control = ControlClock(20.0)
+    plant.start()
+    ticks = plant.ticks(control, 1.0)
+    first = next(ticks)
+    plant.advance(first)  # paced: the host clock is at 0.055 s
+    clock.advance(0.22)  # that tick's compute took 0.22 s: 0.275 s
+    # ticks 2, 3 and 4 (0.10-0.20 s) are long past: the loop goes on at 0.25 s, the
+    # newest tick due, instead of running them late on stale data
+    assert next(ticks) == control.tick(5)
+    assert plant.stats.skipped == 3
+    plant.advance(control.tick(5))
+    assert plant.stats.overruns == 1
+    # back on time: no more skipping
+    assert next(ticks) == control.tick(6)
+    assert plant.stats.skipped == 3
+    # so late that the run's time is up: its last tick still runs, and nothing beyond it
+    clock.advance(5.0)
+    assert list(ticks) == [control.tick(20)]
+    assert plant.stats.skipped == 3 + 13
+    plant.close()
+
+
+def test_an_unpaced_plant_runs_every_tick() -> None:
+    clock = SteppedClock()
+    plant = stepped_plant(clock, {}, config=LiveConfig(pace=False))
+    control = ControlClock(20.0)
+    plant.start()
+    clock.advance(10.0)
+    assert list(plant.ticks(control, 0.5)) == list(control.ticks(0.5))
+    assert plant.stats.skipped == 0
+    plant.close()
+
+
 def test_servo_commands_and_polls_never_overlap() -> None:
     clock = SteppedClock()
     servo = FakeServo(clock)
@@ -286,7 +322,10 @@ def test_live_run_on_emulated_devices_records_and_replays_exactly(
         steps = run_live(
             plant, GuideRobotSystem(config, recorder.sink), 1.5, clock, recorder.hooks()
         )
-    assert len(steps) == 30
+    # a tick the loop fell a whole tick behind on is skipped (the first one plans the
+    # route and warms the caches), never run late
+    assert len(steps) + plant.stats.skipped == 30
+    assert len(steps) >= 10
     received = plant.stats.received
     # nominal 60 scans, 150 IMU samples, 30 fixes, 75 odometry frames; a loaded machine
     # delays some past the end
@@ -298,13 +337,13 @@ def test_live_run_on_emulated_devices_records_and_replays_exactly(
     assert len(emu.set_speed_times) >= 20  # type: ignore[attr-defined]
     assert emu.trips == 0  # type: ignore[attr-defined]  # commands kept the watchdog fed
     assert emu.stops >= 2  # type: ignore[attr-defined]  # one at start-up, one at close
-    assert plant.stats.commands == 30
+    assert plant.stats.commands == len(steps)
     assert any(s.pose is not None for s in steps)
     # the recorded live run replays bit for bit
     counts = {s.topic: s.count for s in LogReader(log).info().topics}
     assert {"/scan", "/landmark/fix", "/lead/imu", "/odom/wheels", "/wheel_cmd"} <= set(counts)
     result = replay_log(log)
-    assert len(result.steps) == 30
+    assert [s.t for s in result.steps] == [s.t for s in steps]  # at the ticks that ran
     assert {"wheel_left", "linear"} <= set(result.compared)
     assert result.max_difference == 0.0
     for a, b in zip(steps, result.steps, strict=True):

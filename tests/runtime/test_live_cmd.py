@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -95,14 +96,19 @@ def test_live_run_records_a_log_that_replays_exactly(
     argv = ["live", *devices, "--scenario", "obstacle_avoidance", "--duration", "1.0"]
     res = CliRunner().invoke(app, [*argv, "--log", str(tmp_path / "run")])
     assert res.exit_code == 0, res.output
-    assert "20 control ticks" in res.output
+    ran = re.search(r"(\d+) control ticks", res.output)
+    skipped = re.search(r"(\d+) skipped ticks", res.output)
+    assert ran is not None, res.output
+    assert skipped is not None, res.output
+    # a tick the loop fell a whole tick behind on (the first plans the route) is skipped
+    assert int(ran.group(1)) + int(skipped.group(1)) == 20
     log = tmp_path / "run" / "log"
     meta = read_run_metadata(LogReader(log))
     assert meta is not None
     assert meta.source == "live"
     assert meta.scenario == "obstacle_avoidance"
     result = replay_log(log)
-    assert len(result.steps) == 20
+    assert len(result.steps) == int(ran.group(1))
     assert result.max_difference == 0.0
     assert emulators["servo"].trips == 0  # type: ignore[attr-defined]
     again = CliRunner().invoke(app, [*argv, "--log", str(tmp_path / "run")])

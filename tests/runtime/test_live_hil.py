@@ -219,14 +219,18 @@ def test_every_mode_runs_live_and_replays(
     result = run_live_session(_plan(mode, robot, tmp_path, 4.0))
     assert result.failure == ""
     steps = result.steps
-    assert len(steps) == 80
+    # a tick the loop fell a whole tick behind on is skipped, never run late
+    assert len(steps) + result.stats.skipped == 80
     servo = robot["servo"]
     assert len(servo.set_speed_times) >= 30  # ≈ 20 Hz commands and keep-alives
-    assert servo.trips == 0  # the commands kept the servo's 200 ms watchdog fed
-    assert result.stats.commands == 80
+    assert result.stats.commands == len(steps)
     assert {n for n, c in result.stats.received.items() if c > 0} == set(_ports(robot))
     _check_replay(result)
     _require_real_time(result)
+    assert len(steps) >= 40
+    # the commands kept the servo's 200 ms watchdog fed (a host starved for longer than
+    # that trips it, as it should: checked only when the machine kept up)
+    assert servo.trips == 0
     # once every stream the mode needs is fresh (and 1 s resume delay) nothing holds it
     free = [s for s in steps if not s.safety.stop]
     assert free, [e for s in steps for e in s.safety.events][:12]  # why it never ran
@@ -235,8 +239,10 @@ def test_every_mode_runs_live_and_replays(
         latency = result.latency
         assert latency is not None
         # the newest encoder frame is at most one board period plus the 5 ms hand-over
-        # margin older than the tick; the rest is the loop's lag (a loaded machine)
-        assert latency.median <= result.stats.max_lag + BOARD_PERIOD + 0.005 + 1e-3
+        # margin older than the tick; the rest is the hand-over's lateness and the step
+        stats = result.stats
+        bound = stats.max_lag + stats.max_compute + BOARD_PERIOD + 0.005 + 1e-3
+        assert latency.median <= bound
     if mode in (DriveMode.GUIDE_DOG, DriveMode.AUTONOMOUS):
         assert max(abs(s.control.wheels.left) + abs(s.control.wheels.right) for s in free) > 0.05
 
@@ -328,11 +334,6 @@ def test_losing_the_lead_board_stops_the_robot(robot: dict[str, Any], tmp_path: 
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="known intermittent defect: in about one live run in four the wheels kept a "
-    "0.08 m/s command for seconds while USER_LOST held the stop (not yet understood)",
-    strict=False,
-)
 def test_releasing_the_lead_and_leaving_stop_the_robot(
     robot: dict[str, Any], tmp_path: Path
 ) -> None:
@@ -394,4 +395,9 @@ def test_ilead_live_guide_dog_on_the_command_line(robot: dict[str, Any], tmp_pat
     if res.exit_code != 0 and float(lag.group(1)) > MAX_LAG * 1e3:
         pytest.skip(f"the machine could not keep the loop in real time ({lag.group(0)})")
     assert res.exit_code == 0, res.output
-    assert "30 control ticks" in res.output
+    ran = re.search(r"(\d+) control ticks", res.output)
+    skipped = re.search(r"(\d+) skipped ticks", res.output)
+    assert ran is not None, res.output
+    assert skipped is not None, res.output
+    # ticks the loop fell a whole tick behind on are skipped, never run late
+    assert int(ran.group(1)) + int(skipped.group(1)) == 30

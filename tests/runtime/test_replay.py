@@ -51,8 +51,11 @@ class LiveRun:
     outputs: list[object]
 
 
-def _record(name: str, seed: int, duration: float, log: Path) -> LiveRun:
-    """Run scenario ``name`` in simulation, logging as ``ilead run`` should."""
+def _record(
+    name: str, seed: int, duration: float, log: Path, skip: frozenset[int] = frozenset()
+) -> LiveRun:
+    """Run scenario ``name`` in simulation, logging as ``ilead run`` should; the ticks in
+    ``skip`` are left out, as a live loop that fell behind leaves them."""
     scenario = load_scenario(name)
     sim = Simulation(SimulationConfig(scenario=scenario, seed=seed))
     config = scenario_system_config(scenario)
@@ -68,8 +71,14 @@ def _record(name: str, seed: int, duration: float, log: Path) -> LiveRun:
             recorder.sink(msg)
 
         system = GuideRobotSystem(config, sink)
+        ticks = [t for k, t in enumerate(clock.ticks(duration), 1) if k not in skip]
         steps = run_closed_loop(
-            sim, system, duration, clock, hooks=recorder.hooks(LoopHooks(on_message=inputs.append))
+            sim,
+            system,
+            duration,
+            clock,
+            hooks=recorder.hooks(LoopHooks(on_message=inputs.append)),
+            ticks=ticks,
         )
     return LiveRun(log, steps, inputs, outputs)
 
@@ -139,6 +148,19 @@ def test_every_mode_replays_bitwise(name: str, seed: int, tmp_path: Path) -> Non
     run = _record(name, seed, 3.0, tmp_path / "log")
     result = replay_log(run.log)
     assert all(s.control.mode is result.config.mode for s in run.steps)
+    emitted = [m for _, m in result.replayed]
+    assert len(emitted) == len(run.outputs)
+    assert all(_same(a, b) for a, b in zip(run.outputs, emitted, strict=True))
+    assert result.max_difference == 0.0
+
+
+@pytest.mark.slow
+def test_a_run_that_skipped_ticks_replays_at_the_ticks_it_ran(tmp_path: Path) -> None:
+    skip = frozenset(range(10, 20)) | {31, 45}
+    run = _record("guide_dog", 1, 3.0, tmp_path / "log", skip)
+    assert len(run.steps) == 60 - len(skip)
+    result = replay_log(run.log)
+    assert [s.t for s in result.steps] == [s.t for s in run.steps]
     emitted = [m for _, m in result.replayed]
     assert len(emitted) == len(run.outputs)
     assert all(_same(a, b) for a, b in zip(run.outputs, emitted, strict=True))

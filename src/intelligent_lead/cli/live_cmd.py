@@ -111,7 +111,8 @@ def live(
     typer.echo(
         f"{len(result.steps)} control ticks; received "
         + ", ".join(f"{n} {c}" for n, c in sorted(stats.received.items()))
-        + f"; {stats.late} late, {stats.overruns} overruns, max lag {stats.max_lag * 1e3:.1f} ms"
+        + f"; {stats.late} late, {stats.overruns} overruns, {stats.skipped} skipped ticks, "
+        f"max lag {stats.max_lag * 1e3:.1f} ms, max step {stats.max_compute * 1e3:.1f} ms"
         + (
             ""
             if latency is None

@@ -4,7 +4,8 @@ Modules: :mod:`~intelligent_lead.navigation.occupancy` (grids, ROS map_server lo
 :mod:`~intelligent_lead.navigation.maps` (test maps and the writer),
 :mod:`~intelligent_lead.navigation.vfh` (VFH+), :mod:`~intelligent_lead.navigation.control`
 (thesis (4.10)–(4.11), four drive modes), :mod:`~intelligent_lead.navigation.safety`
-(stop conditions), :mod:`~intelligent_lead.navigation.user_speed`,
+(stop conditions), :mod:`~intelligent_lead.navigation.look_back` (turning toward a lost
+user), :mod:`~intelligent_lead.navigation.user_speed`,
 :mod:`~intelligent_lead.navigation.planner` (A*), :mod:`~intelligent_lead.navigation.route`
 (routes through the via points on a known map), :mod:`~intelligent_lead.navigation.waypoints`.
 See ``docs/navigation.md``.

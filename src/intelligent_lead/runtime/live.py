@@ -27,7 +27,7 @@ import threading
 import time
 import types
 import typing
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -187,8 +187,13 @@ class LiveStats:
         late: messages handed over one or more ticks after their stamp's tick (they
             arrived after that tick had been taken).
         overruns: ticks the loop reached after their delivery time (compute too slow).
+        skipped: ticks left out because the loop was a whole tick or more behind the clock
+            (it goes on at the newest tick due, on the freshest data, rather than catching
+            up on stale ticks; see :meth:`LivePlant.ticks`).
         commands: wheel commands forwarded.
         max_lag: largest (host time at hand-over − tick) seen, s.
+        max_compute: largest host time from a tick's hand-over to its wheel command (the
+            system's step), s.
         encoder_to_command: per wheel command, host time from the newest encoder
             reading the system had been handed to the command leaving for the servo, s
             (the lead's end-to-end latency; the last 100 000 commands).
@@ -198,8 +203,10 @@ class LiveStats:
     before_start: int = 0
     late: int = 0
     overruns: int = 0
+    skipped: int = 0
     commands: int = 0
     max_lag: float = 0.0
+    max_compute: float = 0.0
     encoder_to_command: list[float] = field(default_factory=list)
 
 
@@ -247,6 +254,7 @@ class LivePlant:
         self._t0: float | None = None
         self._last_until = -math.inf
         self._newest_encoder = -math.inf
+        self._handed_over = math.nan
         self.stats = LiveStats(received={name: 0 for name in self.devices})
 
     # ------------------------------------------------------------------ lifecycle
@@ -307,6 +315,28 @@ class LivePlant:
                 with contextlib.suppress(DeviceError):
                     close()
 
+    def ticks(self, clock: ControlClock, duration: float) -> Iterator[float]:
+        """The control ticks of a live run up to ``duration`` (s): ``clock``'s, except
+        that a loop running a whole tick or more behind the host clock skips to the newest
+        tick already due.
+
+        A robot must not drive on stale data: catching up on missed ticks would compute
+        each command from inputs up to a tick long past (the lag of a slow first tick, or
+        of a stall, would stay for as long as the loop's spare time takes to absorb it).
+        Skipping keeps the lag below one tick plus one tick's compute; the supervisor and
+        the controllers take the longer step (they read time, not tick counts), and the
+        log replays exactly because the replay runs at the recorded ticks.
+        """
+        k = 1
+        while (t := clock.tick(k)) <= duration + 1e-12:
+            yield t
+            k += 1
+            if self.config.pace:
+                due = min(self.now() - self.config.delivery_margin, duration + 1e-12)
+                while clock.tick(k + 1) <= due:
+                    k += 1
+                    self.stats.skipped += 1
+
     # ------------------------------------------------------------------ Plant
     def advance(self, until: float) -> list[InputMessage]:
         """Wait for tick ``until`` (s since start), then hand over what arrived up to it.
@@ -346,6 +376,7 @@ class LivePlant:
                 self._newest_encoder = max(self._newest_encoder, m.t)
         self.stats.late += sum(1 for m in out if m.t <= self._last_until)
         self._last_until = until
+        self._handed_over = self.now()
         return out
 
     def apply(self, command: WheelCommand) -> None:
@@ -355,9 +386,12 @@ class LivePlant:
         with self._lock:
             self.actuator.command(command)
         self.stats.commands += 1
+        now = self.now()
+        if math.isfinite(self._handed_over):
+            self.stats.max_compute = max(self.stats.max_compute, now - self._handed_over)
         if self._newest_encoder > -math.inf:
             latencies = self.stats.encoder_to_command
-            latencies.append(self.now() - self._newest_encoder)
+            latencies.append(now - self._newest_encoder)
             if len(latencies) > 100_000:
                 del latencies[:50_000]
 
@@ -402,7 +436,10 @@ def run_live(
         raise ConfigurationError(f"duration must be positive, got {duration}")
     plant.start()
     try:
-        return run_closed_loop(plant, system, duration, clock, hooks)
+        clock = clock or ControlClock()
+        return run_closed_loop(
+            plant, system, duration, clock, hooks, ticks=plant.ticks(clock, duration)
+        )
     finally:
         plant.close()
 

@@ -13,6 +13,7 @@ MCAP log that ``ilead replay`` replays; every message can also be passed to live
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import typing
 from collections.abc import Callable, Mapping, Sequence
@@ -320,4 +321,4 @@ def _tap_inputs(hooks: LoopHooks, taps: Sequence[Tap]) -> LoopHooks:
         for tap in taps:
             tap(msg)
 
-    return LoopHooks(on_message=on_message, on_step=hooks.on_step, should_stop=hooks.should_stop)
+    return dataclasses.replace(hooks, on_message=on_message)

@@ -67,11 +67,13 @@ class LoopHooks:
     """Optional callbacks of a loop (logging, truth recording, progress, early stop).
 
     Attributes:
+        on_tick: the time of each control tick, before its inputs are handed over.
         on_message: every input message, before the system sees it.
         on_step: every control tick's record, after the command was applied.
         should_stop: asked after every tick; True ends the loop.
     """
 
+    on_tick: Callable[[float], None] | None = None
     on_message: Callable[[InputMessage], None] | None = None
     on_step: Callable[[StepRecord], None] | None = None
     should_stop: Callable[[StepRecord], bool] | None = None
@@ -83,12 +85,19 @@ def run_closed_loop(
     duration: float,
     clock: ControlClock | None = None,
     hooks: LoopHooks | None = None,
+    ticks: Iterable[float] | None = None,
 ) -> list[StepRecord]:
-    """Drive ``plant`` with ``system`` for up to ``duration`` seconds; the tick records."""
+    """Drive ``plant`` with ``system`` for up to ``duration`` seconds; the tick records.
+
+    ``ticks`` (increasing times, s) replaces ``clock``'s ticks: a live plant's, which skip
+    ticks the loop fell behind on, and a log's, which repeat them.
+    """
     clock = clock or ControlClock()
     hooks = hooks or LoopHooks()
     records: list[StepRecord] = []
-    for t in clock.ticks(duration):
+    for t in clock.ticks(duration) if ticks is None else ticks:
+        if hooks.on_tick is not None:
+            hooks.on_tick(t)
         for msg in plant.advance(t):
             if hooks.on_message is not None:
                 hooks.on_message(msg)

@@ -228,15 +228,19 @@ class RunRecorder:
     def __init__(self, writer: LogWriter, clock: ControlClock) -> None:
         self.writer = writer
         self.clock = clock
-        self._k = 1
+        self._tick = clock.tick(1)
+
+    def on_tick(self, t: float) -> None:
+        """The coming batch belongs to the tick at ``t`` (s)."""
+        self._tick = t
 
     def on_message(self, msg: InputMessage) -> None:
         """Log an input message (it belongs to the batch of the coming tick)."""
-        self.writer.write(msg, log_time=self.clock.tick(self._k))
+        self.writer.write(msg, log_time=self._tick)
 
     def on_step(self, record: StepRecord) -> None:
-        """Advance to the next tick's batch."""
-        self._k += 1
+        """The batch of the next tick follows (when no ``on_tick`` says its time)."""
+        self._tick = self.clock.tick(round(record.t * self.clock.rate_hz) + 1)
 
     def sink(self, msg: object) -> None:
         """Log an output of the system (stamped at its tick)."""
@@ -245,7 +249,12 @@ class RunRecorder:
     def hooks(self, base: LoopHooks | None = None) -> LoopHooks:
         """Loop hooks that record, then call ``base``'s."""
         base = base or LoopHooks()
-        inner_message, inner_step = base.on_message, base.on_step
+        inner_tick, inner_message, inner_step = base.on_tick, base.on_message, base.on_step
+
+        def on_tick(t: float) -> None:
+            self.on_tick(t)
+            if inner_tick is not None:
+                inner_tick(t)
 
         def on_message(msg: InputMessage) -> None:
             self.on_message(msg)
@@ -257,7 +266,9 @@ class RunRecorder:
             if inner_step is not None:
                 inner_step(record)
 
-        return LoopHooks(on_message=on_message, on_step=on_step, should_stop=base.should_stop)
+        return LoopHooks(
+            on_tick=on_tick, on_message=on_message, on_step=on_step, should_stop=base.should_stop
+        )
 
 
 class LogPlant:
@@ -420,7 +431,10 @@ def replay_log(
         while clock.tick(k) < plant.last_time:
             k += 1
         duration = clock.tick(k)
-    steps = run_closed_loop(plant, system, duration, clock)
+    # a live run skips the ticks it fell behind on: replay at the ticks it ran
+    steps = run_closed_loop(
+        plant, system, duration, clock, ticks=sorted(set(ticks)) if ticks else None
+    )
     times = np.array([s.t for s in steps], dtype=np.float64)
     columns = _columns(times, recorded, replayed)
     return ReplayResult(

@@ -56,6 +56,7 @@ from intelligent_lead.navigation.control import (
     PDGains,
     target_direction,
 )
+from intelligent_lead.navigation.look_back import LookBack, LookBackConfig
 from intelligent_lead.navigation.occupancy import OccupancyGrid
 from intelligent_lead.navigation.route import RouteTracker, plan_route
 from intelligent_lead.navigation.safety import (
@@ -181,6 +182,9 @@ class SystemConfig:
             are planned on it (see :mod:`intelligent_lead.navigation.route`).
         route_inflation: obstacle growth for that planning, m (robot radius + margin).
         corner_radius: reach radius of the planned corners, m.
+        degraded_speed: speed limit while the lead is DEGRADED, m/s.
+        look_back: the turn on the spot toward a lost user whose hand is known
+            (:mod:`intelligent_lead.navigation.look_back`).
     """
 
     mode: DriveMode
@@ -194,8 +198,7 @@ class SystemConfig:
     localisation: LocalisationConfig = field(default_factory=LocalisationConfig)
     laser_pose_in_base: tuple[float, float, float] = (0.32, 0.0, 0.0)
     degraded_speed: float = 0.3
-    look_back_rate: float = 0.3
-    look_back_tolerance: float = math.radians(10.0)
+    look_back: LookBackConfig = field(default_factory=LookBackConfig)
     route_map: OccupancyGrid | None = None
     route_inflation: float = 0.65
     corner_radius: float = 0.35
@@ -239,6 +242,7 @@ class GuideRobotSystem:
         self.controller = MotionController(config.controller)
         self.controller.set_mode(config.mode, 0.0)
         self.safety = SafetySupervisor(config.safety)
+        self.look_back = LookBack(config.look_back)
         self.waypoints: WaypointTracker | RouteTracker | None = (
             WaypointTracker(config.waypoints, config.reach_radius, config.laps)
             if config.waypoints and config.route_map is None
@@ -326,7 +330,7 @@ class GuideRobotSystem:
             )
         )
         if not finished and lead is not None:
-            control = self._look_back(control, lead)
+            control = self._look_back(control, lead, safety)
         record = StepRecord(
             t=t,
             lead=lead,
@@ -341,36 +345,29 @@ class GuideRobotSystem:
         self._emit(record)
         return record
 
-    def _look_back(self, control: ControlOutput, lead: LeadOutput) -> ControlOutput:
-        """Turn on the spot toward the user the camera has lost, while the lead is held.
-
-        The skeleton camera sees a third of what a person does (thesis §6.3: pan/tilt as
-        future work); after a sharp turn the user can stay out of its view while the robot
-        is stopped for NO_USER, a deadlock. The lead still knows where the hand is (forward
-        kinematics of the absolute encoders), so the robot turns, without moving, until
-        the hand is straight behind it and the tracker re-acquires the user. A round robot
-        turning on the spot sweeps no new floor.
-        """
-        cfg = self.config
-        if not (
-            cfg.look_back_rate > 0
-            and lead.state is UserState.NO_USER
+    def _look_back(
+        self, control: ControlOutput, lead: LeadOutput, safety: SafetyStatus
+    ) -> ControlOutput:
+        """Turn on the spot toward the user the camera has lost, while the lead is held
+        (:mod:`intelligent_lead.navigation.look_back`: after a standstill, once per loss)."""
+        lost = (
+            lead.state is UserState.NO_USER
             and lead.reason is GateReason.NO_USER
             and self._attached is True
             and (Source.ENCODERS in lead.fresh or Source.LINK_IMU in lead.fresh)
             and self.lead.estimator.initialized
-        ):
+        )
+        error = math.nan
+        if lost:
+            wx, wy, _ = self.lead.estimator.wrist_position
+            ox, oy = self.config.safety.lead_base_offset
+            # lead_base (x right, y forward) → base_link (x forward, y left)
+            bearing = math.atan2(oy - wx, ox + wy)
+            error = math.remainder(bearing - math.pi, 2.0 * math.pi)
+        rate = self.look_back.rate(control.t, lost, safety.reasons, self._velocity, error)
+        if rate is None:
             return control
-        wx, wy, _ = self.lead.estimator.wrist_position
-        ox, oy = cfg.safety.lead_base_offset
-        # lead_base (x right, y forward) → base_link (x forward, y left)
-        bearing = math.atan2(oy - wx, ox + wy)
-        error = math.remainder(bearing - math.pi, 2.0 * math.pi)
-        if abs(error) < cfg.look_back_tolerance:
-            return control
-        rate = max(-cfg.look_back_rate, min(cfg.look_back_rate, 1.5 * error))
-        kin = cfg.controller.kinematics
-        left, right = kin.to_wheels(0.0, rate)
+        left, right = self.config.controller.kinematics.to_wheels(0.0, rate)
         return replace(
             control,
             wheels=WheelCommand(t=control.t, left=left, right=right),
