@@ -26,6 +26,7 @@ import numpy as np
 from benchmarks._harness import Row, check_target, have, interleaved_medians, print_table
 from intelligent_lead.estimation import _quat
 from intelligent_lead.estimation.lead_ekf import (
+    BaseMotion,
     LeadEKF,
     LeadEKFConfig,
     lead_jacobian,
@@ -100,6 +101,16 @@ def _filterpy_ekf(cfg: LeadEKFConfig, x0: np.ndarray, P0: np.ndarray) -> object:
     return LeadModelEKF()
 
 
+def _ours(cfg: LeadEKFConfig) -> LeadEKF:
+    """Our filter on the peer's model: the thesis's inertial lead base (§3.3), initialised
+    from the nominal pose (with the base's motion unknown, ours would add process noise
+    that FilterPy's model has not got)."""
+    ekf = LeadEKF(cfg)
+    ekf.set_base_motion(BaseMotion.still())
+    ekf.update_joint_angles(0.0, NOMINAL_POSE)
+    return ekf
+
+
 _SEL = np.hstack([np.eye(3), np.zeros((3, 7))])
 
 
@@ -115,8 +126,7 @@ def main() -> None:
     """Print the comparison table."""
     rng = np.random.default_rng(0)
     cfg = LeadEKFConfig(use_fk_orientation=False)
-    probe = LeadEKF(cfg)
-    probe.update_joint_angles(0.0, NOMINAL_POSE)
+    probe = _ours(cfg)
     samples, thetas = _inputs(rng, probe.attitude)
     z = probe.wrist_position + rng.normal(0.0, 1e-3, (4 * CYCLES, 3))
     R = 1e-6 * np.eye(3)
@@ -131,16 +141,14 @@ def main() -> None:
         name = f"filterpy {filterpy.__version__}"
 
     def ours_position() -> None:
-        ekf = LeadEKF(cfg)
-        ekf.update_joint_angles(0.0, NOMINAL_POSE)
+        ekf = _ours(cfg)
         for k in range(CYCLES):
             s = samples[k]
             ekf.predict_imu(s)
             ekf.update_wrist_position(s.t, z[k], R)
 
     def ours_joints() -> None:
-        ekf = LeadEKF(cfg)
-        ekf.update_joint_angles(0.0, NOMINAL_POSE)
+        ekf = _ours(cfg)
         for k in range(CYCLES):
             s = samples[k]
             ekf.predict_imu(s)
@@ -173,8 +181,7 @@ def main() -> None:
     rows.append(Row("predict + joint-angle update (FK, R = JΣJᵀ)", t_joint, p_joint, "µs", name))
     # Agreement: same inputs, both filters, position rows after CYCLES cycles.
     if peer:
-        ekf = LeadEKF(cfg)
-        ekf.update_joint_angles(0.0, NOMINAL_POSE)
+        ekf = _ours(cfg)
         f = _filterpy_ekf(cfg, probe.state.x, probe.state.P)
         for k in range(CYCLES):
             s = samples[k]
@@ -188,6 +195,14 @@ def main() -> None:
             Row("max |Δ wrist| ours vs filterpy after 500", diff, None, "m", "", "same inputs")
         )
     print_table("Lead EKF (10 states): CPU time per cycle", rows)
+    if peer:
+        # A timing of two different models would mean nothing: they must agree.
+        check_target(
+            "lead EKF and FilterPy run the same model (max |Δ wrist| ≤ 1e-6 m after 500)",
+            f"{diff:.2g} m",
+            diff <= 1e-6,
+            measure=rows[2].name,
+        )
     for label, row, ours_t, peer_t in (
         ("full cycle from joint angles", rows[1].name, t_joint, p_joint),
         ("filter cycle, z and R given", rows[0].name, t_pos, p_pos),

@@ -16,9 +16,13 @@ from scipy.linalg import block_diag, cho_factor, cho_solve
 from intelligent_lead import _jit
 from intelligent_lead.estimation._lead_kernels import (
     ACCEPTED,
+    DEFERRED,
     INFLATED,
+    NOT_POSITIVE_DEFINITE,
     REJECTED,
+    fk_innovation,
     propagate,
+    track_still,
     update,
 )
 from intelligent_lead.estimation.ekf_kernels import (
@@ -153,8 +157,9 @@ def test_revolute_wrist_against_dh_jacobian(path: str) -> None:
     c = THESIS_LEAD
     for _ in range(20):
         q = rng.uniform(-1.5, 1.5, c.n_joints)
-        T, J, det = _call(  # type: ignore[misc]
-            revolute_wrist, path, c._theta, q, c._lk0, c._lkc, c._lks, c.base, c.tool, 0
+        T, J = np.full((4, 4), np.nan), np.full((6, c.n_joints), np.nan)
+        det = _call(
+            revolute_wrist, path, c._theta, q, c._lk0, c._lkc, c._lks, c.base, c.tool, 0, T, J
         )
         np.testing.assert_allclose(T, forward_kinematics(c, q), rtol=1e-12, atol=1e-14)
         J_ref = geometric_jacobian(c, q)
@@ -182,7 +187,9 @@ def test_propagate_against_the_written_out_step(path: str) -> None:
         g, dt = np.array([0.0, 0.0, -9.81]), 0.004
         B = 0.01 * rng.normal(size=(3, 6))
         var_v, var_g = 2e-3, 3e-5
-        x1, P1 = _call(propagate, path, x, P, w, f, g, dt, var_v, var_g, B)  # type: ignore[misc]
+        x1, P1 = np.full(10, np.nan), np.full((10, 10), np.nan)
+        ok = _call(propagate, path, x, P, w, f, g, dt, var_v, var_g, B, x1, P1)
+        assert ok is True or ok == 1
         phi = np.eye(10) + lead_jacobian(x, w, g) * dt
         phi[6:, 6:] = _quat.right_matrix(_quat.delta_quat(w, dt))
         phi[3:6, :6] += B
@@ -207,8 +214,9 @@ def test_update_against_the_textbook_kalman_step(path: str) -> None:
     for _ in range(10):
         x, P = _state(rng)
         R, e = _spd(rng, 7) * 1e-4, 0.01 * rng.normal(size=7)
-        x1, P1, S, d2, scale, status = _call(  # type: ignore[misc]
-            update, path, x, P, H, R, e, np.inf, False
+        x1, P1, S = np.full(10, np.nan), np.full((10, 10), np.nan), np.full((7, 7), np.nan)
+        d2, scale, status = _call(  # type: ignore[misc]
+            update, path, x, P, H, R, e, np.inf, False, False, x1, P1, S
         )
         S_ref = H @ P @ H.T + R
         K = P @ H.T @ np.linalg.inv(S_ref)
@@ -225,13 +233,89 @@ def test_update_against_the_textbook_kalman_step(path: str) -> None:
         np.testing.assert_allclose(S, S_ref, rtol=1e-12)
         np.testing.assert_allclose(x1, x_ref, rtol=1e-10, atol=1e-14)
         np.testing.assert_allclose(P1, P_ref, rtol=1e-9, atol=1e-16)
-        # a gate below d² rejects (state untouched) or inflates S to meet it
-        *_, st = _call(update, path, x, P, H, R, e, 0.5 * d2, True)  # type: ignore[misc]
-        assert st == REJECTED
-        _, _, S2, _, scale2, st2 = _call(update, path, x, P, H, R, e, 0.5 * d2, False)  # type: ignore[misc]
+        np.testing.assert_array_equal(P1, P1.T)
+        # a gate below d² rejects (outputs untouched), defers, or inflates S to meet it
+        x2, P2, S2 = np.full(10, np.nan), np.full((10, 10), np.nan), np.empty((7, 7))
+        for reject, defer, want in ((True, False, REJECTED), (True, True, DEFERRED),
+                                    (False, True, DEFERRED)):  # fmt: skip
+            *_, st = _call(update, path, x, P, H, R, e, 0.5 * d2, reject, defer, x2, P2, S2)  # type: ignore[misc]
+            assert st == want
+            assert np.isnan(x2).all()
+            assert np.isnan(P2).all()
+        _, scale2, st2 = _call(update, path, x, P, H, R, e, 0.5 * d2, False, False, x2, P2, S2)  # type: ignore[misc]
         assert st2 == INFLATED
         assert scale2 == pytest.approx(2.0)
         np.testing.assert_allclose(S2, 2.0 * S_ref, rtol=1e-12)
+        # the inflated update is the textbook step with R + (κ − 1) S
+        K2 = P @ H.T @ np.linalg.inv(2.0 * S_ref)
+        x_ref2 = x + K2 @ e
+        x_ref2[6:] /= np.linalg.norm(x_ref2[6:])
+        np.testing.assert_allclose(x2, x_ref2, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_update_flags_an_innovation_covariance_that_is_not_positive_definite(path: str) -> None:
+    x, P = _state(np.random.default_rng(10))
+    H = np.eye(10)[:3]
+    outs = (np.full(10, np.nan), np.full((10, 10), np.nan), np.empty((3, 3)))
+    d2, _, st = _call(  # type: ignore[misc]
+        update, path, x, P, H, -10.0 * np.eye(3), np.ones(3), np.inf, False, True, *outs
+    )
+    assert st == NOT_POSITIVE_DEFINITE
+    assert np.isnan(d2)
+    assert np.isnan(outs[0]).all()
+
+
+@pytest.mark.parametrize("path", PATHS)
+@pytest.mark.parametrize("m", [3, 7])
+def test_fk_innovation_against_the_written_out_measurement(path: str, m: int) -> None:
+    """Position: p_FK − p, σ² J_v J_vᵀ + floor² I; attitude: the tangent part of q_FK − q
+    (q_FK on q's hemisphere) and ½Ξ C (σ² J_ω J_ωᵀ + floor² I) Cᵀ ½Ξᵀ + 10⁻¹⁰ q qᵀ."""
+    from intelligent_lead.estimation import _quat
+
+    rng = np.random.default_rng(11)
+    c = THESIS_LEAD
+    for k in range(10):
+        q = rng.uniform(-1.5, 1.5, c.n_joints)
+        T, J = forward_kinematics(c, q), geometric_jacobian(c, q)
+        x, _ = _state(rng)
+        if k % 2:  # the FK attitude on the far hemisphere of the state's
+            x[6:] = -_quat.dcm_to_quat(T[:3, :3].T) + 0.01 * rng.normal(size=4)
+            x[6:] /= np.linalg.norm(x[6:])
+        var, fp, fq = 3e-6, 1e-6, 4e-6
+        e, R = np.full(m, np.nan), np.full((m, m), np.nan)
+        _call(fk_innovation, path, T, J, x, var, fp, fq, e, R)
+        np.testing.assert_allclose(e[:3], T[:3, 3] - x[:3], rtol=1e-13, atol=1e-15)
+        R_p = var * J[:3] @ J[:3].T + fp * np.eye(3)
+        np.testing.assert_allclose(R[:3, :3], R_p, rtol=1e-12, atol=1e-18)
+        if m == 3:
+            continue
+        qs = x[6:]
+        q_fk = _quat.dcm_to_quat(T[:3, :3].T)
+        q_fk = q_fk if q_fk @ qs >= 0 else -q_fk
+        dq = q_fk - qs
+        np.testing.assert_allclose(e[3:], dq - (qs @ dq) * qs, rtol=1e-12, atol=1e-15)
+        G = 0.5 * _quat.xi(qs) @ _quat.dcm_nb(qs)
+        S_w = var * J[3:] @ J[3:].T + fq * np.eye(3)
+        np.testing.assert_allclose(
+            R[3:, 3:], G @ S_w @ G.T + 1e-10 * np.outer(qs, qs), rtol=1e-11, atol=1e-20
+        )
+        np.testing.assert_array_equal(R[:3, 3:], 0.0)
+        np.testing.assert_array_equal(R[3:, :3], 0.0)
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_track_still_resets_the_joints_that_moved(path: str) -> None:
+    last = np.array([0.1, 0.2, 0.3, 0.4])
+    theta = last + np.array([0.0, 1e-3, 0.0, 1e-13])  # joint 3 within 10⁻¹²: not a move
+    since = np.array([0.5, 0.5, 1.0, 0.2])
+    turned = np.ones(4)
+    evidence = np.ones((2, 4))
+    n = _call(track_still, path, theta, last, since, turned, evidence, 1.0)
+    np.testing.assert_array_equal(since, [0.5, 1.0, 1.0, 0.2])
+    np.testing.assert_array_equal(turned, [1.0, 0.0, 1.0, 1.0])
+    np.testing.assert_array_equal(evidence, [[1.0, 0.0, 1.0, 1.0]] * 2)
+    assert n == 2  # joints 0 and 3; joint 2's clock started at t itself
 
 
 def test_warm_up_covers_what_the_lead_ekf_calls() -> None:

@@ -1,23 +1,24 @@
-"""The lead EKF's time update as one compiled kernel (numba on first use, numpy otherwise).
+"""The lead EKF's time and measurement updates as compiled kernels (numba on first use,
+numpy otherwise).
 
-``propagate(x, P, ω, f, g, dt, var_v, var_g, B)`` is one Euler step of (3.34), (3.38),
-(3.39) with ``P⁺ = Φ P Φᵀ + Q_d`` (docs/errata.md E7): the same maths as
+``propagate(x, P, ω, f, g, dt, var_v, var_g, B, x_out, P_out)`` is one Euler step of
+(3.34), (3.38), (3.39) with ``P⁺ = Φ P Φᵀ + Q_d`` (docs/errata.md E7): the same maths as
 :func:`~intelligent_lead.estimation.lead_model.lead_dynamics` and
 :func:`~intelligent_lead.estimation.lead_model.lead_jacobian`, with the exact rotation
 quaternion of the step. ``ω`` and ``f`` are the compensated IMU inputs (rad/s, m/s²,
 ``lead_sensor``), ``g`` gravity in N, ``var_v`` the velocity noise density² (accelerometer,
 model and base terms), ``var_g`` the gyro's, and ``B`` (3, 6) the base motion's addition to
-``∂v'/∂[p, v]`` times ``dt`` (zeros for the thesis's inertial frame). Returns the new state
-and the symmetric covariance.
+``∂v'/∂[p, v]`` times ``dt`` (zeros for the thesis's inertial frame).
 
-``update(x, P, H, R, e, threshold, reject)`` is the measurement update of the same
-filter: innovation, gate (``eᵀ S⁻¹ e`` against ``threshold``: reject, or inflate S to it),
-gain, the quaternion's renormalisation and the Joseph-form covariance composed with its
-Jacobian ``I − q qᵀ`` (what :func:`~intelligent_lead.estimation.ekf_kernels.innovation`
-and :func:`~intelligent_lead.estimation.ekf_kernels.joseph_covariance` do, in one call).
+``update(x, P, H, R, e, threshold, reject, defer, x_out, P_out, S_out)`` is the
+measurement update of the same filter: innovation, gate (``eᵀ S⁻¹ e`` against
+``threshold``: reject, or inflate S to it), gain, the quaternion's renormalisation and the
+Joseph-form covariance composed with its Jacobian ``I − q qᵀ``.
+``fk_innovation`` forms the forward-kinematics measurement's innovation and R.
 
-The numpy twins assemble Φ from the same closed forms; a 10-state step costs a few
-microseconds compiled instead of about a hundred in numpy.
+The kernels write into arrays the caller allocates and return only scalars: handing a
+new array back from compiled code costs more (≈ 1.5 µs each) than a 10-state step's
+arithmetic. The numpy twins assemble Φ from the same closed forms.
 """
 
 from __future__ import annotations
@@ -28,14 +29,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead._jit import Kernel, read_only
-from intelligent_lead.estimation.ekf_kernels import (
-    _innovation,
-    _joseph_covariance,
-    innovation,
-    joseph_covariance,
-)
+from intelligent_lead.estimation.ekf_kernels import _innovation, innovation, joseph_covariance
 
-__all__ = ["ACCEPTED", "INFLATED", "NOT_POSITIVE_DEFINITE", "REJECTED", "propagate", "update"]
+__all__ = [
+    "ACCEPTED",
+    "DEFERRED",
+    "INFLATED",
+    "NOT_POSITIVE_DEFINITE",
+    "POSTERIOR_NOT_POSITIVE",
+    "REJECTED",
+    "fk_innovation",
+    "propagate",
+    "track_still",
+    "update",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -144,6 +151,20 @@ def _step_terms(
     return phi, G, x_new, dq
 
 
+def _covariance_ok(P: FloatArray) -> bool:
+    """The cheap per-step test of :func:`~intelligent_lead.estimation.ekf.
+    quick_check_covariance`: a positive diagonal and finite entries."""
+    n = P.shape[0]
+    total = 0.0
+    ok = True
+    for i in range(n):
+        if not P[i, i] > 0.0:
+            ok = False
+        for j in range(n):
+            total += P[i, j]
+    return ok and math.isfinite(total)
+
+
 def _propagate(
     x: FloatArray,
     P: FloatArray,
@@ -154,10 +175,14 @@ def _propagate(
     var_v: float,
     var_g: float,
     B: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
+    x_out: FloatArray,
+    P_out: FloatArray,
+) -> bool:
     phi, G, x_new, _ = _step_terms(x, w, g, dt)
+    for i in range(10):
+        x_out[i] = x_new[i]
     for i in range(3):
-        x_new[3 + i] += f[i] * dt
+        x_out[3 + i] += f[i] * dt
         for j in range(6):
             phi[3 + i, j] += B[i, j]
     T = np.empty((10, 10))
@@ -167,7 +192,6 @@ def _propagate(
             for k in range(10):
                 s += phi[i, k] * P[k, j]
             T[i, j] = s
-    out = np.empty((10, 10))
     qg = var_g * dt
     for i in range(10):
         for j in range(i, 10):
@@ -179,9 +203,9 @@ def _propagate(
                            + G[i - 3, 2] * G[j - 3, 2])  # fmt: skip
             if i == j and 3 <= i < 6:
                 s += var_v * dt
-            out[i, j] = s
-            out[j, i] = s
-    return x_new, out
+            P_out[i, j] = s
+            P_out[j, i] = s
+    return _covariance_ok(P_out)
 
 
 def _propagate_np(
@@ -194,14 +218,19 @@ def _propagate_np(
     var_v: float,
     var_g: float,
     B: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
+    x_out: FloatArray,
+    P_out: FloatArray,
+) -> bool:
     phi, G, x_new, _ = _step_terms(x, w, g, dt)
     x_new[3:6] += f * dt
     phi[3:6, :6] += B
     out = phi @ P @ phi.T
     out[3:, 3:] += (var_g * dt) * (G @ G.T)
     out[3:6, 3:6] += var_v * dt * np.eye(3)
-    return x_new, 0.5 * (out + out.T)
+    x_out[:] = x_new
+    P_out[:] = 0.5 * (out + out.T)
+    d = P_out.diagonal()
+    return bool(min(d.tolist()) > 0.0 and math.isfinite(float(P_out.sum())))
 
 
 def _example_state() -> tuple[FloatArray, FloatArray]:
@@ -214,34 +243,35 @@ def _example_propagate() -> list[tuple[object, ...]]:
     # IMU inputs straight from a message (read-only) or compensated for the base (not)
     x, P = _example_state()
     B, z, ro = np.zeros((3, 6)), np.zeros(3), read_only(np.zeros(3))
-    return [(x, P, w, w, z, 0.01, 1.0, 1.0, B) for w in (z, ro)]
+    outs = (np.empty(10), np.empty((10, 10)))
+    return [(x, P, w, w, z, 0.01, 1.0, 1.0, B, *outs) for w in (z, ro)]
 
 
 def _example_update() -> list[tuple[object, ...]]:
     x, P = _example_state()
-    return [(x, P, np.eye(10)[:3], np.eye(3), np.zeros(3), math.inf, False)]
+    outs = (np.empty(10), np.empty((10, 10)), np.empty((3, 3)))
+    return [(x, P, np.eye(10)[:3], np.eye(3), np.zeros(3), math.inf, False, False, *outs)]
 
 
-propagate = Kernel(_propagate, _propagate_np, helpers=(_step_terms,), examples=_example_propagate)
-"""``propagate(x, P, ω, f, g, dt, var_v, var_g, B)`` → ``(x⁺, P⁺)`` (module docstring)."""
+def _example_fk_innovation() -> list[tuple[object, ...]]:
+    x, _ = _example_state()
+    T, J = np.eye(4), np.ones((6, 8))
+    return [(T, J, x, 1e-6, 1e-6, 1e-6, np.empty(m), np.empty((m, m))) for m in (3, 7)]
 
 
-ACCEPTED, INFLATED, REJECTED, NOT_POSITIVE_DEFINITE = 0, 1, 2, 3
+propagate = Kernel(
+    _propagate,
+    _propagate_np,
+    helpers=(_step_terms, _covariance_ok),
+    examples=_example_propagate,
+)
+"""``propagate(x, P, ω, f, g, dt, var_v, var_g, B, x_out, P_out)`` writes ``x⁺`` and
+``P⁺`` (module docstring) into ``x_out`` and ``P_out``; returns whether ``P⁺`` passes the
+cheap covariance test (a positive diagonal, finite entries)."""
+
+
+ACCEPTED, INFLATED, REJECTED, NOT_POSITIVE_DEFINITE, DEFERRED, POSTERIOR_NOT_POSITIVE = range(6)
 """The status :data:`update` returns."""
-
-
-def _finish(x: FloatArray, K: FloatArray, e: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``x + K e`` with q renormalised, and ``J = I − q qᵀ`` for the Joseph form."""
-    x_new = x + K @ e
-    q = x_new[6:10]
-    nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    for i in range(4):
-        x_new[6 + i] = q[i] / nq
-    J = np.empty((4, 4))
-    for i in range(4):
-        for j in range(4):
-            J[i, j] = (1.0 if i == j else 0.0) - x_new[6 + i] * x_new[6 + j]
-    return x_new, J
 
 
 def _gate(
@@ -258,6 +288,115 @@ def _gate(
     return INFLATED, scale, scale * S, Si / scale, R + (scale - 1.0) * S
 
 
+def _posterior(
+    x: FloatArray,
+    P: FloatArray,
+    H: FloatArray,
+    R: FloatArray,
+    e: FloatArray,
+    PHt: FloatArray,
+    Si: FloatArray,
+    x_out: FloatArray,
+    P_out: FloatArray,
+) -> None:
+    """Gain, ``x + K e`` with q renormalised, and the Joseph form composed with the
+    renormalisation's Jacobian ``M = diag(I, I − q qᵀ)``:
+    ``P⁺ = M [(I − K H) P (I − K H)ᵀ + K R Kᵀ] Mᵀ + 10⁻¹² q qᵀ`` (q block), in loops
+    that use the shape of the product: ``(I − K H) P = P − K (H P)``."""
+    n = P.shape[0]
+    m = H.shape[0]
+    K = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            s = 0.0
+            for k in range(m):
+                s += PHt[i, k] * Si[k, j]
+            K[i, j] = s
+    for i in range(n):
+        s = x[i]
+        for k in range(m):
+            s += K[i, k] * e[k]
+        x_out[i] = s
+    a, b, c, d = x_out[6], x_out[7], x_out[8], x_out[9]
+    nq = math.sqrt(a * a + b * b + c * c + d * d)
+    for i in range(6, 10):
+        x_out[i] /= nq
+    HP = np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            s = 0.0
+            for k in range(n):
+                s += H[i, k] * P[k, j]
+            HP[i, j] = s
+    A = np.empty((n, n))  # (I − K H) P
+    for i in range(n):
+        for j in range(n):
+            s = P[i, j]
+            for k in range(m):
+                s -= K[i, k] * HP[k, j]
+            A[i, j] = s
+    AHt = np.empty((n, m))
+    KR = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            s = 0.0
+            r = 0.0
+            for k in range(n):
+                s += A[i, k] * H[j, k]
+            for k in range(m):
+                r += K[i, k] * R[k, j]
+            AHt[i, j] = s
+            KR[i, j] = r
+    for i in range(n):
+        for j in range(i, n):
+            s = A[i, j]
+            for k in range(m):
+                s += (KR[i, k] - AHt[i, k]) * K[j, k]
+            P_out[i, j] = s
+            P_out[j, i] = s
+    # M P⁺ Mᵀ with M's block I − q qᵀ on rows and columns 6…9
+    q0, q1, q2, q3 = x_out[6], x_out[7], x_out[8], x_out[9]
+    for j in range(n):  # rows: Y[6:, j] = P[6:, j] − q (qᵀ P[6:, j])
+        t = q0 * P_out[6, j] + q1 * P_out[7, j] + q2 * P_out[8, j] + q3 * P_out[9, j]
+        P_out[6, j] -= q0 * t
+        P_out[7, j] -= q1 * t
+        P_out[8, j] -= q2 * t
+        P_out[9, j] -= q3 * t
+    for i in range(n):  # columns, the same
+        t = q0 * P_out[i, 6] + q1 * P_out[i, 7] + q2 * P_out[i, 8] + q3 * P_out[i, 9]
+        P_out[i, 6] -= q0 * t
+        P_out[i, 7] -= q1 * t
+        P_out[i, 8] -= q2 * t
+        P_out[i, 9] -= q3 * t
+    for i in range(6, 10):
+        for j in range(i, 10):
+            s = 0.5 * (P_out[i, j] + P_out[j, i]) + 1e-12 * x_out[i] * x_out[j]
+            P_out[i, j] = s
+            P_out[j, i] = s
+
+
+def _posterior_np(
+    x: FloatArray,
+    P: FloatArray,
+    H: FloatArray,
+    R: FloatArray,
+    e: FloatArray,
+    PHt: FloatArray,
+    Si: FloatArray,
+    x_out: FloatArray,
+    P_out: FloatArray,
+) -> None:
+    K = PHt @ Si
+    x_new = x + K @ e
+    x_new[6:] /= math.sqrt(float(x_new[6:] @ x_new[6:]))
+    q = x_new[6:]
+    J = np.eye(4) - np.outer(q, q)
+    out = joseph_covariance.numpy(P, K, H, R, J, 6)
+    out[6:, 6:] += 1e-12 * np.outer(q, q)
+    x_out[:] = x_new
+    P_out[:] = out
+
+
 def _update(
     x: FloatArray,
     P: FloatArray,
@@ -266,18 +405,22 @@ def _update(
     e: FloatArray,
     threshold: float,
     reject: bool,
-) -> tuple[FloatArray, FloatArray, FloatArray, float, float, int]:
+    defer: bool,
+    x_out: FloatArray,
+    P_out: FloatArray,
+    S_out: FloatArray,
+) -> tuple[float, float, int]:
     PHt, S, Si, d2 = _innovation(P, H, R, e)
     status, scale, S, Si, R = _gate(S, Si, R, d2, threshold, reject)
+    S_out[:, :] = S
+    if defer and INFLATED <= status <= REJECTED:  # the gate failed
+        return d2, scale, DEFERRED
     if status >= REJECTED:  # or NOT_POSITIVE_DEFINITE: nothing to apply
-        return x, P, S, d2, scale, status
-    K = PHt @ Si
-    x_new, J = _finish(x, K, e)
-    out = _joseph_covariance(P, K, H, R, J, 6)
-    for i in range(4):
-        for j in range(4):
-            out[6 + i, 6 + j] += 1e-12 * x_new[6 + i] * x_new[6 + j]
-    return x_new, out, S, d2, scale, status
+        return d2, scale, status
+    _posterior(x, P, H, R, e, PHt, Si, x_out, P_out)
+    if not _covariance_ok(P_out):
+        return d2, scale, POSTERIOR_NOT_POSITIVE
+    return d2, scale, status
 
 
 def _update_np(
@@ -288,25 +431,227 @@ def _update_np(
     e: FloatArray,
     threshold: float,
     reject: bool,
-) -> tuple[FloatArray, FloatArray, FloatArray, float, float, int]:
+    defer: bool,
+    x_out: FloatArray,
+    P_out: FloatArray,
+    S_out: FloatArray,
+) -> tuple[float, float, int]:
     PHt, S, Si, d2 = innovation.numpy(P, H, R, e)
     status, scale, S, Si, R = _gate(S, Si, R, d2, threshold, reject)
+    S_out[:] = S
+    if defer and status in (INFLATED, REJECTED):
+        return d2, scale, DEFERRED
     if status >= REJECTED:
-        return x, P, S, d2, scale, status
-    K = PHt @ Si
-    x_new, J = _finish(x, K, e)
-    out = joseph_covariance.numpy(P, K, H, R, J, 6)
-    q = x_new[6:]
-    out[6:, 6:] += 1e-12 * np.outer(q, q)
-    return x_new, out, S, d2, scale, status
+        return d2, scale, status
+    _posterior_np(x, P, H, R, e, PHt, Si, x_out, P_out)
+    if not (min(P_out.diagonal().tolist()) > 0.0 and math.isfinite(float(P_out.sum()))):
+        return d2, scale, POSTERIOR_NOT_POSITIVE
+    return d2, scale, status
 
 
 update = Kernel(
     _update,
     _update_np,
-    helpers=(_innovation, _gate, _finish, _joseph_covariance),
+    helpers=(_innovation, _gate, _posterior, _covariance_ok),
     examples=_example_update,
 )
-"""``update(x, P, H, R, e, threshold, reject)`` → ``(x⁺, P⁺, S, d², scale, status)``;
-``threshold`` inf means no gate; on REJECTED and NOT_POSITIVE_DEFINITE x and P come back
-unchanged (module docstring)."""
+"""``update(x, P, H, R, e, threshold, reject, defer, x_out, P_out, S_out)`` →
+``(d², scale, status)``; writes ``x⁺``, ``P⁺`` into ``x_out``, ``P_out`` (only when the
+update is applied: ACCEPTED, INFLATED, or POSTERIOR_NOT_POSITIVE when ``P⁺`` fails the
+cheap test) and the innovation covariance S actually used into ``S_out``. ``threshold``
+inf means no gate; with ``defer`` an innovation beyond the threshold is applied to
+nothing and comes back DEFERRED (the caller looks for a faulty joint first)."""
+
+
+def _fk_innovation(
+    T: FloatArray,
+    J: FloatArray,
+    x: FloatArray,
+    var_theta: float,
+    floor_p2: float,
+    floor_q2: float,
+    e_out: FloatArray,
+    R_out: FloatArray,
+) -> None:
+    n = J.shape[1]
+    for i in range(3):
+        e_out[i] = T[i, 3] - x[i]
+        for j in range(3):
+            s = 0.0
+            for k in range(n):
+                s += J[i, k] * J[j, k]
+            R_out[i, j] = var_theta * s + (floor_p2 if i == j else 0.0)
+    if e_out.shape[0] == 3:
+        return
+    for i in range(3, 7):
+        for j in range(7):
+            R_out[i, j] = 0.0
+            R_out[j, i] = 0.0
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    # the FK attitude, C_n^b = (T's rotation)ᵀ, by Shepperd's method (rotations.dcm_to_quat)
+    a00, a01, a02 = T[0, 0], T[1, 0], T[2, 0]
+    a10, a11, a12 = T[0, 1], T[1, 1], T[2, 1]
+    a20, a21, a22 = T[0, 2], T[1, 2], T[2, 2]
+    s0 = 1 + a00 + a11 + a22
+    s1 = 1 + a00 - a11 - a22
+    s2 = 1 - a00 + a11 - a22
+    s3 = 1 - a00 - a11 + a22
+    big = max(s0, s1, s2, s3)
+    if s0 == big:
+        r0, r1, r2, r3 = s0, a12 - a21, a20 - a02, a01 - a10
+    elif s1 == big:
+        r0, r1, r2, r3 = a12 - a21, s1, a01 + a10, a02 + a20
+    elif s2 == big:
+        r0, r1, r2, r3 = a20 - a02, a01 + a10, s2, a12 + a21
+    else:
+        r0, r1, r2, r3 = a01 - a10, a02 + a20, a12 + a21, s3
+    nr = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+    if r0 / nr < 0.0:
+        nr = -nr
+    f0, f1, f2, f3 = r0 / nr, r1 / nr, r2 / nr, r3 / nr
+    if f0 * q0 + f1 * q1 + f2 * q2 + f3 * q3 < 0:
+        f0, f1, f2, f3 = -f0, -f1, -f2, -f3
+    d0, d1, d2, d3 = f0 - q0, f1 - q1, f2 - q2, f3 - q3
+    # only the tangent part is information: the norm direction is second order
+    qd = q0 * d0 + q1 * d1 + q2 * d2 + q3 * d3
+    e_out[3], e_out[4], e_out[5], e_out[6] = d0 - qd * q0, d1 - qd * q1, d2 - qd * q2, d3 - qd * q3
+    # R_q = G S_w Gᵀ + 10⁻¹⁰ q qᵀ, G = ½ Ξ(q) C_n^b(q), S_w = σ² J_ω J_ωᵀ + floor² I
+    Sw = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(n):
+                s += J[3 + i, k] * J[3 + j, k]
+            Sw[i, j] = var_theta * s + (floor_q2 if i == j else 0.0)
+    G = _half_xi_dcm(q0, q1, q2, q3)
+    GS = np.empty((4, 3))
+    for i in range(4):
+        for j in range(3):
+            GS[i, j] = G[i, 0] * Sw[0, j] + G[i, 1] * Sw[1, j] + G[i, 2] * Sw[2, j]
+    q = (q0, q1, q2, q3)
+    for i in range(4):
+        for j in range(4):
+            s = GS[i, 0] * G[j, 0] + GS[i, 1] * G[j, 1] + GS[i, 2] * G[j, 2]
+            R_out[3 + i, 3 + j] = s + 1e-10 * (q[i] * q[j])
+
+
+def _half_xi_dcm(q0: float, q1: float, q2: float, q3: float) -> FloatArray:
+    """``½ Ξ(q) C_n^b(q)`` (4, 3), as :func:`~intelligent_lead.estimation.lead_model.
+    half_xi_dcm`."""
+    c00 = 1 - 2 * (q2 * q2 + q3 * q3)  # C_n^b, (2.17)
+    c01 = 2 * (q0 * q3 + q1 * q2)
+    c02 = 2 * (q1 * q3 - q0 * q2)
+    c10 = 2 * (q1 * q2 - q0 * q3)
+    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
+    c12 = 2 * (q0 * q1 + q2 * q3)
+    c20 = 2 * (q0 * q2 + q1 * q3)
+    c21 = 2 * (q2 * q3 - q0 * q1)
+    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
+    h0, h1, h2, h3 = 0.5 * q0, 0.5 * q1, 0.5 * q2, 0.5 * q3
+    G = np.empty((4, 3))
+    G[0, 0] = -h1 * c00 - h2 * c10 - h3 * c20
+    G[0, 1] = -h1 * c01 - h2 * c11 - h3 * c21
+    G[0, 2] = -h1 * c02 - h2 * c12 - h3 * c22
+    G[1, 0] = h0 * c00 - h3 * c10 + h2 * c20
+    G[1, 1] = h0 * c01 - h3 * c11 + h2 * c21
+    G[1, 2] = h0 * c02 - h3 * c12 + h2 * c22
+    G[2, 0] = h3 * c00 + h0 * c10 - h1 * c20
+    G[2, 1] = h3 * c01 + h0 * c11 - h1 * c21
+    G[2, 2] = h3 * c02 + h0 * c12 - h1 * c22
+    G[3, 0] = -h2 * c00 + h1 * c10 + h0 * c20
+    G[3, 1] = -h2 * c01 + h1 * c11 + h0 * c21
+    G[3, 2] = -h2 * c02 + h1 * c12 + h0 * c22
+    return G
+
+
+def _fk_innovation_np(
+    T: FloatArray,
+    J: FloatArray,
+    x: FloatArray,
+    var_theta: float,
+    floor_p2: float,
+    floor_q2: float,
+    e_out: FloatArray,
+    R_out: FloatArray,
+) -> None:
+    from intelligent_lead.estimation._quat import dcm_to_quat
+
+    Jv = J[:3]
+    e_out[:3] = T[:3, 3] - x[:3]
+    R_p = var_theta * (Jv @ Jv.T) + floor_p2 * np.eye(3)
+    if e_out.shape[0] == 3:
+        R_out[:] = R_p
+        return
+    q = x[6:]
+    q_fk = dcm_to_quat(T[:3, :3].T)
+    if float(q_fk @ q) < 0:
+        q_fk = -q_fk
+    dq = q_fk - q
+    e_out[3:] = dq - float(q @ dq) * q
+    Jw = J[3:]
+    S_w = var_theta * (Jw @ Jw.T) + floor_q2 * np.eye(3)
+    G = _half_xi_dcm(*q.tolist())
+    R_out[:] = 0.0
+    R_out[:3, :3] = R_p
+    R_out[3:, 3:] = G @ S_w @ G.T + 1e-10 * np.outer(q, q)
+
+
+fk_innovation = Kernel(
+    _fk_innovation,
+    _fk_innovation_np,
+    helpers=(_half_xi_dcm,),
+    examples=_example_fk_innovation,
+)
+"""``fk_innovation(T, J, x, σ_θ², floor_p², floor_q², e_out, R_out)``: the FK update's
+innovation and R at the pose ``T`` and Jacobian ``J`` (lead EKF module docstring,
+measurement (a); docs/errata.md E9): with ``len(e_out)`` 3 the position
+``e = p_FK − p``, ``R = σ_θ² J_v J_vᵀ + floor_p² I``; with 7 also the attitude's tangent
+error ``e_q = δq − (qᵀ δq) q``, ``δq = q_FK − q`` (``q_FK`` on q's side), and
+``R_q = G (σ_θ² J_ω J_ωᵀ + floor_q² I) Gᵀ + 10⁻¹⁰ q qᵀ``, ``G = ½ Ξ(q) C_n^b(q)``."""
+
+
+def _track_still(
+    theta: FloatArray,
+    last: FloatArray,
+    still_since: FloatArray,
+    turned: FloatArray,
+    evidence: FloatArray,
+    t: float,
+) -> int:
+    n_still = 0
+    for j in range(theta.shape[0]):
+        if abs(theta[j] - last[j]) > 1e-12:
+            still_since[j] = t
+            turned[j] = 0.0
+            evidence[0, j] = 0.0
+            evidence[1, j] = 0.0
+        elif still_since[j] < t:
+            n_still += 1
+    return n_still
+
+
+def _track_still_np(
+    theta: FloatArray,
+    last: FloatArray,
+    still_since: FloatArray,
+    turned: FloatArray,
+    evidence: FloatArray,
+    t: float,
+) -> int:
+    moved = np.abs(theta - last) > 1e-12
+    still_since[moved] = t
+    turned[moved] = 0.0
+    evidence[:, moved] = 0.0
+    return int(np.count_nonzero(still_since < t))
+
+
+def _example_track_still() -> list[tuple[object, ...]]:
+    z = np.zeros(8)
+    return [(th, z, z.copy(), z.copy(), np.zeros((2, 8)), 0.0) for th in (z, read_only(z.copy()))]
+
+
+track_still = Kernel(_track_still, _track_still_np, examples=_example_track_still)
+"""``track_still(θ, θ_last, still_since, turned, evidence, t)`` → the number of joints
+whose reading has not changed since before ``t``: a joint that moved (by more than
+10⁻¹² rad) gets ``still_since = t`` and its rotation and evidence reset, in place (the
+lead EKF's stuck-encoder clock)."""

@@ -49,9 +49,13 @@ from intelligent_lead.errors import (
 )
 from intelligent_lead.estimation import _quat
 from intelligent_lead.estimation._lead_kernels import (
-    INFLATED,
+    DEFERRED,
     NOT_POSITIVE_DEFINITE,
+    POSTERIOR_NOT_POSITIVE,
     REJECTED,
+    fk_innovation,
+    propagate,
+    track_still,
     update,
 )
 from intelligent_lead.estimation.ekf import (
@@ -69,13 +73,15 @@ from intelligent_lead.estimation.lead_config import LeadEKFConfig
 from intelligent_lead.estimation.lead_model import (
     BaseMotion,
     WristKinematics,
+    base_motion_jacobian,
     compensate_imu,
     half_xi_dcm,
     lead_dynamics,
     lead_jacobian,
-    propagate_step,
+    revolute_wrist_kinematics,
     wrist_kinematics,
 )
+from intelligent_lead.estimation.quality import Sense
 from intelligent_lead.kinematics.dh import JointType
 from intelligent_lead.kinematics.encoder import quantisation_std
 from intelligent_lead.messages import Frame, ImuSample, Source
@@ -117,6 +123,7 @@ def _selection(m: int, cols: slice | FloatArray) -> FloatArray:
 
 _EYE3 = np.eye(3)
 _ZERO3 = np.zeros(3)
+_NO_BASE = np.zeros((3, 6))
 
 
 class LeadEKF:
@@ -142,6 +149,13 @@ class LeadEKF:
         self._g_n = np.array([0.0, 0.0, -cfg.gravity])
         sigma = math.hypot(quantisation_std(cfg.encoder), cfg.joint_angle_std)
         self._var_theta = sigma * sigma
+        self._n_joints = cfg.chain.n_joints
+        policy = cfg.manipulability_policy
+        self._mom_full_trust = (
+            policy.full_trust_at if policy.sense is Sense.HIGHER_IS_BETTER else math.inf
+        )
+        self._floor_p2 = cfg.fk_position_floor**2
+        self._floor_q2 = cfg.fk_orientation_floor**2
         self._var_acc = cfg.accel_noise_density**2 + cfg.accel_model_density**2
         self._var_gyro = cfg.gyro_noise_density**2
         self._base: BaseMotion | None = None
@@ -155,6 +169,7 @@ class LeadEKF:
         self._turned = np.zeros(0)
         self._evidence = np.zeros((2, 0))  # Σ u_jᵀS⁻¹e and Σ u_jᵀS⁻¹u_j since j froze
         self._marginalised = np.zeros(0, dtype=bool)
+        self._n_still = 0  # joints whose reading did not change at the last reading
         self._disagree_since: float | None = None
         self._resets = 0
         self._detached = False
@@ -374,11 +389,14 @@ class LeadEKF:
         else:
             omega = f = g = _ZERO3
             var_a, var_g = cfg.no_imu_accel_density**2, cfg.no_imu_gyro_density**2
-        x_new, P = propagate_step(
-            self._x, self._P, omega, f, g, dt, var_a, var_g, base, self._var_base
-        )
+        if base is None:
+            B, var_v = _NO_BASE, var_a
+        else:
+            B, var_v = dt * base_motion_jacobian(self._x, base), var_a + self._var_base
+        x_new, P = np.empty(10), np.empty((10, 10))
+        ok = propagate(self._x, self._P, omega, f, g, dt, var_v, var_g, B, x_new, P)
         self._x = x_new
-        self._P = quick_check_covariance(P)
+        self._P = P if ok else quick_check_covariance(P)
         self._counter.predictions += 1
 
     # --- measurement updates --------------------------------------------------------
@@ -411,9 +429,11 @@ class LeadEKF:
         """
         tf = self._check_t(t)
         cfg = self._cfg
-        n = cfg.chain.n_joints
+        n = self._n_joints
         theta = np.asarray(joint_angles, dtype=np.float64)
-        if theta.shape != (n,) or not math.isfinite(float(theta.sum())):
+        # the FK (a pure function of θ) first: it is finite exactly when θ is
+        kin = self._kinematics(theta) if theta.shape == (n,) else None
+        if kin is None:
             raise InvalidInputError(f"joint_angles must be a finite ({n},) vector, got {theta!r}")
         m = 7 if cfg.use_fk_orientation else 3
         if self._initialized and self._t is not None and tf < self._t - cfg.max_measurement_lag:
@@ -421,10 +441,14 @@ class LeadEKF:
         self._track_still(tf, theta)
         if self._detached:
             return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
-        kin = wrist_kinematics(cfg.chain, theta, self._revolute)
-        decision = cfg.manipulability_policy.evaluate(kin.manipulability)
-        if not decision.use:
-            return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
+        mom = kin.manipulability
+        if mom >= self._mom_full_trust:  # the policy's full-trust side, without a decision
+            r_scale = 1.0
+        else:
+            decision = cfg.manipulability_policy.evaluate(mom)
+            if not decision.use:
+                return self._dropped(_NAME_FK, UpdateReason.QUALITY, m)
+            r_scale = decision.r_scale
         if not self._initialized:
             T, J = kin.transform, kin.jacobian
             R_p = self._var_theta * (J[:3] @ J[:3].T) + cfg.fk_position_floor**2 * _EYE3
@@ -432,12 +456,26 @@ class LeadEKF:
             return self._initialise(tf, T[:3, 3], q_fk, R_p, J, m)
         if not self._advance(tf):
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
-        e, R, cols = self._fk_innovation(kin, decision.r_scale)
+        e, R, cols = self._fk_innovation(kin, r_scale)
         gate = cfg.fk_gate
-        if cfg.isolate_faulty_joint:
-            faulty = set(self._stuck_joints(tf, e, R, cols, kin.jacobian))
+        report: UpdateReport | None = None
+        stuck: list[int] = []
+        if not cfg.isolate_faulty_joint:
+            report = self._apply(e, cols, None, R, _NAME_FK, gate, r_scale)
+        else:
+            stuck = self._stuck_joints(tf, e, R, cols, kin.jacobian)
+            if not (stuck and self._base_known):
+                # Nothing to marginalise unless the innovation fails the gate: apply it
+                # then and there, or (DEFERRED, nothing applied) look for a faulty joint.
+                self._faulty = min(stuck) if stuck else None
+                self._marginalised[:] = False
+                report = self._try_apply(
+                    e, cols, None, R, _NAME_FK, gate, r_scale, gate is not None
+                )
+        if report is None:
+            faulty = set(stuck)
             if gate is not None:
-                j = self._isolate(theta, e, cols, R, kin.jacobian, gate, decision.r_scale)
+                j = self._isolate(theta, e, cols, R, kin.jacobian, gate, r_scale)
                 if j is not None:
                     faulty.add(j)
             self._faulty = min(faulty) if faulty else None
@@ -446,33 +484,36 @@ class LeadEKF:
             self._marginalised[:] = False
             if faulty and self._base_known:
                 self._marginalised[sorted(faulty)] = True
-                kin, e, R = self._marginalise(theta, sorted(faulty), decision.r_scale, cols)
-        report = self._apply(e, cols, None, R, _NAME_FK, gate, decision.r_scale)
+                kin, e, R = self._marginalise(theta, sorted(faulty), r_scale, cols)
+            report = self._apply(e, cols, None, R, _NAME_FK, gate, r_scale)
         self._watch_disagreement(tf, report, e, kin.transform, kin.jacobian, m)
         self._last[Source.ENCODERS] = tf
         return report
 
+    def _kinematics(self, theta: FloatArray) -> WristKinematics | None:
+        """FK, Jacobian and MOM at θ (n,); None when an angle is not finite."""
+        chain = self._cfg.chain
+        if chain._all_revolute:
+            return revolute_wrist_kinematics(chain, theta)
+        if not math.isfinite(float(theta.sum())):
+            return None
+        return wrist_kinematics(chain, theta, self._revolute)
+
     def _fk_innovation(
         self, kin: WristKinematics, r_scale: float
     ) -> tuple[FloatArray, FloatArray, slice | FloatArray]:
-        """Innovation, R and state columns of the FK update at ``kin``."""
-        T, J = kin.transform, kin.jacobian
-        R_p = self._var_theta * (J[:3] @ J[:3].T) + self._cfg.fk_position_floor**2 * _EYE3
-        if not self._cfg.use_fk_orientation:
-            return T[:3, 3] - self._x[:3], R_p * r_scale, _COLS_P
-        q = self._x[6:]
-        q_fk = _quat.dcm_to_quat(T[:3, :3].T)
-        if float(q_fk @ q) < 0:
-            q_fk = -q_fk
-        R = np.zeros((7, 7))
-        R[:3, :3] = R_p
-        R[3:, 3:] = self._quat_cov(q, J)
-        e = np.empty(7)
-        e[:3] = T[:3, 3] - self._x[:3]
-        dq = q_fk - q
-        # Only the tangent part is information: the norm direction is second order.
-        e[3:] = dq - float(q @ dq) * q
-        return e, R * r_scale, _COLS_PQ
+        """Innovation, R and state columns of the FK update at ``kin`` (the compiled
+        :data:`~intelligent_lead.estimation._lead_kernels.fk_innovation`)."""
+        cfg = self._cfg
+        m = 7 if cfg.use_fk_orientation else 3
+        e, R = np.empty(m), np.empty((m, m))
+        fk_innovation(
+            kin.transform, kin.jacobian, self._x, self._var_theta, self._floor_p2,
+            self._floor_q2, e, R,
+        )  # fmt: skip
+        if r_scale != 1.0:
+            R *= r_scale
+        return e, R, (_COLS_PQ if m == 7 else _COLS_P)
 
     def _track_still(self, t: float, theta: FloatArray) -> None:
         """Note when each joint's reading last changed (the stuck detector's clock)."""
@@ -483,11 +524,9 @@ class LeadEKF:
             self._turned = np.zeros(theta.shape)
             self._evidence = np.zeros((2, theta.size))
             self._marginalised = np.zeros(theta.size, dtype=bool)
+            self._n_still = 0
             return
-        moved = np.abs(theta - last) > 1e-12
-        self._still_since[moved] = t
-        self._turned[moved] = 0.0
-        self._evidence[:, moved] = 0.0
+        self._n_still = track_still(theta, last, self._still_since, self._turned, self._evidence, t)
         self._last_theta = theta.copy()
 
     def _stuck_joints(
@@ -503,7 +542,7 @@ class LeadEKF:
         joint, the innovations cannot tell, and time and rotation alone flag it (the reading
         is then kept, see :meth:`update_joint_angles`).
         """
-        if not self._still_since.size:
+        if not self._n_still:
             return []
         still = self._still_since < t
         if not still.any():
@@ -602,7 +641,8 @@ class LeadEKF:
     ) -> None:
         """Report, then end, a long disagreement with the absolute encoders (module doc)."""
         cfg = self._cfg
-        bad = (not report.accepted) or float(e[:3] @ e[:3]) > cfg.fk_reset_distance**2
+        e0, e1, e2 = e[:3].tolist()
+        bad = (not report.accepted) or e0 * e0 + e1 * e1 + e2 * e2 > cfg.fk_reset_distance**2
         if not bad:
             self._disagree_since = None
             return
@@ -751,21 +791,42 @@ class LeadEKF:
         gate: Gate | None,
         r_scale: float = 1.0,
     ) -> UpdateReport:
+        """:meth:`_try_apply` without deferral."""
+        report = self._try_apply(e, cols, H_small, R, name, gate, r_scale, False)
+        assert report is not None
+        return report
+
+    def _try_apply(
+        self,
+        e: FloatArray,
+        cols: slice | FloatArray,
+        H_small: FloatArray | None,
+        R: FloatArray,
+        name: str,
+        gate: Gate | None,
+        r_scale: float,
+        defer: bool,
+    ) -> UpdateReport | None:
         """Gate, Joseph update, re-normalise q and project P onto its tangent space.
 
-        The output matrix is ``H[:, cols] = H_small`` (identity when None), zero elsewhere;
-        the small shapes save most of the 10 × 10 algebra. The posterior covariance is
-        ``L P Lᵀ + (J K) R (J K)ᵀ`` with ``L = J (I − K H)`` — the Joseph form composed
-        with the Jacobian ``J = I − q qᵀ`` (q block) of the renormalisation.
+        The output matrix is ``H[:, cols] = H_small`` (identity when None), zero elsewhere.
+        The posterior covariance is ``L P Lᵀ + (J K) R (J K)ᵀ`` with ``L = J (I − K H)`` —
+        the Joseph form composed with the Jacobian ``J = I − q qᵀ`` (q block) of the
+        renormalisation. With ``defer`` an innovation that fails the gate changes nothing
+        and returns None (the caller looks for a faulty joint, then applies it again).
         """
+        m = e.size
         if H_small is None:
-            H = _selection(e.size, cols)
+            H = _selection(m, cols)
         else:
-            H = np.zeros((e.size, 10))
+            H = np.zeros((m, 10))
             H[:, cols] = H_small
-        thr = math.inf if gate is None else gate.threshold(e.size)
+        thr = math.inf if gate is None else gate.threshold(m)
         reject = gate is not None and gate.action is GateAction.REJECT
-        x, P, S, d2, scale, status = update(self._x, self._P, H, R, e, thr, reject)
+        x, P, S = np.empty(10), np.empty((10, 10)), np.empty((m, m))
+        d2, scale, status = update(self._x, self._P, H, R, e, thr, reject, defer, x, P, S)
+        if status == DEFERRED:
+            return None
         if status == NOT_POSITIVE_DEFINITE:
             raise NotPositiveDefiniteError(
                 f"{name}: innovation covariance is not positive definite"
@@ -774,9 +835,9 @@ class LeadEKF:
             report = UpdateReport(False, e, S, d2, UpdateReason.GATED, name)
             self._counter.record(report)
             return report
-        reason = UpdateReason.INFLATED if status == INFLATED else UpdateReason.ACCEPTED
         self._x = x
-        self._P = quick_check_covariance(P)
+        self._P = quick_check_covariance(P) if status == POSTERIOR_NOT_POSITIVE else P
+        reason = UpdateReason.INFLATED if scale != 1.0 else UpdateReason.ACCEPTED
         report = UpdateReport(True, e, S, d2, reason, name, scale * r_scale)
         self._counter.record(report)
         return report

@@ -166,21 +166,12 @@ def wrist_kinematics(
         joint_angles: joint values (n,), rad (m for prismatic joints).
         revolute: which joints are revolute (n,), when the caller has it cached.
     """
-    if chain._all_revolute and joint_angles.shape == (chain.n_joints,):
-        T, J, det = revolute_wrist(
-            chain._theta,
-            joint_angles,
-            chain._lk0,
-            chain._lkc,
-            chain._lks,
-            chain.base,
-            chain.tool,
-            0 if chain.convention is DHConvention.STANDARD else 1,
-        )
-        if math.isfinite(det):  # else a bad angle: joint_transforms says which
-            return WristKinematics(T, J, math.sqrt(max(0.0, det)))  # (3.46)
-    frames = joint_transforms(chain, joint_angles)
     n = chain.n_joints
+    if chain._all_revolute and joint_angles.shape == (n,):
+        kin = revolute_wrist_kinematics(chain, joint_angles)
+        if kin is not None:  # else a bad angle: joint_transforms says which
+            return kin
+    frames = joint_transforms(chain, joint_angles)
     T = frames[n] @ chain.tool  # (2.7)
     axes = frames[:n] if chain.convention is DHConvention.STANDARD else frames[1:]
     z = axes[:, :3, 2]
@@ -204,6 +195,27 @@ def wrist_kinematics(
     det = a * (f * k - g * i) - b * (e * k - g * h) + c * (e * i - f * h)
     mom = math.sqrt(max(0.0, det))  # (3.46)
     return WristKinematics(T, J, mom)
+
+
+def revolute_wrist_kinematics(chain: DHChain, joint_angles: FloatArray) -> WristKinematics | None:
+    """:func:`wrist_kinematics` of an all-revolute chain in one compiled call; None when
+    an angle is not finite (the caller checks the shape, (n,))."""
+    T, J = np.empty((4, 4)), np.empty((6, chain.n_joints))
+    det = revolute_wrist(
+        chain._theta,
+        joint_angles,
+        chain._lk0,
+        chain._lkc,
+        chain._lks,
+        chain.base,
+        chain.tool,
+        0 if chain.convention is DHConvention.STANDARD else 1,
+        T,
+        J,
+    )
+    if not math.isfinite(det):
+        return None
+    return WristKinematics(T, J, math.sqrt(max(0.0, det)))  # (3.46)
 
 
 def lead_dynamics(
@@ -312,5 +324,6 @@ def propagate_step(
         B, var_v = _NO_BASE, var_a
     else:
         B, var_v = dt * base_motion_jacobian(x, base), var_a + var_base
-    out: tuple[FloatArray, FloatArray] = propagate(x, P_in, omega, f, g_n, dt, var_v, var_g, B)
-    return out
+    x_out, P_out = np.empty(10), np.empty((10, 10))
+    propagate(x, P_in, omega, f, g_n, dt, var_v, var_g, B, x_out, P_out)
+    return x_out, P_out

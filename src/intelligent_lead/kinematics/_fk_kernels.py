@@ -94,17 +94,17 @@ def _revolute_wrist(
     base: FloatArray,
     tool: FloatArray,
     axis0: int,
-) -> tuple[FloatArray, FloatArray, float]:
+    T: FloatArray,
+    J: FloatArray,
+) -> float:
     frames = _revolute_frames(theta0, q, k0, kc, ks, base)
     n = q.shape[0]
-    T = np.empty((4, 4))
     for r in range(4):
         for col in range(4):
             acc = 0.0
             for m in range(4):
                 acc += frames[n, r, m] * tool[m, col]
             T[r, col] = acc
-    J = np.empty((6, n))
     for i in range(n):
         f = frames[axis0 + i]
         zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
@@ -120,12 +120,12 @@ def _revolute_wrist(
             for m in range(n):
                 acc += J[r, m] * J[col, m]
             M[r, col] = acc
-    det = (
+    det: float = (
         M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1])
         - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
         + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0])
     )
-    return T, J, det
+    return det
 
 
 def _revolute_wrist_np(
@@ -137,22 +137,27 @@ def _revolute_wrist_np(
     base: FloatArray,
     tool: FloatArray,
     axis0: int,
-) -> tuple[FloatArray, FloatArray, float]:
+    T: FloatArray,
+    J: FloatArray,
+) -> float:
     frames = _revolute_frames_np(theta0, q, k0, kc, ks, base)
     n = q.shape[0]
-    T = frames[n] @ tool
+    T[:] = frames[n] @ tool
     axes = frames[axis0 : axis0 + n]
     z = axes[:, :3, 2]
-    J = np.vstack((np.cross(z, T[:3, 3] - axes[:, :3, 3]).T, z.T))
+    J[:] = np.vstack((np.cross(z, T[:3, 3] - axes[:, :3, 3]).T, z.T))
     Jv = J[:3]
-    return T, J, float(np.linalg.det(Jv @ Jv.T))
+    return float(np.linalg.det(Jv @ Jv.T))
 
 
 revolute_wrist = Kernel(
     _revolute_wrist,
     _revolute_wrist_np,
     helpers=(_revolute_frames,),
-    examples=lambda: [(*_chain_example(), read_only(np.eye(4)), 0)],
+    examples=lambda: [
+        (*_chain_example(), read_only(np.eye(4)), 0, np.empty((4, 4)), np.empty((6, 2)))
+    ],
 )
-"""``revolute_wrist(θ₀, q, K0, Kc, Ks, base, tool, axis0)`` → ``(T, J, det(J_v J_vᵀ))``
-(module docstring); ``axis0`` 0 for the standard convention, 1 for the modified."""
+"""``revolute_wrist(θ₀, q, K0, Kc, Ks, base, tool, axis0, T, J)`` → ``det(J_v J_vᵀ)``,
+writing the tool pose into ``T`` (4, 4) and the Jacobian into ``J`` (6, n) (module
+docstring); ``axis0`` 0 for the standard convention, 1 for the modified."""
