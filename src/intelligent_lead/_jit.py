@@ -53,8 +53,9 @@ class Kernel:
     Args:
         loops: the plain-loop implementation (numba-compilable).
         fallback: the numpy implementation with the same signature and results.
-        helpers: plain functions ``loops`` calls (by their global name); they are compiled
-            with it, while the fallback keeps calling them as Python.
+        helpers: plain functions ``loops`` calls (by their global name), in dependency
+            order (a helper may call those before it); they are compiled with it, while the
+            fallback keeps calling them as Python.
         examples: argument tuples of the types the package calls it with (numba compiles
             one version per array layout and read-only flag), for :func:`warm_up`.
     """
@@ -99,17 +100,16 @@ class Kernel:
         return result
 
     def _with_compiled_helpers(self, njit: Callable[..., Any]) -> Callable[..., Any]:
-        """``loops`` with its helpers' global names bound to their compiled versions."""
+        """``loops`` with its helpers' global names bound to their compiled versions.
+
+        The helpers are compiled in the order given, each seeing the ones before it (a
+        helper may call an earlier one)."""
         if not self._helpers:
             return self._loops
-        loops = self._loops
-        names = {h.__name__: njit(cache=True)(h) for h in self._helpers}
-        fn = types.FunctionType(
-            loops.__code__, {**loops.__globals__, **names}, loops.__name__, loops.__defaults__
-        )
-        fn.__qualname__ = loops.__qualname__
-        fn.__module__ = loops.__module__
-        return fn
+        names: dict[str, Any] = {}
+        for helper in self._helpers:
+            names[helper.__name__] = njit(cache=True)(_rebound(helper, names))
+        return _rebound(self._loops, names)
 
     @property
     def implementation(self) -> str:
@@ -123,6 +123,16 @@ class Kernel:
     def loops(self, *args: Any) -> Any:
         """Call the loop implementation uncompiled (slow; for tests)."""
         return self._loops(*args)
+
+
+def _rebound(fn: Callable[..., Any], names: dict[str, Any]) -> Callable[..., Any]:
+    """``fn`` with the global ``names`` replaced (a copy; ``fn`` itself is untouched)."""
+    if not names:
+        return fn
+    out = types.FunctionType(fn.__code__, {**fn.__globals__, **names}, fn.__name__, fn.__defaults__)
+    out.__qualname__ = fn.__qualname__
+    out.__module__ = fn.__module__
+    return out
 
 
 def read_only(a: Any) -> Any:

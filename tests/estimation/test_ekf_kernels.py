@@ -329,6 +329,8 @@ def test_warm_up_covers_what_the_lead_ekf_calls() -> None:
 
     _jit.warm_up()
     kernels = [k for k in _jit._KERNELS if k._examples is not None]
+    # none fell back to numpy (a helper numba cannot compile would do that silently)
+    assert {k.name: k.implementation for k in kernels} == {k.name: "numba" for k in kernels}
     before = {k.name: len(k._fn.signatures) for k in kernels}  # type: ignore[union-attr]
     q0 = np.array([0.0, 0.2, 0.6, 0.3, 0.1, 0.5, 0.2, 0.4])
     for base in (None, BaseMotion(np.array([0.0, 0.0, 0.3]), np.zeros(3), np.zeros(3))):

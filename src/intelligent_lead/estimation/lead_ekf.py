@@ -316,7 +316,8 @@ class LeadEKF(EncoderModel):
             if self._base is not None and self._initialized:
                 # the handle turning with the robot needs no joint to move
                 w = w - _quat.dcm_nb(self._x[6:]) @ self._base.angular_velocity
-            self._turned += math.sqrt(float(w @ w)) * (t - self._last_imu.t)
+            w0, w1, w2 = w.tolist()
+            self._turned += math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) * (t - self._last_imu.t)
         self._t = t
         self._last_imu = sample
         self._last[Source.IMU] = t

@@ -34,24 +34,34 @@ def _revolute_frames(
     ks: FloatArray,
     base: FloatArray,
 ) -> FloatArray:
+    # Rigid transforms (base and every A_i end in the row [0, 0, 0, 1]): the products
+    # skip that row's exact zeros and one, which leaves every sum as the full product's.
     n = q.shape[0]
     out = np.empty((n + 1, 4, 4))
     out[0] = base
-    A = np.empty((4, 4))
+    A = np.empty((3, 4))
     for i in range(n):
         th = theta0[i] + q[i]
         c = math.cos(th)
         s = math.sin(th)
-        for r in range(4):
+        for r in range(3):
             for col in range(4):
                 A[r, col] = k0[i, r, col] + c * kc[i, r, col] + s * ks[i, r, col]
-        for r in range(4):
-            for col in range(4):
-                acc = 0.0
-                for m in range(4):
-                    acc += out[i, r, m] * A[m, col]
-                out[i + 1, r, col] = acc
+        _affine_product(out[i], A, out[i + 1])
     return out
+
+
+def _affine_product(L: FloatArray, A: FloatArray, out: FloatArray) -> None:
+    """``out = L [A; 0 0 0 1]`` for a rigid ``L`` (4, 4) and the top rows ``A`` (3, 4)."""
+    for r in range(3):
+        o0, o1, o2 = L[r, 0], L[r, 1], L[r, 2]
+        for col in range(3):
+            out[r, col] = o0 * A[0, col] + o1 * A[1, col] + o2 * A[2, col]
+        out[r, 3] = o0 * A[0, 3] + o1 * A[1, 3] + o2 * A[2, 3] + L[r, 3]
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
 
 
 def _revolute_frames_np(
@@ -80,6 +90,7 @@ def _chain_example() -> tuple[FloatArray, ...]:
 revolute_frames = Kernel(
     _revolute_frames,
     _revolute_frames_np,
+    helpers=(_affine_product,),
     examples=lambda: [_chain_example()],
 )
 """``revolute_frames(θ₀, q, K0, Kc, Ks, base)`` → ``[T_0, …, T_n]`` (n+1, 4, 4), (2.7)."""
@@ -99,12 +110,7 @@ def _revolute_wrist(
 ) -> float:
     frames = _revolute_frames(theta0, q, k0, kc, ks, base)
     n = q.shape[0]
-    for r in range(4):
-        for col in range(4):
-            acc = 0.0
-            for m in range(4):
-                acc += frames[n, r, m] * tool[m, col]
-            T[r, col] = acc
+    _affine_product(frames[n], tool, T)  # (2.7); the tool is rigid
     for i in range(n):
         f = frames[axis0 + i]
         zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
@@ -153,7 +159,7 @@ def _revolute_wrist_np(
 revolute_wrist = Kernel(
     _revolute_wrist,
     _revolute_wrist_np,
-    helpers=(_revolute_frames,),
+    helpers=(_affine_product, _revolute_frames),
     examples=lambda: [
         (*_chain_example(), read_only(np.eye(4)), 0, np.empty((4, 4)), np.empty((6, 2)))
     ],
