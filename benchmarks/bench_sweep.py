@@ -18,12 +18,18 @@ the two: near 1 means the pool keeps every worker busy and the backend is not th
 bottleneck, whatever the machine's load (printed beside it). The mean wall time of one run
 on 2 workers against 1 worker shows the rest: when it grows, the runs themselves got less
 CPU (other jobs on the machine), not the pool that lost time.
+
+The workers' CPU time per run (``getrusage`` of the finished pool processes: the runs, the
+workers' imports and the pool's share) does not depend on the load, so it gives a second,
+load-independent extrapolation: 1,000 runs on two cores that nobody else uses. Both scale
+the whole per-run cost with the simulated time, start-up included: upper bounds.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -61,9 +67,20 @@ def _spec() -> dict[str, object]:
     }
 
 
-def runs_per_minute(workers: int, backend: Backend | None = None) -> tuple[float, float, float]:
-    """(runs/min, worker busy fraction, mean wall s per run) of one sweep on ``workers``."""
+def _children_cpu() -> float:
+    """CPU seconds of this process's finished (waited-for) child processes."""
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def runs_per_minute(
+    workers: int, backend: Backend | None = None
+) -> tuple[float, float, float, float]:
+    """(runs/min, worker busy fraction, mean wall s per run, worker CPU s per run) of one
+    sweep on ``workers``; the CPU time is NaN for a backend whose workers are not this
+    process's children (Ray)."""
     spec = parse_spec(_spec())
+    cpu0 = _children_cpu()
     busy: list[float] = []
 
     def progress(p: SweepProgress) -> None:
@@ -77,14 +94,15 @@ def runs_per_minute(workers: int, backend: Backend | None = None) -> tuple[float
     if final.errors:
         raise RuntimeError(f"{final.errors} benchmark runs failed")
     mean_run = sum(busy) / len(busy) if busy else float("nan")
-    return 60.0 * final.stored / wall, sum(busy) / (workers * wall), mean_run
+    cpu = (_children_cpu() - cpu0) / final.stored if backend is None else math.nan
+    return 60.0 * final.stored / wall, sum(busy) / (workers * wall), mean_run, cpu
 
 
 def main() -> None:
     """Print runs/min on 1 and 2 workers and their ratio; check the scaling."""
     load = os.getloadavg()[0]
-    one, busy1, run1 = runs_per_minute(1)
-    two, busy2, run2 = runs_per_minute(2)
+    one, busy1, run1, cpu1 = runs_per_minute(1)
+    two, busy2, run2, cpu2 = runs_per_minute(2)
     ray: float | None = None
     ray_note = "the [cluster] extra (ray) is not installed"
     if have("ray"):
@@ -94,6 +112,9 @@ def main() -> None:
         except Exception as exc:  # Ray could not start here: reported, not estimated
             ray_note = f"Ray failed: {type(exc).__name__}"
     minutes_1000 = 1000.0 / two * (GUIDE_DOG_SECONDS / DURATION)
+    # Load-independent: the workers' own CPU per run (pool start-up included), on two
+    # cores nobody else uses.
+    free_1000 = 1000.0 * cpu2 * (GUIDE_DOG_SECONDS / DURATION) / 2.0 / 60.0
     print_table(
         f"sweep throughput ({_runs()} guide-dog runs of {DURATION} s, local process pool, "
         f"{os.cpu_count()} CPUs, load {load:.1f} before)",
@@ -117,6 +138,15 @@ def main() -> None:
                 "min",
                 note=f"extrapolated: {GUIDE_DOG_SECONDS:g} s runs from {DURATION:g} s runs",
             ),
+            Row(
+                "1,000-run guide-dog sweep on 2 free cores (workers' CPU time)",
+                free_1000,
+                None,
+                "min",
+                note="extrapolated from the 2-worker sweep's CPU per run",
+            ),
+            Row("workers' CPU time per run, 1 worker", cpu1, None, "s"),
+            Row("workers' CPU time per run, 2 workers", cpu2, None, "s"),
             Row("worker busy fraction, 1 worker", busy1, None, ""),
             Row("worker busy fraction, 2 workers", busy2, None, ""),
             Row("mean wall time of one run, 1 worker", run1, None, "s"),

@@ -134,6 +134,28 @@ def test_base_motion_estimator_closed_form() -> None:
     np.testing.assert_allclose(m.linear_acceleration, expected, atol=1e-9)
 
 
+def test_base_motion_estimator_copy_is_independent() -> None:
+    """A deep copy continues from the same readings, and the two then evolve apart."""
+    import copy
+
+    est = BaseMotionEstimator()
+    for k in range(8):
+        est.add_odometry(0.02 * k, 0.5 + 0.3 * k * 0.02, 0.2)
+        est.add_gyro(0.02 * k, 0.21)
+    twin = copy.deepcopy(est)
+    for a, b in zip(
+        (est.motion(0.15).linear_acceleration, est.motion(0.15).angular_velocity),
+        (twin.motion(0.15).linear_acceleration, twin.motion(0.15).angular_velocity),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(a, b)
+    twin.add_odometry(0.16, 2.0, -1.0)  # a jump in speed and rate, in the copy only
+    twin.add_gyro(0.16, -1.0)
+    assert est.motion(0.16).angular_velocity[2] == 0.21
+    assert twin.motion(0.16).angular_velocity[2] == -1.0
+    assert twin.motion(0.16).linear_acceleration[1] > est.motion(0.16).linear_acceleration[1]
+
+
 def test_default_filter_does_not_diverge_when_the_base_motion_is_unknown() -> None:
     """The library default (motion unknown) on the turning base: FK keeps it within mm."""
     T = forward_kinematics(THESIS_LEAD, Q0)

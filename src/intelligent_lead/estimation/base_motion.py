@@ -12,6 +12,7 @@ single noisy readings would inject their noise into the filter).
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -55,6 +56,14 @@ class _Slope:
         self._window = window
         self._data: deque[tuple[float, float]] = deque()
 
+    def __deepcopy__(self, memo: dict[int, object]) -> _Slope:
+        # the readings are tuples of floats (immutable): a new deque of the same tuples
+        other = _Slope.__new__(_Slope)
+        other._window = self._window
+        other._data = deque(self._data)
+        memo[id(self)] = other
+        return other
+
     def add(self, t: float, value: float) -> None:
         if self._data and t < self._data[-1][0]:
             raise TimestampError(f"base motion reading went back in time: {t}")
@@ -84,10 +93,26 @@ class BaseMotionEstimator:
 
     def __init__(self, config: BaseMotionConfig | None = None) -> None:
         self._cfg = config if config is not None else BaseMotionConfig()
-        self._offset = np.asarray(self._cfg.lead_base_offset, dtype=np.float64)
+        self._offset = np.array(self._cfg.lead_base_offset, dtype=np.float64)
+        self._offset.setflags(write=False)  # shared by copies
         self._speed = _Slope(self._cfg.window)
         self._odo_rate = _Slope(self._cfg.window)
         self._gyro = _Slope(self._cfg.window)
+
+    def __deepcopy__(self, memo: dict[int, object]) -> BaseMotionEstimator:
+        """A copy sharing the immutable parts (the configuration, the offset).
+
+        The lead pipeline checkpoints the estimator with the filter many times a second;
+        a generic ``deepcopy`` would walk the configuration and every reading's tuple.
+        """
+        other = BaseMotionEstimator.__new__(BaseMotionEstimator)
+        other._cfg = self._cfg
+        other._offset = self._offset
+        other._speed = copy.deepcopy(self._speed, memo)
+        other._odo_rate = copy.deepcopy(self._odo_rate, memo)
+        other._gyro = copy.deepcopy(self._gyro, memo)
+        memo[id(self)] = other
+        return other
 
     @staticmethod
     def _check(t: float, *values: float) -> None:
