@@ -48,6 +48,7 @@ from intelligent_lead.errors import (
     NotPositiveDefiniteError,
 )
 from intelligent_lead.estimation import _quat
+from intelligent_lead.estimation._lead_encoders import _COLS_P, EncoderModel, _selection
 from intelligent_lead.estimation._lead_kernels import (
     DEFERRED,
     NOT_POSITIVE_DEFINITE,
@@ -67,7 +68,6 @@ from intelligent_lead.estimation.ekf import (
     quick_check_covariance,
 )
 from intelligent_lead.estimation.lead_config import LeadEKFConfig
-from intelligent_lead.estimation.lead_encoders import _COLS_P, EncoderModel, _selection
 from intelligent_lead.estimation.lead_model import (
     BaseMotion,
     WristKinematics,
