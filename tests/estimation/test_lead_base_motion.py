@@ -156,6 +156,20 @@ def test_base_motion_estimator_copy_is_independent() -> None:
     assert twin.motion(0.16).linear_acceleration[1] > est.motion(0.16).linear_acceleration[1]
 
 
+def test_base_motion_between_readings_and_after_the_gyro_times_out() -> None:
+    """Between readings the motion holds; once the gyro's rate is older than its timeout the
+    odometry's rate takes over, and a new reading changes the value."""
+    est = BaseMotionEstimator(BaseMotionConfig(gyro_timeout=0.1))
+    for k in range(5):
+        est.add_odometry(0.02 * k, 0.5, 0.3)
+    est.add_gyro(0.08, 0.25)
+    assert est.motion(0.09).angular_velocity[2] == 0.25
+    assert est.motion(0.17).angular_velocity[2] == 0.25  # 0.09 s old: still the gyro
+    assert est.motion(0.19).angular_velocity[2] == 0.3  # 0.11 s old: the odometry's
+    est.add_odometry(0.2, 0.5, 0.35)
+    assert est.motion(0.2).angular_velocity[2] == 0.35
+
+
 def test_default_filter_does_not_diverge_when_the_base_motion_is_unknown() -> None:
     """The library default (motion unknown) on the turning base: FK keeps it within mm."""
     T = forward_kinematics(THESIS_LEAD, Q0)

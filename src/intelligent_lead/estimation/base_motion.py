@@ -98,6 +98,8 @@ class BaseMotionEstimator:
         self._speed = _Slope(self._cfg.window)
         self._odo_rate = _Slope(self._cfg.window)
         self._gyro = _Slope(self._cfg.window)
+        self._readings = 0  # counts the readings: motion() depends on nothing else but t
+        self._cached: tuple[tuple[int, bool], BaseMotion] | None = None
 
     def __deepcopy__(self, memo: dict[int, object]) -> BaseMotionEstimator:
         """A copy sharing the immutable parts (the configuration, the offset).
@@ -111,6 +113,8 @@ class BaseMotionEstimator:
         other._speed = copy.deepcopy(self._speed, memo)
         other._odo_rate = copy.deepcopy(self._odo_rate, memo)
         other._gyro = copy.deepcopy(self._gyro, memo)
+        other._readings = self._readings
+        other._cached = self._cached  # (key, BaseMotion): immutable
         memo[id(self)] = other
         return other
 
@@ -122,6 +126,7 @@ class BaseMotionEstimator:
     def add_odometry(self, t: float, speed: float, yaw_rate: float) -> None:
         """Axle forward speed (m/s) and yaw rate (rad/s) of the wheel odometry at ``t``."""
         self._check(t, speed, yaw_rate)
+        self._readings += 1
         self._speed.add(float(t), float(speed))
         self._odo_rate.add(float(t), float(yaw_rate))
 
@@ -136,6 +141,7 @@ class BaseMotionEstimator:
         w = np.asarray(yaw_rate, dtype=np.float64).reshape(-1)
         z = float(w[-1]) if w.size in (1, 3) else math.nan
         self._check(t, z)
+        self._readings += 1
         self._gyro.add(float(t), z)
 
     @property
@@ -144,12 +150,18 @@ class BaseMotionEstimator:
         return not (self._speed.empty and self._gyro.empty)
 
     def motion(self, t: float) -> BaseMotion:
-        """The frame's motion at ``t`` (still before any reading)."""
+        """The frame's motion at ``t`` (still before any reading).
+
+        It depends on ``t`` only through the gyro's timeout: between readings the same
+        value is returned (the IMU asks at twice the odometry's rate).
+        """
         if self._speed.empty and self._gyro.empty:
             return BaseMotion.still()
-        rate_src = self._odo_rate
-        if not self._gyro.empty and float(t) - self._gyro.last[0] <= self._cfg.gyro_timeout:
-            rate_src = self._gyro
+        use_gyro = not self._gyro.empty and float(t) - self._gyro.last[0] <= self._cfg.gyro_timeout
+        key = (self._readings, use_gyro)
+        if self._cached is not None and self._cached[0] == key:
+            return self._cached[1]
+        rate_src = self._gyro if use_gyro else self._odo_rate
         w = rate_src.last[1] if not rate_src.empty else 0.0
         wdot = rate_src.slope() if not rate_src.empty else 0.0
         v = self._speed.last[1] if not self._speed.empty else 0.0
@@ -160,4 +172,6 @@ class BaseMotionEstimator:
         r = self._offset
         # rigid body: a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o), with Ω = [0, 0, ω]
         a0 = a_axle + np.array((-wdot * r[1] - w * w * r[0], wdot * r[0] - w * w * r[1], 0.0))
-        return BaseMotion(omega, omega_dot, a0)
+        motion = BaseMotion(omega, omega_dot, a0)
+        self._cached = (key, motion)
+        return motion
