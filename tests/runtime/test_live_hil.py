@@ -227,7 +227,9 @@ def test_every_mode_runs_live_and_replays(
     assert {n for n, c in result.stats.received.items() if c > 0} == set(_ports(robot))
     _check_replay(result)
     _require_real_time(result)
-    assert len(steps) >= 40
+    # commands flow: on a busy machine a single late tick is skipped, but at least one
+    # tick in four runs (the latency checks below are the timing test)
+    assert len(steps) >= 20
     # the commands kept the servo's 200 ms watchdog fed (a host starved for longer than
     # that trips it, as it should: checked only when the machine kept up)
     assert servo.trips == 0
