@@ -19,7 +19,12 @@ from intelligent_lead.messages import (
     UserState,
 )
 from intelligent_lead.navigation.occupancy import CellState, OccupancyGrid
-from intelligent_lead.navigation.safety import SafetyConfig, SafetyInputs, SafetySupervisor
+from intelligent_lead.navigation.safety import (
+    SafetyConfig,
+    SafetyInputs,
+    SafetySupervisor,
+    UserPathModel,
+)
 
 CFG = SafetyConfig(
     resume_delay=0.5, user_lost_timeout=0.3, user_speed_time_constant=0.0, user_speed_window=0.0
@@ -197,6 +202,61 @@ def test_user_path_follows_the_track_around_a_turn() -> None:
     # point past its length, so it may run up to two spacings (0.1 m) long.
     assert corridor[-1, 0] == pytest.approx(0.0, abs=1e-6)
     assert 0.74 - 1e-6 <= corridor[-1, 1] <= 0.84
+
+
+def _turned_about(model: UserPathModel, **kw: object) -> list:
+    """Drive 1 m along +x, then turn on the spot by +180° (left) in 1 s, and stand: the lead
+    base (0.45 m behind the centre) swung from world (0.55, 0) through (1, −0.45) to (1.45, 0)."""
+    sup = SafetySupervisor(SafetyConfig(user_speed_time_constant=0.0, user_path=model))
+    _run(sup, 0.0, 2.0, measured_velocity=(0.5, 0.0))
+    _run(sup, 2.05, 3.0, measured_velocity=(0.0, math.pi))
+    # then standing, with what the laser sees now
+    out = _run(sup, 3.05, 3.1, measured_velocity=(0.0, 0.0), **kw)
+    return [sup, *out]
+
+
+def test_pursuit_corridor_takes_the_chord_not_the_swing_arc() -> None:
+    sup = _turned_about(UserPathModel.PURSUIT)[0]
+    corridor = sup.user_corridor(0.8)
+    base = np.array([-0.45, 0.0])
+    np.testing.assert_allclose(corridor[0], base, atol=1e-9)
+    # The user stands at the newest track point 0.8 m from the lead base in a straight
+    # line: on the swept circle (radius 0.45 about the centre) a chord of 0.8 m spans
+    # 2·asin(0.8/0.9) = 125.5° of arc. The track is stored every ≥ 0.05 m and the point
+    # is scaled back onto the 0.8 m chord, so it lies up to one spacing inside the circle.
+    steps = math.ceil(0.8 / 0.05)
+    user = corridor[steps]
+    assert np.linalg.norm(user - base) == pytest.approx(0.8, abs=1e-9)
+    assert 0.45 - 0.05 <= np.linalg.norm(user) <= 0.45 + 1e-9
+    # every point up to there is on the straight chord from the lead base
+    chord = corridor[: steps + 1] - base
+    unit = (user - base) / 0.8
+    np.testing.assert_allclose(chord[:, 0] * unit[1] - chord[:, 1] * unit[0], 0.0, atol=1e-9)
+    # then the track on for the 0.2 m margin (ends at the first stored point past it)
+    rest = np.linalg.norm(np.diff(corridor[steps:], axis=0), axis=1).sum()
+    assert 0.2 - 1e-9 <= rest <= 0.2 + 0.1
+
+
+def test_obstacle_beside_the_swing_arc_holds_only_the_track_model() -> None:
+    # World (1, −0.7), base (0, 0.7) after the half turn: 0.25 m outside the swept arc's
+    # middle (within the 0.3 m user radius), 0.42 m from the chord the pursuing user walks
+    # (hand-computed: chord from (1.45, 0) to (0.74, −0.37)).
+    beside = {"scan": lambda t: _scan(t, [(0.0, 0.7)])}
+    track = _turned_about(UserPathModel.TRACK, **beside)
+    assert StopReason.USER_PATH_BLOCKED in track[-1].reasons
+    pursuit = _turned_about(UserPathModel.PURSUIT, **beside)
+    assert StopReason.USER_PATH_BLOCKED not in pursuit[-1].reasons
+    # an obstacle on the chord itself (its middle) still stops the robot
+    sup = pursuit[0]
+    middle = sup.user_corridor(0.8)[8]
+    on_chord = _run(
+        sup,
+        3.15,
+        3.2,
+        measured_velocity=(0.0, 0.0),
+        scan=lambda t: _scan(t, [(float(middle[0]), float(middle[1]))]),
+    )
+    assert StopReason.USER_PATH_BLOCKED in on_chord[-1].reasons
 
 
 def test_user_path_against_static_map() -> None:

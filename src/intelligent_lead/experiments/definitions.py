@@ -29,6 +29,7 @@ from enum import Enum
 
 from intelligent_lead.messages import DriveMode
 from intelligent_lead.navigation.control import PDGains
+from intelligent_lead.navigation.safety import UserPathModel
 from intelligent_lead.runtime.configure import (
     Overrides,
     merge_overrides,
@@ -179,9 +180,16 @@ _PAN_CAMERA = SkeletonCameraConfig(mount=PanMountConfig())
 """The user-steered experiments keep the user in view with a pan mount under the skeleton
 camera (the thesis's future work, §6.3); ``--ablation camera-mount`` compares it with the
 fixed camera."""
-_CREEP: Mapping[str, object] = {"safety.obstacle_creep_speed": 0.1}
+_CREEP: Mapping[str, object] = {
+    "safety.obstacle_creep_speed": 0.1,
+    "safety.user_path": UserPathModel.PURSUIT,
+}
 """Where the user steers, a robot stopped beside an obstacle may creep on at 0.1 m/s (the
-supervisor's ``obstacle_creep_speed``) while the user steers it away."""
+supervisor's ``obstacle_creep_speed``) while the user steers it away, and the user's
+corridor is predicted as the simulated user walks, straight toward the lead base's track at
+arm's length (``UserPathModel.PURSUIT``): the TRACK model's corridor runs round the arc the
+lead base swept while the robot turned on the spot, which held the robot beside a cylinder
+for good."""
 _COLLABORATING_USER = UserConfig(
     speed_gesture_gain=0.6, leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0)
 )

@@ -30,6 +30,15 @@ Stop conditions (:class:`~intelligent_lead.messages.StopReason`):
   walk through). It is blocked when a laser point, or an obstacle of the optional static
   map, lies within ``user_radius`` of it. It catches obstacles that moved in behind the
   robot and the lead base swinging sideways while the robot turns on the spot.
+  With ``user_path = UserPathModel.PURSUIT`` the user is modelled as a person who walks
+  *straight* toward the lead base's recent track (a pursuer, as a person keeps a lead at
+  arm's length: see ``docs/simulator-user.md``), not along it: the user stands at the
+  newest track point ``O_D`` from the lead base in a straight line, and the corridor is
+  the chord from the lead base to there, then the track on for ``user_path_margin``. The
+  arc the lead base swept while the robot turned on the spot lies inside that chord's
+  circle; a person never walks it, and an obstacle beside that arc (the robot turned
+  beside a pillar) held the TRACK model's stop for ever, robot and user each waiting for
+  the other.
 * OPERATOR — an explicit stop request.
 
 Each reason holds the stop from the moment it becomes active until it has been clear for
@@ -71,6 +80,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -96,6 +106,7 @@ __all__ = [
     "SafetyInputs",
     "SafetyStatus",
     "SafetySupervisor",
+    "UserPathModel",
     "default_required_sources",
     "default_slow_sources",
 ]
@@ -113,6 +124,15 @@ _FROZEN_MIN_ECHOES = 10
 """Echoes a frame needs before its repetition means a frozen scanner: a handful of
 echoes (one distant pole) can repeat by chance at a scanner's 1 mm resolution, ten
 independent 1σ = 30 mm readings cannot."""
+
+
+class UserPathModel(Enum):
+    """How the supervisor predicts where the user walks (see the module docstring)."""
+
+    TRACK = "track"
+    """Along the lead base's dead-reckoned track (a trailer), swing arcs included."""
+    PURSUIT = "pursuit"
+    """Straight toward the track, at ``O_D`` from the lead base (a person at arm's length)."""
 
 
 STANDSTILL_EXEMPT = frozenset({StopReason.OBSTACLE_IN_STOP_ZONE})
@@ -174,6 +194,7 @@ class SafetyConfig:
         user_radius: half-width of the user's corridor, m.
         user_path_margin: path length checked beyond O_D, m.
         track_spacing: spacing of the dead-reckoned track, m.
+        user_path: how the user's corridor is predicted from the track.
     """
 
     deceleration: float = 1.5
@@ -194,6 +215,7 @@ class SafetyConfig:
     user_radius: float = 0.3
     user_path_margin: float = 0.2
     track_spacing: float = 0.05
+    user_path: UserPathModel = UserPathModel.TRACK
     slow_sources: Mapping[DriveMode, Mapping[Source, float]] = field(
         default_factory=default_slow_sources
     )
@@ -347,6 +369,49 @@ class SafetySupervisor:
 
     def user_corridor(self, user_distance: float) -> FloatArray:
         """Predicted user corridor in the current base_link frame, (N, 2) m (see module)."""
+        world = None
+        if self.config.user_path is UserPathModel.PURSUIT:
+            world = self._pursuit_corridor(user_distance)
+        if world is None:
+            world = self._track_corridor(user_distance)
+        x, y, yaw = self._pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = world[:, 0] - x, world[:, 1] - y
+        out: FloatArray = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
+        return out
+
+    def _pursuit_corridor(self, user_distance: float) -> FloatArray | None:
+        """The PURSUIT corridor in the dead-reckoned frame: the chord from the lead base to
+        the newest track point ``user_distance`` from it in a straight line (the user's
+        place), then the track on for ``user_path_margin``; None while the track is that
+        short (the TRACK corridor, which extends it straight back, stands in)."""
+        cfg = self.config
+        base = np.asarray(self._lead_point(self._pose), dtype=np.float64)
+        track = self._track
+        if not track or not user_distance > 0.0:
+            return None
+        xy = np.asarray(track, dtype=np.float64)[:, :2]
+        far = np.flatnonzero(np.hypot(xy[:, 0] - base[0], xy[:, 1] - base[1]) >= user_distance)
+        if far.size == 0:
+            return None
+        j = int(far[-1])
+        gap = float(np.linalg.norm(xy[j] - base))
+        user = base + (xy[j] - base) * (user_distance / gap)
+        steps = max(1, math.ceil(user_distance / cfg.track_spacing))
+        pts = [base + (user - base) * (k / steps) for k in range(steps + 1)]
+        travelled = 0.0
+        for point in xy[j::-1]:
+            step = float(np.linalg.norm(point - pts[-1]))
+            if step == 0.0:
+                continue
+            travelled += step
+            pts.append(point)
+            if travelled >= cfg.user_path_margin:
+                break
+        return np.asarray(pts, dtype=np.float64)
+
+    def _track_corridor(self, user_distance: float) -> FloatArray:
+        """The TRACK corridor in the dead-reckoned frame (see the module docstring)."""
         cfg = self.config
         length = user_distance + cfg.user_path_margin
         pts = [self._lead_point(self._pose)]
@@ -365,12 +430,7 @@ class SafetySupervisor:
             bx, by = pts[-1]
             extra = np.arange(cfg.track_spacing, length - travelled + 1e-9, cfg.track_spacing)
             pts.extend((bx - d * math.cos(yaw), by - d * math.sin(yaw)) for d in extra)
-        world = np.asarray(pts, dtype=np.float64)
-        x, y, yaw = self._pose
-        c, s = math.cos(yaw), math.sin(yaw)
-        dx, dy = world[:, 0] - x, world[:, 1] - y
-        out: FloatArray = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
-        return out
+        return np.asarray(pts, dtype=np.float64)
 
     @staticmethod
     def _scan_points(scan: LaserScan, laser_pose: tuple[float, float, float]) -> FloatArray:
