@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -23,6 +24,7 @@ from intelligent_lead.report.metrics import (
     to_jsonable,
     track_difference,
     waypoint_results,
+    waypoint_visits,
 )
 
 
@@ -116,6 +118,70 @@ def test_waypoint_revisited_counts_each_visit() -> None:
     assert res[0].time == 0.0
     assert res[1].time == pytest.approx(3.85, abs=1e-9)
     assert res[2].time == pytest.approx(7.85, abs=1e-9)
+
+
+def _square_laps(offsets: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Laps of the unit square (0,0) → (2,0) → (2,2) → (0,2) → (0,0) at 1 m/s, one lap per
+    entry of ``offsets``; on each lap the corner (2, 2) is cut by the straight chord that
+    passes ``offset`` m from it (a chamfer; 0 drives through the corner)."""
+    pts: list[tuple[float, float]] = []
+    for off in offsets:
+        # a chamfer whose midpoint is `off` from the corner along the diagonal
+        c = off * math.sqrt(2.0)  # leg length of the cut-off triangle
+        legs = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0 - c), (2.0 - c, 2.0), (0.0, 2.0)]
+        pts.extend(legs)
+    pts.append((0.0, 0.0))
+    xs, ys = [], []
+    for (x0, y0), (x1, y1) in itertools.pairwise(pts):
+        n = max(2, round(math.hypot(x1 - x0, y1 - y0) / 0.01))
+        xs.append(np.linspace(x0, x1, n, endpoint=False))
+        ys.append(np.linspace(y0, y1, n, endpoint=False))
+    x, y = np.concatenate([*xs, np.array([0.0])]), np.concatenate([*ys, np.array([0.0])])
+    return np.arange(x.size) * 0.01, x, y
+
+
+def test_a_missed_first_lap_is_not_covered_by_the_second() -> None:
+    # Lap 1 cuts the corner (2, 2) passing 0.6 m from it, lap 2 drives through it.
+    # The closest approach of a chamfer is its midpoint: 0.6 m on lap 1, 0 on lap 2.
+    t, x, y = _square_laps([0.6, 0.0])
+    square = [(2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)]
+    res = waypoint_results(t, x, y, square * 2, 0.5)
+    visits = [w.visit_error for w in res]
+    np.testing.assert_allclose(visits, [0, 0.6, 0, 0, 0, 0, 0, 0], atol=2e-3)
+    assert [w.visit_reached for w in res] == [True, False] + [True] * 6
+    # the run-long error of lap 1's corner is the best of both laps, and it counts as
+    # reached on lap 2 (what the visits fix)
+    assert res[1].error == pytest.approx(0.0, abs=1e-9)
+    assert res[1].reached
+    assert res[1].time is not None
+    assert res[1].time > res[3].visit_end
+    # visits tile the run in order
+    starts = [w.visit_start for w in res]
+    ends = [w.visit_end for w in res]
+    assert starts == sorted(starts)
+    assert all(e < s2 for e, s2 in zip(ends[:-1], starts[1:], strict=True))
+    assert ends[-1] == t[-1]
+    # lap 1's corner visit ends before lap 2 begins (lap 1 ends at 2+1.15+... < 8 s)
+    assert res[1].visit_end < t[-1] / 2
+
+
+def test_visits_of_an_out_and_back_route() -> None:
+    # out along x to 4 and back to 0 (a U-turn at 4), then a stop 0.3 m short of the
+    # third point: visits of 0, 0 and 0.3 m.
+    t = np.linspace(0.0, 7.7, 771)
+    x = np.where(t <= 4.0, t, 8.0 - t)
+    visits = waypoint_visits(t, x, np.zeros_like(t), [(0.0, 0.0), (4.0, 0.0), (0.0, 0.0)], 0.15)
+    np.testing.assert_allclose([v.error for v in visits], [0.0, 0.0, 0.3], atol=1e-9)
+    assert visits[1].closest_time == pytest.approx(4.0, abs=1e-9)
+    # the robot that never reaches the U-turn's point leaves its visit once it is
+    # farther than twice its nearest approach plus the radius: 0.3 short of 4 → visit
+    # error 0.3, and the point after it still gets its own visit (back through 0 at 7.4 s)
+    x2 = np.where(t <= 3.7, t, 7.4 - t)
+    short = waypoint_visits(t, x2, np.zeros_like(t), [(4.0, 0.0), (0.0, 0.0)], 0.15)
+    assert short[0].error == pytest.approx(0.3, abs=1e-9)
+    assert short[1].error == pytest.approx(0.0, abs=1e-9)
+    assert short[1].closest_time == pytest.approx(7.4, abs=1e-9)
+    assert short[0].end < short[1].start
 
 
 def test_gate_check_counts() -> None:

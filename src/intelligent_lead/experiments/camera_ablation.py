@@ -74,7 +74,7 @@ def _variant(label: str, run: SimulatedRun) -> CameraVariant:
     tr = run.trace
     latencies = stop_latencies(tr)
     finite = [x for x in latencies if math.isfinite(x)]
-    errors = [w.error for w in m.waypoints if math.isfinite(w.error)]
+    errors = [w.visit_error for w in m.waypoints if math.isfinite(w.visit_error)]
     return CameraVariant(
         variant=label,
         finished=ctx.finished,

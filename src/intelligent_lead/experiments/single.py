@@ -10,6 +10,7 @@ Files written to the output directory ``DIR``:
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -75,8 +76,17 @@ def summary_rows(run: SimulatedRun) -> tuple[tuple[str, str], ...]:
         rows.append(("distance mean/max/min", f"{d.mean:.4f} / {d.max:.4f} / {d.min:.4f} m"))
     if m.waypoints:
         reached = sum(w.reached for w in m.waypoints)
-        worst = max(w.error for w in m.waypoints)
-        rows.append(("waypoints reached", f"{reached}/{len(m.waypoints)} (worst {worst:.3f} m)"))
+        visited = sum(w.visit_reached for w in m.waypoints)
+        worst = max(
+            (w.visit_error if math.isfinite(w.visit_error) else math.inf) for w in m.waypoints
+        )
+        rows.append(
+            (
+                "waypoints reached",
+                f"{reached}/{len(m.waypoints)}; on their own visit {visited}/{len(m.waypoints)}"
+                f" (worst visit {worst:.3f} m)",
+            )
+        )
     failed = [c.name for c in run.targets if not c.passed]
     rows.append(("targets", "all met" if not failed else "missed: " + ", ".join(failed)))
     return tuple(rows)

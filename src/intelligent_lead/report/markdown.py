@@ -129,10 +129,31 @@ def _spread(stats: object) -> float | None:
 
 def _waypoint_table(doc: Mapping[str, Any]) -> str:
     rows = [
-        [f"P{w['index'] + 1}", f"({w['x']:.2f}, {w['y']:.2f})", w["reached"], w["time"], w["error"]]
+        [
+            f"P{w['index'] + 1}",
+            f"({w['x']:.2f}, {w['y']:.2f})",
+            w.get("visit_reached"),
+            w.get("visit_error"),
+            w.get("visit_closest_time"),
+            w["reached"],
+            w["time"],
+            w["error"],
+        ]
         for w in doc.get("waypoints") or []
     ]
-    return markdown_table(["waypoint", "(x, y) m", "reached ≤ radius", "time s", "error m"], rows)
+    return markdown_table(
+        [
+            "waypoint",
+            "(x, y) m",
+            "this visit ≤ radius",
+            "this visit's error m",
+            "at s",
+            "reached ≤ radius (any later visit)",
+            "time s",
+            "error m (to the run's end)",
+        ],
+        rows,
+    )
 
 
 def _targets_table(doc: Mapping[str, Any]) -> str:

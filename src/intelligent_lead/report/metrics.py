@@ -45,6 +45,7 @@ __all__ = [
     "Stats",
     "TrackDifference",
     "WaypointResult",
+    "WaypointVisit",
     "command_effort",
     "gate_check",
     "gesture_checks",
@@ -57,6 +58,7 @@ __all__ = [
     "to_jsonable",
     "track_difference",
     "waypoint_results",
+    "waypoint_visits",
 ]
 
 SCHEMA_VERSION = 1
@@ -238,8 +240,17 @@ class WaypointResult:
         x, y: the waypoint, world, m.
         reached: the true robot position came within the reach radius.
         time: first time within the radius, s (None when never reached).
-        error: smallest distance to the waypoint after the previous one, m (goal error).
+        error: smallest distance to the waypoint after the previous one, m (goal error),
+            searched to the end of the run.
         closest_time: when that smallest distance occurred, s.
+        visit_error: smallest distance during this visit alone, m (see
+            :func:`waypoint_results`; NaN when the run ended before the visit began). On a
+            route that comes back to a point (laps) ``error`` is the best of this and every
+            later visit, ``visit_error`` is this visit's.
+        visit_closest_time: when ``visit_error`` occurred, s.
+        visit_start, visit_end: the visit's stretch of the run, s.
+        visit_reached: ``visit_error`` is within the reach radius (``reached`` may come
+            from a later visit).
     """
 
     index: int
@@ -249,6 +260,11 @@ class WaypointResult:
     time: float | None
     error: float
     closest_time: float
+    visit_error: float = math.nan
+    visit_closest_time: float = math.nan
+    visit_start: float = math.nan
+    visit_end: float = math.nan
+    visit_reached: bool = False
 
 
 def waypoint_results(
@@ -263,6 +279,9 @@ def waypoint_results(
     The search for waypoint k starts where waypoint k − 1 was reached (or, if it never
     was, where the robot passed closest to it), so a route that revisits a point counts
     each visit once. The error is measured until the end of the run.
+
+    Each waypoint's *visit* (``visit_error``, :func:`waypoint_visits`) is bounded on both
+    sides, so that a miss on one lap is not covered by a pass on the next.
 
     Args:
         t: times, s.
@@ -307,6 +326,144 @@ def waypoint_results(
                 )
             )
             start += closest
+    visits = waypoint_visits(ta, xa, ya, waypoints, reach_radius)
+    return [
+        WaypointResult(
+            w.index,
+            w.x,
+            w.y,
+            w.reached,
+            w.time,
+            w.error,
+            w.closest_time,
+            visit.error,
+            visit.closest_time,
+            visit.start,
+            visit.end,
+            bool(visit.error <= reach_radius),
+        )
+        for w, visit in zip(out, visits, strict=True)
+    ]
+
+
+@dataclass(frozen=True, slots=True)
+class WaypointVisit:
+    """One waypoint's visit: the stretch of the run in which it was the robot's goal.
+
+    Attributes:
+        start, end: the stretch, s (NaN when the run ended before it began).
+        error: the smallest distance to the waypoint in it, m (NaN likewise).
+        closest_time: when that occurred, s.
+    """
+
+    start: float
+    end: float
+    error: float
+    closest_time: float
+
+
+def _visit_direction(
+    waypoints: Sequence[tuple[float, float]], k: int, first: FloatArray
+) -> FloatArray:
+    """Unit normal of the line that ends the visit to waypoint k: the bisector of the
+    corner there (mean of the incoming and outgoing directions), the incoming direction
+    at a U-turn or the last point; the incoming leg of waypoint 0 starts at ``first``."""
+    here = np.asarray(waypoints[k], np.float64)
+    before = first if k == 0 else np.asarray(waypoints[k - 1], np.float64)
+
+    def unit(v: FloatArray) -> FloatArray | None:
+        n = float(np.linalg.norm(v))
+        return v / n if n > 1e-9 else None
+
+    u_in = unit(here - before)
+    u_out = (
+        unit(np.asarray(waypoints[k + 1], np.float64) - here) if k + 1 < len(waypoints) else None
+    )
+    if u_in is None:
+        return u_out if u_out is not None else np.zeros(2)
+    if u_out is None:
+        return u_in
+    mean = unit(u_in + u_out)
+    return u_in if mean is None else mean
+
+
+def waypoint_visits(
+    t: ArrayLike,
+    x: ArrayLike,
+    y: ArrayLike,
+    waypoints: Sequence[tuple[float, float]],
+    reach_radius: float,
+) -> list[WaypointVisit]:
+    """Each waypoint's visit, in sequence order, and its goal error.
+
+    Visit k begins where visit k − 1 ended (the first sample for k = 0) and ends at the
+    first later sample where the robot
+
+    * has crossed the line through the waypoint normal to the corner's bisector (the
+      mean of the directions from the previous waypoint and to the next one; the
+      incoming direction at a U-turn or the last waypoint; for waypoint 0 the incoming
+      leg starts at the robot's first position), or
+    * has been within ``reach_radius`` of it and left that disc again, or
+    * is farther from it than twice its nearest approach so far plus ``reach_radius``
+      (it went by and on),
+
+    and it runs on while the distance still falls (so the nearest approach is in it). The
+    last waypoint's visit runs to the end of the run. A robot that cuts a corner still
+    crosses the bisector; one that stops short of a U-turn's point and turns back leaves
+    by the third rule.
+
+    Args: as :func:`waypoint_results`.
+    """
+    if not (math.isfinite(reach_radius) and reach_radius > 0):
+        raise InvalidInputError("reach_radius must be positive")
+    ta = np.asarray(t, np.float64)
+    xa, ya = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    if not (ta.shape == xa.shape == ya.shape) or ta.ndim != 1:
+        raise InvalidInputError("t, x and y must be 1-D arrays of one length")
+    ok = np.isfinite(xa) & np.isfinite(ya)
+    out: list[WaypointVisit] = []
+    if not np.any(ok):
+        return [WaypointVisit(math.nan, math.nan, math.nan, math.nan) for _ in waypoints]
+    first = np.array([xa[ok][0], ya[ok][0]])
+    n = ta.size
+    start = int(np.flatnonzero(ok)[0])
+    for k, (wx, wy) in enumerate(waypoints):
+        if start >= n:
+            out.append(WaypointVisit(math.nan, math.nan, math.nan, math.nan))
+            continue
+        d = np.where(ok[start:], np.hypot(xa[start:] - wx, ya[start:] - wy), np.inf)
+        end = n - 1
+        if k + 1 < len(waypoints):
+            normal = _visit_direction(waypoints, k, first)
+            crossed = (xa[start:] - wx) * normal[0] + (ya[start:] - wy) * normal[1] >= 0.0
+            nearest = np.minimum.accumulate(d)
+            was_in = np.maximum.accumulate(d <= reach_radius)
+            left = was_in & (d > reach_radius)
+            gone = d > 2.0 * nearest + reach_radius
+            done = np.flatnonzero(ok[start:] & (crossed | left | gone))
+            if done.size:
+                end = start + int(done[0])
+                while (
+                    end + 1 < n
+                    and ok[end + 1]
+                    and (
+                        math.hypot(xa[end + 1] - wx, ya[end + 1] - wy)
+                        < math.hypot(xa[end] - wx, ya[end] - wy)
+                    )
+                ):
+                    end += 1
+        window = d[: end - start + 1]
+        closest = int(np.argmin(window))
+        error = float(window[closest])
+        out.append(
+            WaypointVisit(
+                float(ta[start]),
+                float(ta[end]),
+                error if math.isfinite(error) else math.nan,
+                float(ta[start + closest]) if math.isfinite(error) else math.nan,
+            )
+        )
+        start = end + 1 if k + 1 < len(waypoints) else n
     return out
 
 

@@ -258,13 +258,15 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
                 )
             )
     if reference.waypoint_target and metrics.waypoints:
+        # each visit on its own (a lap-1 miss is not covered by a lap-2 pass); a visit the
+        # run never began counts as missed
         worst = max(
-            (w.error for w in metrics.waypoints if math.isfinite(w.error)), default=math.inf
+            (w.visit_error if math.isfinite(w.visit_error) else math.inf) for w in metrics.waypoints
         )
         checks.append(
             TargetCheck(
                 "waypoints_reached",
-                f"every waypoint within {ctx.reach_radius:g} m",
+                f"every waypoint visit within {ctx.reach_radius:g} m",
                 worst,
                 ctx.reach_radius,
                 bool(worst <= ctx.reach_radius),

@@ -193,6 +193,12 @@ class LeaderConfig:
         stall_time: after this long stopped while it should move the leader stops pushing
             and steers it out (turns toward the aim point, then creeps), s.
         recovery_push: the forward push while steering a stopped robot out, m.
+        recovery_aligned: once the stopped robot faces within this of the way out (the
+            escape heading, or the aim point where no furniture is known), rad, the
+            leader pushes for the pace again: a person turns a stuck robot first and then
+            walks on. (Pushing only ``recovery_push`` on, a robot that crawled below
+            ``stall_speed`` because the push was too weak for the obstacle-slowed speed
+            stayed "stopped", so the push stayed weak, for minutes.)
         corner_cut: how far past the coming corner the aim may lead, m (a person steering
             by eye rounds the corner; the more, the wider the robot passes the point); 0
             stops the aim at the point (collaboration: the robot drives to each point itself
@@ -216,6 +222,7 @@ class LeaderConfig:
     stall_speed: float = 0.03
     stall_time: float = 1.5
     recovery_push: float = 0.03
+    recovery_aligned: float = math.radians(20.0)
     corner_cut: float = 0.3
 
     def __post_init__(self) -> None:
@@ -241,6 +248,7 @@ class LeaderConfig:
             "detour_horizon",
             "noise",
             "recovery_push",
+            "recovery_aligned",
             "corner_cut",
         ):
             value = getattr(self, name)

@@ -39,7 +39,10 @@ wrist forward = faster. A person doing this watches the *robot*, not their own f
    headings nearest the bearing of the aim point (10° steps either way) the first whose
    straight lane ahead (:attr:`LeaderConfig.escape_length`) does not come nearer any known
    obstacle than the robot already is (or than ``robot_clearance``, where it is farther).
-   A person turns a robot that faces a desk away from it before pushing on. The
+   A person turns a robot that faces a desk away from it before pushing on: once the
+   robot faces within :attr:`LeaderConfig.recovery_aligned` of the way out the push for
+   the pace comes back (a robot that only crawls is pushed on, not held to the recovery
+   push, which would keep it crawling below the stall speed). The
    supervisor allows turning on the spot during an obstacle stop, and creeping once the
    obstacle is beside or behind the robot, which is what that heading gives; it still
    never lets the robot drive into an obstacle. The turn is proportional to the heading
@@ -369,9 +372,14 @@ class LeaderSteering:
             left = cfg.turn_gesture_gain * alpha
             self._update_escape(centre, heading + alpha, clearance)
             if self.recovering or self._escape is not None:
-                forward = lead.recovery_push
+                off = alpha
                 if self._escape is not None:
-                    left = cfg.turn_gesture_gain * wrap_angle(self._escape[1] - heading)
+                    off = wrap_angle(self._escape[1] - heading)
+                    left = cfg.turn_gesture_gain * off
+                # turn it first, then walk on
+                forward = lead.recovery_push
+                if abs(off) <= lead.recovery_aligned:
+                    forward = max(forward, self.push(desired))
             else:
                 forward = self.push(desired)
         limit = cfg.gesture_limit
