@@ -341,3 +341,29 @@ def test_a_stalled_robot_facing_a_wall_is_turned_along_it_and_crept_out() -> Non
         leader.observe(t, _anchor(0.0, 0.1 + 0.1 * k * DT, math.pi / 2))
         g = leader.gesture(t, world.clearance)
     assert not leader.escaping
+
+
+def test_a_stalled_robot_facing_the_way_out_is_pushed_for_the_pace() -> None:
+    # The robot stands on open floor facing its point 30 m east (lap 60 s) for longer
+    # than stall_time: it is "stalled", but it already faces the way out (the escape
+    # heading is the aim itself), so the leader pushes for the pace, not the recovery
+    # push: pace = 30 m / (60 − t) s (under the caps 1.5 × 30/60 and cruise_limit),
+    # push = speed_gesture_gain · pace (the robot is seen standing), clipped.
+    open_floor = World(walls=(Wall(40.0, -5.0, 40.0, 5.0),))
+    leader = _leader(((31.0, 1.0),))
+    cfg = QUIET.leader
+    seconds = cfg.stall_time + 1.0
+    g = _steer(leader, (1.0, 1.0, 0.0), seconds, open_floor)
+    assert leader.recovering
+    t = round(seconds / DT - 1) * DT
+    pace = min(30.0 / (60.0 - t), cfg.pace_margin * 30.0 / 60.0, cfg.cruise_limit)
+    push = min(QUIET.speed_gesture_gain * pace, QUIET.gesture_limit)
+    assert push > cfg.recovery_push
+    assert g[0] == pytest.approx(push, rel=1e-9)
+    assert abs(g[1]) < 1e-9
+    # facing 30° away from it (more than recovery_aligned): turned first, recovery push
+    turned = _leader(((31.0, 1.0),))
+    g = _steer(turned, (1.0, 1.0, math.radians(30.0)), seconds, open_floor)
+    assert turned.recovering
+    assert g[0] == pytest.approx(cfg.recovery_push)
+    assert g[1] < 0.0
