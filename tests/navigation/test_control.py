@@ -15,6 +15,7 @@ from intelligent_lead.navigation.control import (
     ControllerConfig,
     DiffDriveKinematics,
     MotionController,
+    ObstacleSlowing,
     PDGains,
     target_direction,
 )
@@ -99,6 +100,32 @@ def test_vfh_direction_is_h_vfh() -> None:
     )
     assert out.heading_reference == pytest.approx(1.1)
     assert out.heading_error == pytest.approx(1.1 + 0.1 - 0.3)
+
+
+@pytest.mark.parametrize(
+    ("slowing", "o_d", "expected"),
+    [
+        # request K_p · p_e = 1.2 · (0.8 − O_D); VFH+ factor 0.2; cruise 0.5 m/s
+        (ObstacleSlowing.SCALE, 0.5, 1.2 * 0.3 * 0.2),
+        (ObstacleSlowing.LIMIT, 0.5, 0.2 * 0.5),  # capped at factor · cruise
+        (ObstacleSlowing.SCALE, 0.75, 1.2 * 0.05 * 0.2),
+        (ObstacleSlowing.LIMIT, 0.75, 1.2 * 0.05),  # under the cap: as asked
+    ],
+)
+def test_collaboration_obstacle_slowing_scales_or_bounds_the_speed(
+    slowing: ObstacleSlowing, o_d: float, expected: float
+) -> None:
+    import dataclasses
+
+    res = dataclasses.replace(VFHPlus().evaluate(0.0, 0.0, 0.0, 0.0), speed_factor=0.2)
+    cfg = _free_config(distance_gains=PDGains(1.2, 0.0), cruise_speed=0.5, obstacle_slowing=slowing)
+    ctl = MotionController(cfg, DriveMode.COLLABORATION)
+    for t in (0.0, 0.01):  # the first tick has no time to ramp in
+        out = ctl.step(
+            ControlInputs(t=t, pose=Pose2D(t, 0.0, 0.0, 0.0), lead=_lead(t, o_d), vfh=res)
+        )
+    assert out.heading_error == pytest.approx(0.0)
+    assert out.velocity.linear == pytest.approx(expected, rel=1e-9)
 
 
 def test_gate_closed_zeroes_user_commands() -> None:

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from intelligent_lead.messages import DriveMode
-from intelligent_lead.navigation.control import PDGains
+from intelligent_lead.navigation.control import ObstacleSlowing, PDGains
 from intelligent_lead.navigation.safety import UserPathModel
 from intelligent_lead.runtime.configure import (
     Overrides,
@@ -190,6 +190,19 @@ corridor is predicted as the simulated user walks, straight toward the lead base
 arm's length (``UserPathModel.PURSUIT``): the TRACK model's corridor runs round the arc the
 lead base swept while the robot turned on the spot, which held the robot beside a cylinder
 for good."""
+_GAP_VFH: Mapping[str, object] = {
+    "vfh.gap_safety_distance": 0.05,
+    "controller.obstacle_slowing": ObstacleSlowing.LIMIT,
+}
+"""Collaboration drives the room of experiment 5.2 with VFH+ as obstacle avoidance does,
+and needs its gap-aware look (``navigation.vfh_gap``) in the same 1.3 m gap between C4 and
+the east desk: with the full enlargement the valley toward P3 closes and reopens there,
+the choice flipped between it and a valley behind the robot, and the robot turned back and
+forth on the spot at the NE corner for tens of seconds (losing the user's torso inside the
+skeleton camera's minimum depth). Near the furniture VFH+'s speed factor bounds the
+speed (``ObstacleSlowing.LIMIT``, factor × cruise speed) instead of scaling the user's
+request: scaled, it compounds through the user's walking speed and the robot crawled down
+the gap at 1–2 cm/s whatever the user pushed (seeds 0 and 2 needed 115 s from P2 to P3)."""
 _COLLABORATING_USER = UserConfig(
     speed_gesture_gain=0.6, leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0)
 )
@@ -282,7 +295,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.COLLABORATION,
         behaviour=UserBehaviour.LEADER,
         stop=StopRule.GOAL,
-        overrides=merge_overrides(_GUIDE_OVERRIDES, _CREEP),
+        overrides=merge_overrides(_GUIDE_OVERRIDES, _CREEP, _GAP_VFH),
         user=_COLLABORATING_USER,
         skeleton=_PAN_CAMERA,
         notes=(

@@ -16,7 +16,9 @@ Modes (thesis Fig. 5.13, :class:`~intelligent_lead.messages.DriveMode`):
 
 * AUTONOMOUS — VFH+ and pose to the waypoint, no user; ``v = cruise · speed factor``.
 * MOBILE_JOYSTICK — O_S/O_T and distance keeping, no pose: ``h_vfh := h_c`` so ``h_e = O_T``.
-* COLLABORATION — all inputs; without a pose it behaves as MOBILE_JOYSTICK.
+* COLLABORATION — all inputs; without a pose it behaves as MOBILE_JOYSTICK. VFH+'s speed
+  factor scales the user-driven speed (``ObstacleSlowing.SCALE``) or bounds it at
+  ``factor · cruise_speed`` (``ObstacleSlowing.LIMIT``).
 * GUIDE_DOG — VFH+, pose and O_D; O_S/O_T ignored.
 
 A mode change (:meth:`MotionController.set_mode`) resets the derivative terms and ramps
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import Enum
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.messages import (
@@ -46,6 +49,7 @@ __all__ = [
     "ControllerConfig",
     "DiffDriveKinematics",
     "MotionController",
+    "ObstacleSlowing",
     "PDGains",
     "target_direction",
 ]
@@ -124,6 +128,20 @@ class DiffDriveKinematics:
         return (left, right)
 
 
+class ObstacleSlowing(Enum):
+    """How VFH+'s speed factor slows the COLLABORATION mode's user-driven speed."""
+
+    SCALE = "scale"
+    """``v = (û + PD) · factor``: the factor scales the user's request."""
+    LIMIT = "limit"
+    """``v = min(û + PD, factor · cruise_speed)``: the factor bounds the speed, as VFH+'s
+    own speed rule ``v_max · factor`` does. Scaling compounds through the user: the user
+    walks at the robot's pace, the feed-forward ``û`` carries that pace into the next
+    command, so each tick scales the robot's own speed by the factor again and near an
+    obstacle (a factor of 0.2 in a 1.3 m gap) the speed settles at
+    ``factor / (1 − factor) · K_p · p_e``: a few cm/s however hard the user pushes."""
+
+
 @dataclass(frozen=True, slots=True)
 class ControllerConfig:
     """Motion-controller parameters.
@@ -147,6 +165,7 @@ class ControllerConfig:
             the spot when the robot must).
         user_speed_time_constant: filter of the user speed estimate, s.
         kinematics: the drive.
+        obstacle_slowing: how the VFH+ speed factor acts in COLLABORATION.
     """
 
     desired_distance: float = DEFAULT_DESIRED_DISTANCE
@@ -165,6 +184,7 @@ class ControllerConfig:
     min_turn_rate: float = 0.3
     user_speed_time_constant: float = 0.3
     kinematics: DiffDriveKinematics = field(default_factory=DiffDriveKinematics)
+    obstacle_slowing: ObstacleSlowing = ObstacleSlowing.SCALE
 
     def __post_init__(self) -> None:
         for name in (
@@ -417,7 +437,10 @@ class MotionController:
                     base = 0.0
                 v_ref = base + pd
                 if mode == DriveMode.COLLABORATION and pose is not None:
-                    v_ref *= factor
+                    if cfg.obstacle_slowing is ObstacleSlowing.LIMIT:
+                        v_ref = min(v_ref, factor * cfg.cruise_speed)
+                    else:
+                        v_ref *= factor
                 if mode == DriveMode.GUIDE_DOG:
                     v_ref = max(0.0, v_ref) * factor
         w_ref = min(cfg.max_angular, max(-cfg.max_angular, w_ref))
