@@ -203,15 +203,13 @@ skeleton camera's minimum depth). Near the furniture VFH+'s speed factor bounds 
 speed (``ObstacleSlowing.LIMIT``, factor × cruise speed) instead of scaling the user's
 request: scaled, it compounds through the user's walking speed and the robot crawled down
 the gap at 1–2 cm/s whatever the user pushed (seeds 0 and 2 needed 115 s from P2 to P3)."""
-_COLLABORATING_USER = UserConfig(
-    speed_gesture_gain=0.6, leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0)
-)
+_COLLABORATING_USER = UserConfig(leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0))
 """In collaboration the robot drives to each point itself: the person aims it at the point
-(no corner cutting) and moves on only once it is there. The push is firmer (0.6 m per m/s,
-as firm as the hold-back) than in the mobile joystick: there the push integrates into the
-robot's speed and must be gentle, here the controller multiplies its speed by the VFH+
-speed factor, so near the cylinders a push gives only a fraction of the speed it asks for
-and a gentle one leaves the robot crawling."""
+(no corner cutting) and moves on only once it is there. The push is the mobile joystick's
+gentle 0.4 m per m/s: with the VFH+ factor as a speed bound (``ObstacleSlowing.LIMIT``)
+the push integrates into the robot's speed as it does there (under the bound), and the
+firmer 0.6 m per m/s that made up for a *scaled* speed surged the robot to 0.38 m/s out
+of the first corner (the user's distance fell to 0.61 m)."""
 _COMMON = (
     "Robot, user and sensors are simulated (sim.*): the user is a kinematic walker with a "
     "reaction delay holding the handle, not a person; the thesis's hardware numbers set "
