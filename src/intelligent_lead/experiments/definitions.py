@@ -203,14 +203,6 @@ skeleton camera's minimum depth). Near the furniture VFH+'s speed factor bounds 
 speed (``ObstacleSlowing.LIMIT``, factor × cruise speed) instead of scaling the user's
 request: scaled, it compounds through the user's walking speed and the robot crawled down
 the gap at 1–2 cm/s whatever the user pushed (seeds 0 and 2 needed 115 s from P2 to P3)."""
-_STEERING_USER = UserConfig(comfortable_speed=0.5)
-"""The joystick's person paces a 0.1–0.15 m/s lap (thesis: 120 s and 80 s round the 12 m
-square) and walks at most 0.5 m/s (the default 0.8 m/s is a free walker's pace). In the
-mobile-joystick mode the robot's speed is the user's estimated walking speed plus the
-distance PD, and the user walks with the robot's anchor: walking up to 0.8 m/s the two fed
-each other, and the robot surged to 0.9 m/s on the lap-2 north leg (seed 4) and ran into
-the east desk's stop zone; a person keeping their own pace lets the distance grow and the
-PD slows the robot instead."""
 _COLLABORATING_USER = UserConfig(leader=LeaderConfig(pass_radius=0.12, corner_cut=0.0))
 """In collaboration the robot drives to each point itself: the person aims it at the point
 (no corner cutting) and moves on only once it is there. The push is the mobile joystick's
@@ -283,7 +275,6 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         settle=2.0,
         skeleton=_PAN_CAMERA,
         overrides=_CREEP,
-        user=_STEERING_USER,
         notes=(
             *_COMMON,
             "The simulated user walks behind the robot and steers it with the Fig. 4.1 "
