@@ -183,6 +183,22 @@ def test_servo_commands_and_polls_never_overlap() -> None:
     assert servo.polls > 10
 
 
+def test_each_command_records_how_late_the_loop_acted() -> None:
+    clock = SteppedClock()
+    servo = FakeServo(clock)
+    plant = stepped_plant(clock, {"servo": servo}, servo)
+    plant.start()
+    margin = plant.config.delivery_margin
+    plant.advance(1 / 32)  # paced: the host clock is at the tick plus the margin
+    clock.advance(1 / 64)  # the step took 1/64 s
+    plant.apply(WheelCommand(t=1 / 32, left=0.0, right=0.0))
+    plant.close()
+    assert plant.stats.command_lag == pytest.approx([margin + 1 / 64])
+    assert plant.stats.max_compute == pytest.approx(1 / 64)
+    # the newest odometry (the only stream here) says nothing of encoders
+    assert plant.stats.encoder_to_command == []
+
+
 def test_device_failure_stops_the_run_and_the_wheels() -> None:
     clock = SteppedClock()
     servo = FakeServo(clock)

@@ -182,10 +182,11 @@ def _require_real_time(result: LiveResult) -> float:
     """Skip timing checks on a machine that could not run the loop in real time.
 
     The loop's lag after its start (the first tick plans the route) is read off the
-    encoder → command latencies of the second half of the run; returns it (a stop can be
-    no faster than the loop that commands it).
+    tick → command lags of the second half of the run (not the encoder → command
+    latency: a stalled lead board makes that grow while the loop keeps time); returns it
+    (a stop can be no faster than the loop that commands it).
     """
-    samples = result.stats.encoder_to_command
+    samples = result.stats.command_lag
     late = samples[len(samples) // 2 :]
     lag = float(np.median(late)) if late else result.stats.max_lag
     if lag > MAX_LAG:

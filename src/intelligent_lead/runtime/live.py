@@ -197,6 +197,9 @@ class LiveStats:
         encoder_to_command: per wheel command, host time from the newest encoder
             reading the system had been handed to the command leaving for the servo, s
             (the lead's end-to-end latency; the last 100 000 commands).
+        command_lag: per wheel command, host time from its tick to the command leaving
+            for the servo, s: how late the loop acts, whatever its sensors do (the last
+            100 000 commands).
     """
 
     received: dict[str, int] = field(default_factory=dict)
@@ -208,6 +211,7 @@ class LiveStats:
     max_lag: float = 0.0
     max_compute: float = 0.0
     encoder_to_command: list[float] = field(default_factory=list)
+    command_lag: list[float] = field(default_factory=list)
 
 
 class _HostClock(Protocol):
@@ -389,11 +393,14 @@ class LivePlant:
         now = self.now()
         if math.isfinite(self._handed_over):
             self.stats.max_compute = max(self.stats.max_compute, now - self._handed_over)
+        lags = [self.stats.command_lag]
+        self.stats.command_lag.append(now - command.t)
         if self._newest_encoder > -math.inf:
-            latencies = self.stats.encoder_to_command
-            latencies.append(now - self._newest_encoder)
-            if len(latencies) > 100_000:
-                del latencies[:50_000]
+            self.stats.encoder_to_command.append(now - self._newest_encoder)
+            lags.append(self.stats.encoder_to_command)
+        for samples in lags:
+            if len(samples) > 100_000:
+                del samples[:50_000]
 
 
 def _as_logged(msg: InputMessage) -> InputMessage:
