@@ -231,9 +231,11 @@ def test_every_mode_runs_live_and_replays(
     # commands flow: on a busy machine a single late tick is skipped, but at least one
     # tick in four runs (the latency checks below are the timing test)
     assert len(steps) >= 20
-    # the commands kept the servo's 200 ms watchdog fed (a host starved for longer than
-    # that trips it, as it should: checked only when the machine kept up)
-    assert servo.trips == 0
+    # the commands kept the servo's 200 ms watchdog fed; a host that stalled for longer
+    # than that (seen as a command that late, after the first tick's route planning)
+    # trips it, as it should
+    stalled = max(result.stats.command_lag[1:], default=0.0) > 0.2
+    assert servo.trips == 0 or stalled, result.stats.command_lag
     # once every stream the mode needs is fresh (and 1 s resume delay) nothing holds it
     free = [s for s in steps if not s.safety.stop]
     assert free, [e for s in steps for e in s.safety.events][:12]  # why it never ran
