@@ -536,8 +536,9 @@ def _fk_innovation(
 
 
 def _half_xi_dcm(q0: float, q1: float, q2: float, q3: float) -> FloatArray:
-    """``½ Ξ(q) C_n^b(q)`` (4, 3), as :func:`~intelligent_lead.estimation.lead_model.
-    half_xi_dcm`."""
+    """``½ Ξ(q) C_n^b(q)`` (4, 3), compiled here and plain Python behind
+    :func:`~intelligent_lead.estimation.lead_model.half_xi_dcm`; the rows of ½ Ξ(q) are
+    [−q1, −q2, −q3], [q0, −q3, q2], [q3, q0, −q1], [−q2, q1, q0]."""
     c00 = 1 - 2 * (q2 * q2 + q3 * q3)  # C_n^b, (2.17)
     c01 = 2 * (q0 * q3 + q1 * q2)
     c02 = 2 * (q1 * q3 - q0 * q2)

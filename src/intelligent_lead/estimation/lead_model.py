@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation import _quat
-from intelligent_lead.estimation._lead_kernels import propagate
+from intelligent_lead.estimation._lead_kernels import _half_xi_dcm, propagate
 from intelligent_lead.kinematics._fk_kernels import revolute_wrist
 from intelligent_lead.kinematics.dh import DHChain, DHConvention, JointType, joint_transforms
 
@@ -261,43 +261,9 @@ def lead_jacobian(
 
 
 def half_xi_dcm(q: FloatArray) -> FloatArray:
-    """``½ Ξ(q) C_n^b(q)`` (4, 3) in plain floats: maps a base-frame rotation error to q."""
-    q0, q1, q2, q3 = q.tolist()
-    c00 = 1 - 2 * (q2 * q2 + q3 * q3)  # C_n^b, (2.17)
-    c01 = 2 * (q0 * q3 + q1 * q2)
-    c02 = 2 * (q1 * q3 - q0 * q2)
-    c10 = 2 * (q1 * q2 - q0 * q3)
-    c11 = 1 - 2 * (q1 * q1 + q3 * q3)
-    c12 = 2 * (q0 * q1 + q2 * q3)
-    c20 = 2 * (q0 * q2 + q1 * q3)
-    c21 = 2 * (q2 * q3 - q0 * q1)
-    c22 = 1 - 2 * (q1 * q1 + q2 * q2)
-    h0, h1, h2, h3 = 0.5 * q0, 0.5 * q1, 0.5 * q2, 0.5 * q3
-    # rows of ½ Ξ(q): [−q1, −q2, −q3], [q0, −q3, q2], [q3, q0, −q1], [−q2, q1, q0]
-    return np.array(
-        (
-            (
-                -h1 * c00 - h2 * c10 - h3 * c20,
-                -h1 * c01 - h2 * c11 - h3 * c21,
-                -h1 * c02 - h2 * c12 - h3 * c22,
-            ),
-            (
-                h0 * c00 - h3 * c10 + h2 * c20,
-                h0 * c01 - h3 * c11 + h2 * c21,
-                h0 * c02 - h3 * c12 + h2 * c22,
-            ),
-            (
-                h3 * c00 + h0 * c10 - h1 * c20,
-                h3 * c01 + h0 * c11 - h1 * c21,
-                h3 * c02 + h0 * c12 - h1 * c22,
-            ),
-            (
-                -h2 * c00 + h1 * c10 + h0 * c20,
-                -h2 * c01 + h1 * c11 + h0 * c21,
-                -h2 * c02 + h1 * c12 + h0 * c22,
-            ),
-        )
-    )
+    """``½ Ξ(q) C_n^b(q)`` (4, 3) in plain floats: maps a base-frame rotation error to q
+    (the compiled FK innovation's own helper, called as plain Python)."""
+    return _half_xi_dcm(*q.tolist())
 
 
 def propagate_step(

@@ -75,11 +75,6 @@ class LookBack:
         self._last_rate = 0.0
         self._spent = False
 
-    @property
-    def turning(self) -> bool:
-        """A look is in progress."""
-        return self._started is not None
-
     def rate(
         self,
         t: float,

@@ -393,12 +393,11 @@ class LivePlant:
         now = self.now()
         if math.isfinite(self._handed_over):
             self.stats.max_compute = max(self.stats.max_compute, now - self._handed_over)
-        lags = [self.stats.command_lag]
-        self.stats.command_lag.append(now - command.t)
+        stats = self.stats
+        stats.command_lag.append(now - command.t)
         if self._newest_encoder > -math.inf:
-            self.stats.encoder_to_command.append(now - self._newest_encoder)
-            lags.append(self.stats.encoder_to_command)
-        for samples in lags:
+            stats.encoder_to_command.append(now - self._newest_encoder)
+        for samples in (stats.command_lag, stats.encoder_to_command):
             if len(samples) > 100_000:
                 del samples[:50_000]
 
