@@ -267,6 +267,19 @@ class WaypointResult:
     visit_reached: bool = False
 
 
+def _track_arrays(
+    t: ArrayLike, x: ArrayLike, y: ArrayLike, reach_radius: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The checked inputs of the waypoint functions: t, x, y as float arrays."""
+    if not (math.isfinite(reach_radius) and reach_radius > 0):
+        raise InvalidInputError("reach_radius must be positive")
+    ta = np.asarray(t, np.float64)
+    xa, ya = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    if not (ta.shape == xa.shape == ya.shape) or ta.ndim != 1:
+        raise InvalidInputError("t, x and y must be 1-D arrays of one length")
+    return ta, xa, ya
+
+
 def waypoint_results(
     t: ArrayLike,
     x: ArrayLike,
@@ -289,12 +302,7 @@ def waypoint_results(
         waypoints: (x, y) in driving order, laps unrolled, m.
         reach_radius: reached within this distance, m (> 0).
     """
-    if not (math.isfinite(reach_radius) and reach_radius > 0):
-        raise InvalidInputError("reach_radius must be positive")
-    ta = np.asarray(t, np.float64)
-    xa, ya = np.asarray(x, np.float64), np.asarray(y, np.float64)
-    if not (ta.shape == xa.shape == ya.shape) or ta.ndim != 1:
-        raise InvalidInputError("t, x and y must be 1-D arrays of one length")
+    ta, xa, ya = _track_arrays(t, x, y, reach_radius)
     out: list[WaypointResult] = []
     start = 0
     for k, (wx, wy) in enumerate(waypoints):
@@ -414,12 +422,7 @@ def waypoint_visits(
 
     Args: as :func:`waypoint_results`.
     """
-    if not (math.isfinite(reach_radius) and reach_radius > 0):
-        raise InvalidInputError("reach_radius must be positive")
-    ta = np.asarray(t, np.float64)
-    xa, ya = np.asarray(x, np.float64), np.asarray(y, np.float64)
-    if not (ta.shape == xa.shape == ya.shape) or ta.ndim != 1:
-        raise InvalidInputError("t, x and y must be 1-D arrays of one length")
+    ta, xa, ya = _track_arrays(t, x, y, reach_radius)
     ok = np.isfinite(xa) & np.isfinite(ya)
     out: list[WaypointVisit] = []
     if not np.any(ok):
