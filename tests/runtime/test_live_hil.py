@@ -189,6 +189,13 @@ def _require_real_time(result: LiveResult) -> float:
     samples = result.stats.command_lag
     late = samples[len(samples) // 2 :]
     lag = float(np.median(late)) if late else result.stats.max_lag
+    # a loop that falls behind skips ticks rather than running them late: one that
+    # skipped more ticks than it ran did not keep real time either
+    if result.stats.skipped > len(result.steps):
+        pytest.skip(
+            f"the machine could not keep the 20 Hz loop in real time ({result.stats.skipped} "
+            f"ticks skipped, {len(result.steps)} run)"
+        )
     if lag > MAX_LAG:
         pytest.skip(f"the machine could not keep the 20 Hz loop in real time (lag {lag:.2f} s)")
     return lag
