@@ -110,14 +110,18 @@ def _fields(value: object) -> dict[str, object]:
     return {k: getattr(value, k) for k in value.__dataclass_fields__}  # type: ignore[attr-defined]
 
 
-def test_every_message_type_round_trips(tmp_path: Path) -> None:
+@pytest.mark.parametrize("prepared", [False, True])
+def test_every_message_type_round_trips(tmp_path: Path, prepared: bool) -> None:
     written = _messages()
     with LogWriter(tmp_path / "log") as writer:
+        if prepared:  # serialisers built ahead (a live run): same bytes, no extra topics
+            writer.prepare()
         for msg in sorted(written, key=lambda m: m.t):  # type: ignore[attr-defined]
             writer.write(msg)
     reader = LogReader(tmp_path / "log")
     assert not reader.truncated
     read = {type(r.value): r.value for r in reader.messages()}
+    assert set(read) == {type(m) for m in written}
     for msg in written:
         got = read[type(msg)]
         for name, want in _fields(msg).items():

@@ -3,7 +3,10 @@ clock (exact timing); the serial path on a pseudo-terminal."""
 
 from __future__ import annotations
 
+import itertools
 import random
+import threading
+import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -230,3 +233,36 @@ def test_live_unplug_raises(emulator: ServoEmulator) -> None:
         emulator.set_fault(Fault.UNPLUG)
         with pytest.raises(DeviceError):
             poll_repeatedly(driver)
+
+
+def test_commands_from_the_loop_while_a_thread_polls(emulator: ServoEmulator) -> None:
+    """The live plant commands from the control thread while a reader thread polls (and
+    sends keep-alives): frames never interleave, none is lost, the last command holds."""
+    with open_device("servo", emulator.path) as driver:
+        assert isinstance(driver, ServoDriver)
+        assert driver.commands_while_reading
+        done = threading.Event()
+        failures: list[BaseException] = []
+
+        def read() -> None:
+            try:
+                while not done.is_set():
+                    driver.poll(0.05)
+            except BaseException as exc:  # reported by the test below
+                failures.append(exc)
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        for k in range(1, 61):
+            driver.command(WheelCommand(t=0.0, left=0.01 * k, right=-0.01 * k))
+            time.sleep(0.004)  # faster than the keep-alive: both threads send
+        time.sleep(0.1)  # keep-alives of the last command only
+        done.set()
+        reader.join(timeout=2.0)
+        assert not failures
+        assert emulator.bad_frames == 0
+        seqs = emulator.received_seqs
+        # the initial STOP, 60 commands and the keep-alives, numbered without a gap
+        assert len(seqs) >= 61
+        assert all((b - a) % 256 == 1 for a, b in itertools.pairwise(seqs))
+        assert emulator.speeds == (600, -600)

@@ -183,6 +183,42 @@ def test_servo_commands_and_polls_never_overlap() -> None:
     assert servo.polls > 10
 
 
+class SelfLockingServo(FakeServo):
+    """A driver that serialises its own port: its poll blocks until a command arrives."""
+
+    commands_while_reading = True
+
+    def __init__(self, clock: SteppedClock) -> None:
+        super().__init__(clock)
+        self.polling = threading.Event()
+        self.commanded = threading.Event()
+        self.commanded_during_poll = False
+
+    def poll(self, timeout: float | None = None) -> list[InputMessage]:
+        self.polling.set()
+        if not self.commanded.is_set():
+            self.commanded_during_poll = self.commanded.wait(2.0)
+        time.sleep(0.001)
+        return []
+
+    def command(self, command: WheelCommand) -> None:
+        self.commands.append(command)
+        self.commanded.set()
+
+
+def test_a_self_locking_servo_is_commanded_while_its_poll_blocks() -> None:
+    clock = SteppedClock()
+    servo = SelfLockingServo(clock)
+    plant = stepped_plant(clock, {"servo": servo}, servo)
+    plant.start()
+    assert servo.polling.wait(2.0)
+    plant.apply(WheelCommand(t=0.05, left=0.2, right=0.2))
+    plant.close()
+    # a plant holding its port lock through the poll would have kept the command out
+    assert servo.commanded_during_poll
+    assert [c.left for c in servo.commands] == [0.2]
+
+
 def test_each_command_records_how_late_the_loop_acted() -> None:
     clock = SteppedClock()
     servo = FakeServo(clock)

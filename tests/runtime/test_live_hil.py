@@ -13,6 +13,7 @@ bit; the encoder-to-wheel-command latency is measured.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 import socket
 import struct
@@ -120,7 +121,15 @@ class OpenRoom(HokuyoEmulator):
     real scanner's do (identical scans are the signature of a frozen driver)."""
 
     def scan_ranges(self, scan_index: int) -> list[int]:
-        return [6000 + self.rng.randint(-3, 3) for _ in super().scan_ranges(scan_index)]
+        assert self.md is not None
+        _, first, last, cluster = self.md
+        n = len(range(first, last + 1, cluster))
+        # vectorised: this emulator shares the machine with the loop it feeds
+        return (6000 + self.np_rng.integers(-3, 4, n)).tolist()
+
+    @functools.cached_property
+    def np_rng(self) -> np.random.Generator:
+        return np.random.default_rng(self.rng.getrandbits(32))
 
 
 def _free_udp_port() -> int:

@@ -109,6 +109,16 @@ class LogWriter:
         self._closed = False
         self._last_t = 0.0
 
+    def prepare(self) -> None:
+        """Build the serialiser of every message type the log can carry now.
+
+        The type store generates each serialiser on its first message (a few tens of ms
+        per type); a live run calls this before its clock starts so that its first
+        control tick does not pay for it.
+        """
+        for _, msgtype in (*DEFAULT_TOPICS.values(), *_EXTRA_TOPICS.values()):
+            self._store.get_msgdef(msgtype)
+
     def _connection(self, topic: str, msgtype: str) -> Any:
         conn = self._connections.get(topic)
         if conn is None:

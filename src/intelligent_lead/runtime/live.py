@@ -93,7 +93,12 @@ class MessageSource(Protocol):
 
 
 class Actuator(Protocol):
-    """The wheel servo controller (``io.drivers.ServoDriver`` satisfies it)."""
+    """The wheel servo controller (``io.drivers.ServoDriver`` satisfies it).
+
+    An actuator that is also one of the plant's devices is polled under a lock shared
+    with :meth:`command`, unless it has a true ``commands_while_reading`` attribute (it
+    serialises its own port access, so a command never waits for a blocking read).
+    """
 
     def command(self, command: WheelCommand) -> None:
         """Set the wheel rim speeds, m/s."""
@@ -229,7 +234,7 @@ class LivePlant:
     Args:
         devices: name → message source (each polled by its own thread).
         actuator: the servo controller (it may also be one of ``devices``: its thread
-            then shares a lock with :meth:`apply`).
+            then shares a lock with :meth:`apply`, see :class:`Actuator`).
         config: settings.
         clock: the host clock the drivers stamp with (monotonic by default).
         sleep: the pacing wait, s (injected with ``clock`` for tests).
@@ -283,8 +288,16 @@ class LivePlant:
             self._threads.append(thread)
             thread.start()
 
+    def _port_lock(self) -> contextlib.AbstractContextManager[object]:
+        """The lock around the actuator's port (none when the driver keeps its own)."""
+        if getattr(self.actuator, "commands_while_reading", False):
+            return contextlib.nullcontext()
+        return self._lock
+
     def _read(self, name: str, device: MessageSource) -> None:
-        shared = device is typing.cast(object, self.actuator)
+        shared = device is typing.cast(object, self.actuator) and not getattr(
+            device, "commands_while_reading", False
+        )
         timeout = 0.0 if shared else self.config.poll_timeout
         while not self._stop.is_set():
             try:
@@ -305,7 +318,7 @@ class LivePlant:
         """Stop the wheels, the threads and every device (best effort, idempotent)."""
         self._stop.set()
         if self.actuator is not None:
-            with self._lock, contextlib.suppress(DeviceError):
+            with self._port_lock(), contextlib.suppress(DeviceError):
                 self.actuator.stop()
         for thread in self._threads:
             thread.join(timeout=2.0)
@@ -372,7 +385,7 @@ class LivePlant:
             if t < 0.0:
                 self.stats.before_start += 1
                 continue
-            self._pending.append(_as_logged(dataclasses.replace(msg, t=t)))
+            self._pending.append(_as_logged(msg, t))
         out = [m for m in self._pending if m.t <= until]
         self._pending = [m for m in self._pending if m.t > until]
         for m in out:
@@ -387,7 +400,7 @@ class LivePlant:
         """Send the wheel set-points to the servo controller (held by its keep-alive)."""
         if self.actuator is None:
             return
-        with self._lock:
+        with self._port_lock():
             self.actuator.command(command)
         self.stats.commands += 1
         now = self.now()
@@ -402,20 +415,23 @@ class LivePlant:
                 del samples[:50_000]
 
 
-def _as_logged(msg: InputMessage) -> InputMessage:
-    """A scan rounded to what ``sensor_msgs/LaserScan`` (float32 fields) carries.
+def _as_logged(msg: InputMessage, t: float) -> InputMessage:
+    """``msg`` restamped at run time ``t`` (s); a scan also rounded to what
+    ``sensor_msgs/LaserScan`` (float32 fields) carries.
 
     The system then sees exactly what the log keeps, so a recorded live run replays
-    bit-identically (the simulator rounds its scans the same way).
+    bit-identically (the simulator rounds its scans the same way). One copy per message:
+    each copy validates its fields again.
     """
     if not isinstance(msg, LaserScan):
-        return msg
+        return dataclasses.replace(msg, t=t)
 
     def f32(v: float) -> float:
         return float(np.float32(v))
 
     return dataclasses.replace(
         msg,
+        t=t,
         angle_min=f32(msg.angle_min),
         angle_increment=f32(msg.angle_increment),
         range_min=f32(msg.range_min),

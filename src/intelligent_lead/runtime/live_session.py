@@ -254,6 +254,7 @@ def run_live_session(
         if request.log is not None:
             request.log.mkdir(parents=True, exist_ok=True)
             writer = LogWriter(request.log / "log")
+            writer.prepare()  # serialisers built now, not on the first ticks
             write_run_metadata(
                 writer,
                 RunMetadata(

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
+
 from intelligent_lead.io.drivers import ManualClock
 from tests.io.emulators.base import PtyEmulator
 
@@ -37,6 +39,13 @@ def checksum(data: bytes) -> bytes:
 def encode(value: int, n: int) -> bytes:
     """``n``-character SCIP number."""
     return bytes(((value >> (6 * (n - 1 - i))) & 0x3F) + 0x30 for i in range(n))
+
+
+def encode_ranges(ranges: list[int]) -> bytes:
+    """Three-character SCIP numbers, one per range (the scan's data block)."""
+    r = np.asarray(ranges, dtype=np.int64)
+    chars = np.stack(((r >> 12) & 0x3F, (r >> 6) & 0x3F, r & 0x3F), axis=1) + 0x30
+    return chars.astype(np.uint8).tobytes()
 
 
 def range_pattern(step: int, scan_index: int) -> int:
@@ -119,7 +128,7 @@ class HokuyoEmulator(PtyEmulator):
         stamp = (self.start_ms + int(self.now() * 1000)) % (1 << 24)
         self.sent_scans.append((stamp, ranges))
         self.scan_index += 1
-        data = b"".join(encode(r, 3) for r in ranges)
+        data = encode_ranges(ranges)
         out = echo + b"\n99b\n" + encode(stamp, 4) + checksum(encode(stamp, 4)) + b"\n"
         for i in range(0, len(data), 64):
             block = data[i : i + 64]

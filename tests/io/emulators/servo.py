@@ -42,6 +42,8 @@ class ServoEmulator(PtyEmulator):
         self.set_speed_times: list[float] = []
         self.stops = 0
         self.seq = 0
+        self.bad_frames = 0
+        self.received_seqs: list[int] = []
 
     def on_bytes(self, data: bytearray) -> None:
         while True:
@@ -55,7 +57,9 @@ class ServoEmulator(PtyEmulator):
             crc = int.from_bytes(data[start + 5 + n : start + 7 + n], "big")
             del data[: start + 7 + n]
             if crc != crc16(body):
+                self.bad_frames += 1
                 continue
+            self.received_seqs.append(body[0])
             cmd, payload = body[1], body[3:]
             if cmd == 0x01 and len(payload) == 4:
                 self.speeds = struct.unpack(">hh", payload)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import math
 import struct
+import threading
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -190,6 +191,11 @@ class ServoDriver(SerialDevice):
         DeviceError: no feedback after the initial STOP within the timeout.
     """
 
+    commands_while_reading = True
+    """:meth:`command` and :meth:`stop` may be called from another thread while
+    :meth:`poll` waits for feedback: the driver serialises its own writes (a reader
+    holding a lock through its blocking read would delay every command)."""
+
     def __init__(
         self, port: SerialPort, config: ServoConfig | None = None, clock: Clock | None = None
     ) -> None:
@@ -207,6 +213,8 @@ class ServoDriver(SerialDevice):
         self._seq = 0
         self._speeds: tuple[int, int] | None = None
         self._last_sent = -math.inf
+        self._tx = threading.Lock()
+        """Guards the frame counter, the held speeds and the port's write side."""
         self.saturated_count = 0
         self.watchdog_trips = 0
         self._watchdog_active = False
@@ -251,17 +259,21 @@ class ServoDriver(SerialDevice):
                 self.saturated_count += 1
                 v = math.copysign(limit, v)
             speeds.append(round(v * 1000.0))
-        self._speeds = (speeds[0], speeds[1])
-        self._send(ServoCommand.SET_SPEED, _SPEED.pack(*self._speeds))
+        with self._tx:
+            self._speeds = (speeds[0], speeds[1])
+            self._send(ServoCommand.SET_SPEED, _SPEED.pack(*self._speeds))
 
     def stop(self) -> None:
         """Stop the wheels now and stop repeating the last command."""
-        self._speeds = None
-        self._send(ServoCommand.STOP)
+        with self._tx:
+            self._speeds = None
+            self._send(ServoCommand.STOP)
 
     def _on_idle(self, host_time: float) -> None:
-        if self._speeds is not None and host_time - self._last_sent >= self.config.keepalive_period:
-            self._send(ServoCommand.SET_SPEED, _SPEED.pack(*self._speeds))
+        with self._tx:
+            held = self._speeds
+            if held is not None and host_time - self._last_sent >= self.config.keepalive_period:
+                self._send(ServoCommand.SET_SPEED, _SPEED.pack(*held))
 
     def _handle(self, data: bytes, host_time: float) -> list[InputMessage]:
         readings: list[ServoOdometry] = []
