@@ -19,6 +19,7 @@ from intelligent_lead.navigation.control import (
     PDGains,
     target_direction,
 )
+from intelligent_lead.navigation.user_speed import lead_base_speed_from_user
 from intelligent_lead.navigation.vfh import VFHPlus
 
 FAST = DiffDriveKinematics(wheel_base=0.5, max_wheel_speed=100.0, max_wheel_accel=1e6)
@@ -202,6 +203,77 @@ def test_pd_alone_leaves_steady_state_error_feedforward_removes_it() -> None:
     assert pd == pytest.approx(0.8 - 0.5 / 2.0, abs=2e-3)
     ff = _distance_run(True, 0.5, 2.0, 8.0, 0.5)
     assert ff == pytest.approx(0.8, abs=5e-3)
+
+
+@given(
+    st.floats(-3.0, 3.0),
+    st.floats(0.3, 2.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.5, 1.5),
+    st.floats(-0.6, 0.1),
+    st.floats(-0.2, 0.2),
+)
+def test_lead_base_speed_is_the_rate_of_the_distance_to_a_standing_user(
+    bearing: float, reach: float, v: float, w: float, ox: float, oy: float
+) -> None:
+    # Planar geometry, no formula shared with the function: the robot at the origin facing
+    # +x, its lead base at (ox, oy), a standing user at ``reach`` from the base in direction
+    # ``bearing`` (base_link). After dt of (v, ω) the base has moved; the distance's rate is
+    # the base's speed away from the user.
+    user = (ox + reach * math.cos(bearing), oy + reach * math.sin(bearing))
+    wrist = (-(user[1] - oy), user[0] - ox)  # lead_base: x right, y forward
+
+    def base_after(dt: float) -> tuple[float, float]:
+        yaw = w * dt
+        x = v * dt if abs(w) < 1e-12 else v / w * math.sin(yaw)
+        y = 0.0 if abs(w) < 1e-12 else v / w * (1.0 - math.cos(yaw))
+        return (
+            x + ox * math.cos(yaw) - oy * math.sin(yaw),
+            y + ox * math.sin(yaw) + oy * math.cos(yaw),
+        )
+
+    h = 1e-6
+    rate = (math.dist(base_after(h), user) - math.dist(base_after(-h), user)) / (2 * h)
+    assert lead_base_speed_from_user(wrist, (ox, oy), v, w) == pytest.approx(rate, abs=1e-5)
+
+
+def _crossing_run(geometry: bool, t_end: float = 20.0, dt: float = 0.01) -> tuple[float, float]:
+    """MOBILE_JOYSTICK with the feed-forward, the robot facing +x across the line to a user
+    80° off its tail (lead base on the axle); the user walks straight at the base to stay
+    0.75 m from it. The fastest the robot and the user went, m/s."""
+    cfg = _free_config(
+        distance_gains=PDGains(1.0, 0.0), feedforward=True, user_speed_time_constant=0.0
+    )
+    ctl = MotionController(cfg, DriveMode.MOBILE_JOYSTICK)
+    beta = math.radians(80.0)
+    x, v, t = 0.0, 0.0, 0.0
+    ux, uy = -0.8 * math.cos(beta), -0.8 * math.sin(beta)
+    fastest_robot = fastest_user = 0.0
+    while t < t_end - 1e-12:
+        o_d = math.hypot(x - ux, uy)
+        wrist = (-uy, ux - x)  # lead_base: x right, y forward
+        along = lead_base_speed_from_user(wrist, (0.0, 0.0), v, 0.0) if geometry else math.nan
+        inputs = ControlInputs(
+            t=t, lead=_lead(t, o_d), measured_velocity=(v, 0.0), lead_base_speed=along
+        )
+        v = ctl.step(inputs).velocity.linear
+        u = max(0.0, 1.5 * (o_d - 0.75))
+        ux += u * (x - ux) / o_d * dt
+        uy += u * -uy / o_d * dt
+        x += v * dt
+        t += dt
+        fastest_robot, fastest_user = max(fastest_robot, v), max(fastest_user, u)
+    return fastest_robot, fastest_user
+
+
+def test_a_robot_across_the_users_line_does_not_credit_its_speed_to_the_user() -> None:
+    # Read as the user's own (u = v − dO_D/dt with dO_D/dt ≈ v cos 80° − u), the robot's
+    # speed feeds forward into itself and the robot surges to several times the user's
+    # pace; seen along the line it keeps to the user's.
+    robot, user = _crossing_run(geometry=True)
+    assert robot <= 1.1 * user
+    robot_naive, user_naive = _crossing_run(geometry=False)
+    assert robot_naive > 3.0 * user_naive
 
 
 def test_user_lagging_slows_robot() -> None:

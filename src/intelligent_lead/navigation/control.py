@@ -228,6 +228,10 @@ class ControlInputs:
             place allowed during an obstacle stop, 0 for a standstill). None: |ω| is bounded
             in proportion to the speed limit (``max_angular · limit / max_linear``), so a
             stop also stops turning.
+        lead_base_speed: the lead base's speed away from the user along their line, m/s
+            (:func:`~intelligent_lead.navigation.user_speed.lead_base_speed_from_user`);
+            the user-speed feed-forward subtracts dO_D/dt from it. NaN: unknown, the
+            forward speed stands in (the user straight behind).
     """
 
     t: float
@@ -238,6 +242,7 @@ class ControlInputs:
     measured_velocity: tuple[float, float] = (0.0, 0.0)
     speed_limit: float = math.inf
     turn_limit: float | None = None
+    lead_base_speed: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -367,7 +372,11 @@ class MotionController:
         lead_ok = has_user_distance(lead)
         user_speed = math.nan
         if lead is not None:
-            est = self._user.update(lead.t, lead.user_distance if lead_ok else math.nan, v_meas)
+            along = inputs.lead_base_speed
+            base_speed = along if math.isfinite(along) else v_meas
+            est = self._user.update(
+                lead.t, lead.user_distance if lead_ok else math.nan, base_speed
+            )
             user_speed = math.nan if est is None else est
         o_s = lead.speed_command if lead_ok and lead is not None and lead.gate_open else 0.0
         o_t = lead.turn_command if lead_ok and lead is not None and lead.gate_open else 0.0

@@ -17,7 +17,7 @@ from collections import deque
 from intelligent_lead.errors import ConfigurationError, TimestampError
 from intelligent_lead.messages import LeadOutput, UserState
 
-__all__ = ["UserSpeedEstimator", "has_user_distance"]
+__all__ = ["UserSpeedEstimator", "has_user_distance", "lead_base_speed_from_user"]
 
 
 def has_user_distance(lead: LeadOutput | None) -> bool:
@@ -25,6 +25,41 @@ def has_user_distance(lead: LeadOutput | None) -> bool:
     return (
         lead is not None and lead.state != UserState.NO_USER and math.isfinite(lead.user_distance)
     )
+
+
+def lead_base_speed_from_user(
+    wrist: tuple[float, float], lead_base_offset: tuple[float, float], v: float, w: float
+) -> float:
+    """The lead base's speed away from the user along the user–lead-base line, m/s.
+
+    ``u = v − dO_D/dt`` holds only with the user straight behind the robot. Turned by β
+    against the line from the user, the robot's forward speed moves the lead base away
+    from the user by ``v cos β`` only, and its yaw rate swings the base (mounted off the
+    axle) along the line too: the base's velocity in base_link is
+    ``(v − ω·o_y, ω·o_x)``, and its part away from the user is that velocity projected on
+    the unit vector from the user to the base. Without this, a robot turned across the
+    user's line reads its own speed as the user's, and a feed-forward of it pushes the
+    robot faster and faster (each km/h it gains is credited to the user).
+
+    The direction of the user is the wrist's (the lead runs from the base to the hand).
+
+    Args:
+        wrist: the wrist's horizontal position in ``lead_base`` (x right, y forward), m.
+        lead_base_offset: (x, y) of the lead base in base_link, m.
+        v, w: the robot's forward speed (m/s) and yaw rate (rad/s, CCW).
+
+    Returns:
+        The speed, m/s; ``v`` itself when the wrist sits on the base (no direction).
+    """
+    wx, wy = wrist
+    ox, oy = lead_base_offset
+    # lead_base (x right, y forward) → base_link (x forward, y left): the wrist relative to
+    # the base is (wy, −wx); the unit vector from the user to the base is its opposite
+    n = math.hypot(wx, wy)
+    if not n > 1e-6:
+        return v
+    ex, ey = -wy / n, wx / n
+    return (v - w * oy) * ex + (w * ox) * ey
 
 
 class UserSpeedEstimator:
@@ -63,7 +98,8 @@ class UserSpeedEstimator:
         self._speed = None
 
     def update(self, t: float, user_distance: float, robot_speed: float) -> float | None:
-        """Fold in O_D (m) at time ``t`` (s) with the robot's forward speed (m/s).
+        """Fold in O_D (m) at time ``t`` (s) with the robot's speed away from the user (m/s:
+        its forward speed for a user straight behind, see :func:`lead_base_speed_from_user`).
 
         A non-finite O_D is skipped (the estimate is kept until ``max_gap``).
         """

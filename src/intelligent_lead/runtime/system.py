@@ -65,6 +65,7 @@ from intelligent_lead.navigation.safety import (
     SafetyStatus,
     SafetySupervisor,
 )
+from intelligent_lead.navigation.user_speed import lead_base_speed_from_user
 from intelligent_lead.navigation.vfh import VFHConfig, VFHResult
 from intelligent_lead.navigation.vfh_gap import make_vfh
 from intelligent_lead.navigation.waypoints import WaypointTracker
@@ -327,6 +328,7 @@ class GuideRobotSystem:
                 speed_limit=0.0 if finished else self._speed_limit(safety, lead),
                 # an obstacle stop still lets the robot turn on the spot; others hold it
                 turn_limit=None if finished or not safety.stop else safety.turn_limit,
+                lead_base_speed=self._lead_base_speed() if use.lead else math.nan,
             )
         )
         if not finished and lead is not None:
@@ -373,6 +375,15 @@ class GuideRobotSystem:
             wheels=WheelCommand(t=control.t, left=left, right=right),
             velocity=VelocityCommand(t=control.t, linear=0.0, angular=rate),
         )
+
+    def _lead_base_speed(self) -> float:
+        """The lead base's speed away from the user (NaN before the lead filter runs)."""
+        if not self.lead.estimator.initialized:
+            return math.nan
+        wx, wy, _ = self.lead.estimator.wrist_position
+        v, w = self._velocity
+        offset = self.config.safety.lead_base_offset
+        return lead_base_speed_from_user((float(wx), float(wy)), offset, v, w)
 
     def _speed_limit(self, safety: SafetyStatus, lead: LeadOutput | None) -> float:
         limit = safety.speed_limit
