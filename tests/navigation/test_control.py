@@ -221,7 +221,7 @@ def test_lead_base_speed_is_the_rate_of_the_distance_to_a_standing_user(
     # ``bearing`` (base_link). After dt of (v, ω) the base has moved; the distance's rate is
     # the base's speed away from the user.
     user = (ox + reach * math.cos(bearing), oy + reach * math.sin(bearing))
-    wrist = (-(user[1] - oy), user[0] - ox)  # lead_base: x right, y forward
+    seen = (-(user[1] - oy), user[0] - ox)  # lead_base: x right, y forward
 
     def base_after(dt: float) -> tuple[float, float]:
         yaw = w * dt
@@ -234,7 +234,7 @@ def test_lead_base_speed_is_the_rate_of_the_distance_to_a_standing_user(
 
     h = 1e-6
     rate = (math.dist(base_after(h), user) - math.dist(base_after(-h), user)) / (2 * h)
-    assert lead_base_speed_from_user(wrist, (ox, oy), v, w) == pytest.approx(rate, abs=1e-5)
+    assert lead_base_speed_from_user(seen, (ox, oy), v, w) == pytest.approx(rate, abs=1e-5)
 
 
 def _crossing_run(geometry: bool, t_end: float = 20.0, dt: float = 0.01) -> tuple[float, float]:
@@ -251,8 +251,8 @@ def _crossing_run(geometry: bool, t_end: float = 20.0, dt: float = 0.01) -> tupl
     fastest_robot = fastest_user = 0.0
     while t < t_end - 1e-12:
         o_d = math.hypot(x - ux, uy)
-        wrist = (-uy, ux - x)  # lead_base: x right, y forward
-        along = lead_base_speed_from_user(wrist, (0.0, 0.0), v, 0.0) if geometry else math.nan
+        seen = (-uy, ux - x)  # lead_base: x right, y forward
+        along = lead_base_speed_from_user(seen, (0.0, 0.0), v, 0.0) if geometry else math.nan
         inputs = ControlInputs(
             t=t, lead=_lead(t, o_d), measured_velocity=(v, 0.0), lead_base_speed=along
         )

@@ -340,6 +340,8 @@ class _Snapshot:
     user_distance: float
     user_distance_std: float
     fresh: frozenset[Source]
+    centroid: FloatArray | None = None
+    """The point whose norm is O_D (4.9): the mean of the shoulders and torso, m."""
 
 
 class LeadPipeline:
@@ -389,6 +391,7 @@ class LeadPipeline:
         self._compute_sum = 0.0
         self._compute_max = 0.0
         self._last_output_t: float | None = None
+        self._user_centroid: FloatArray | None = None
         arm = Joint.RIGHT_SHOULDER
         if cfg.output.handedness is Handedness.LEFT:
             arm = Joint.LEFT_SHOULDER
@@ -410,6 +413,13 @@ class LeadPipeline:
     def trims(self) -> Trims:
         """The trims after the messages applied so far."""
         return self._core.trims
+
+    @property
+    def user_centroid(self) -> FloatArray | None:
+        """At the last output, the point whose norm is O_D (4.9): the mean of the
+        shoulders and torso in ``lead_base`` (x right, y forward, z up), m, (3,); None
+        without a user (the user's direction from the lead base)."""
+        return self._user_centroid
 
     @property
     def watermark(self) -> float | None:
@@ -691,6 +701,9 @@ class LeadPipeline:
                 cfg.output,
                 cov,
             )
+            centre = (
+                body[Joint.LEFT_SHOULDER] + body[Joint.RIGHT_SHOULDER] + body[Joint.TORSO]
+            ) / 3
             return _Snapshot(
                 UserState.TRACKING,
                 values.reason,
@@ -698,6 +711,7 @@ class LeadPipeline:
                 values.user_distance,
                 values.user_distance_std,
                 fresh,
+                centre,
             )
         if body is not None:
             points, reason, var = body, GateReason.NO_WRIST, body_var
@@ -711,7 +725,8 @@ class LeadPipeline:
         s = points[Joint.LEFT_SHOULDER] + points[Joint.RIGHT_SHOULDER] + points[Joint.TORSO]
         distance = float(np.linalg.norm(s)) / 3.0  # (4.9)
         # each body point adds var per axis along ŝ/3: σ² = 3 · var / 9
-        return _Snapshot(UserState.DEGRADED, reason, None, distance, math.sqrt(var / 3.0), fresh)
+        std = math.sqrt(var / 3.0)
+        return _Snapshot(UserState.DEGRADED, reason, None, distance, std, fresh, s / 3.0)
 
     def output(self, t: float) -> LeadOutput:
         """The lead's outputs at time ``t``, from every message up to ``t`` that has arrived.
@@ -742,6 +757,7 @@ class LeadPipeline:
             self._advance((t, math.inf, math.inf))
             core = self._core
         snap = self._snapshot(core, t)
+        self._user_centroid = snap.centroid
         latency = 0.0 if core.newest_t is None else max(t - core.newest_t, 0.0)
         values = snap.values
         gate_open = values is not None and values.gate_open and snap.state is UserState.TRACKING

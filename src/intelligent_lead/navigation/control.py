@@ -374,9 +374,7 @@ class MotionController:
         if lead is not None:
             along = inputs.lead_base_speed
             base_speed = along if math.isfinite(along) else v_meas
-            est = self._user.update(
-                lead.t, lead.user_distance if lead_ok else math.nan, base_speed
-            )
+            est = self._user.update(lead.t, lead.user_distance if lead_ok else math.nan, base_speed)
             user_speed = math.nan if est is None else est
         o_s = lead.speed_command if lead_ok and lead is not None and lead.gate_open else 0.0
         o_t = lead.turn_command if lead_ok and lead is not None and lead.gate_open else 0.0

@@ -28,7 +28,7 @@ def has_user_distance(lead: LeadOutput | None) -> bool:
 
 
 def lead_base_speed_from_user(
-    wrist: tuple[float, float], lead_base_offset: tuple[float, float], v: float, w: float
+    user: tuple[float, float], lead_base_offset: tuple[float, float], v: float, w: float
 ) -> float:
     """The lead base's speed away from the user along the user–lead-base line, m/s.
 
@@ -41,19 +41,19 @@ def lead_base_speed_from_user(
     user's line reads its own speed as the user's, and a feed-forward of it pushes the
     robot faster and faster (each km/h it gains is credited to the user).
 
-    The direction of the user is the wrist's (the lead runs from the base to the hand).
-
     Args:
-        wrist: the wrist's horizontal position in ``lead_base`` (x right, y forward), m.
+        user: the user's horizontal position in ``lead_base`` (x right, y forward), m: the
+            point whose norm is O_D (4.9), the mean of the shoulders and torso (not the
+            wrist: the hand holding the lead is off to the side of a user straight behind).
         lead_base_offset: (x, y) of the lead base in base_link, m.
         v, w: the robot's forward speed (m/s) and yaw rate (rad/s, CCW).
 
     Returns:
-        The speed, m/s; ``v`` itself when the wrist sits on the base (no direction).
+        The speed, m/s; ``v`` itself when the user sits on the base (no direction).
     """
-    wx, wy = wrist
+    wx, wy = user
     ox, oy = lead_base_offset
-    # lead_base (x right, y forward) → base_link (x forward, y left): the wrist relative to
+    # lead_base (x right, y forward) → base_link (x forward, y left): the user relative to
     # the base is (wy, −wx); the unit vector from the user to the base is its opposite
     n = math.hypot(wx, wy)
     if not n > 1e-6:

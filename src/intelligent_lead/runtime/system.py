@@ -377,13 +377,13 @@ class GuideRobotSystem:
         )
 
     def _lead_base_speed(self) -> float:
-        """The lead base's speed away from the user (NaN before the lead filter runs)."""
-        if not self.lead.estimator.initialized:
+        """The lead base's speed away from the user (NaN without a user)."""
+        centre = self.lead.user_centroid
+        if centre is None:
             return math.nan
-        wx, wy, _ = self.lead.estimator.wrist_position
         v, w = self._velocity
         offset = self.config.safety.lead_base_offset
-        return lead_base_speed_from_user((float(wx), float(wy)), offset, v, w)
+        return lead_base_speed_from_user((float(centre[0]), float(centre[1])), offset, v, w)
 
     def _speed_limit(self, safety: SafetyStatus, lead: LeadOutput | None) -> float:
         limit = safety.speed_limit
