@@ -181,6 +181,14 @@ class LeaderConfig:
             acceleration, ``v + speed_anticipation · a``, when it pushes: a push changes the
             robot's acceleration, so pushing on the present speed alone overshoots through
             the delays (a person eases off as the robot speeds up).
+        push_integral_time: how fast the leader learns how hard to push, s: on top of the
+            proportional push, ``speed_gesture_gain · ∫ error dt / push_integral_time``
+            (bounded by the gesture limit, reset when the robot is steered out of a stall),
+            so the robot reaches the pace instead of settling below it, as a person pushes
+            harder until the robot goes as fast as they want. (Proportional alone, the
+            robot settles where the push balances the distance the user falls back,
+            ``v = gain · pace / (gain + lag)``: 15 % under the lap's pace in the joystick
+            experiment.) ``inf``: proportional only.
         brake_gesture_gain: the pull per unit speed excess when the robot runs ahead of
             the pace, m per m/s (firmer than ``UserConfig.speed_gesture_gain``, the push to
             speed it up: in a turn the user closes in on the lead and the distance control
@@ -215,6 +223,7 @@ class LeaderConfig:
     cruise_limit: float = 0.6
     pace_margin: float = 1.5
     speed_anticipation: float = 0.5
+    push_integral_time: float = 4.0
     brake_gesture_gain: float = 0.6
     escape_length: float = 0.8
     noise: float = 0.003
@@ -254,6 +263,10 @@ class LeaderConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigurationError(f"LeaderConfig.{name} must be non-negative, got {value}")
+        if not self.push_integral_time > 0:  # inf allowed: no integral
+            raise ConfigurationError(
+                f"LeaderConfig.push_integral_time must be positive, got {self.push_integral_time}"
+            )
 
 
 @dataclass(frozen=True, slots=True)

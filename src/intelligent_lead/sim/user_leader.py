@@ -124,6 +124,8 @@ class LeaderSteering:
         self._planned_at: float | None = None
         self._stalled_for = 0.0
         self._escape: tuple[FloatArray, float] | None = None
+        self._push_bias = 0.0
+        """The integral part of the push, m (see ``LeaderConfig.push_integral_time``)."""
         self._noise = np.zeros(2)
         self._t: float | None = None
 
@@ -372,6 +374,7 @@ class LeaderSteering:
             left = cfg.turn_gesture_gain * alpha
             self._update_escape(centre, heading + alpha, clearance)
             if self.recovering or self._escape is not None:
+                self._push_bias = 0.0  # a stall is steered out afresh, not pushed through
                 off = alpha
                 if self._escape is not None:
                     off = wrap_angle(self._escape[1] - heading)
@@ -382,6 +385,7 @@ class LeaderSteering:
                     forward = max(forward, self.push(desired))
             else:
                 forward = self.push(desired)
+                self._learn_push(desired, forward, dt)
         limit = cfg.gesture_limit
         forward = float(np.clip(forward, -limit, limit)) + self._noise[0]
         left = float(np.clip(left, -limit, limit)) + self._noise[1]
@@ -393,12 +397,26 @@ class LeaderSteering:
         Proportional to the error of the speed expected ``speed_anticipation`` s ahead,
         ``desired − (v + speed_anticipation · a)``: gently (``speed_gesture_gain``) to speed
         the robot up, firmly (``LeaderConfig.brake_gesture_gain``) to hold back a robot that
-        runs ahead of the pace, as a person holds a dog that pulls.
+        runs ahead of the pace, as a person holds a dog that pulls; plus what the leader has
+        learned the robot needs (:meth:`_learn_push`).
         """
         cfg, lead = self._config, self._leader
         error = desired - (self._speed + lead.speed_anticipation * self._accel)
         gain = cfg.speed_gesture_gain if error >= 0.0 else lead.brake_gesture_gain
-        return gain * error
+        return gain * error + self._push_bias
+
+    def _learn_push(self, desired: float, forward: float, dt: float) -> None:
+        """Integrate the speed error into the push (``LeaderConfig.push_integral_time``),
+        bounded by the gesture limit and held while the push is already at it."""
+        cfg, lead = self._config, self._leader
+        if not math.isfinite(lead.push_integral_time):
+            return
+        error = desired - (self._speed + lead.speed_anticipation * self._accel)
+        limit = cfg.gesture_limit
+        if (forward >= limit and error > 0.0) or (forward <= -limit and error < 0.0):
+            return
+        step = cfg.speed_gesture_gain * error * dt / lead.push_integral_time
+        self._push_bias = float(np.clip(self._push_bias + step, -limit, limit))
 
     def pace(self, t: float, centre: FloatArray) -> float:
         """The speed the leader asks for at ``t`` with the robot's centre at ``centre``, m/s.
