@@ -18,6 +18,8 @@ from intelligent_lead.sim.world import Cylinder, Wall, World
 
 DT = 0.02
 QUIET = UserConfig(leader=LeaderConfig(noise=0.0))
+PROPORTIONAL = UserConfig(leader=LeaderConfig(noise=0.0, push_integral_time=math.inf))
+"""The push without its learned part (the tests of the proportional law)."""
 
 
 def _anchor(x: float, y: float, heading: float) -> np.ndarray:
@@ -47,9 +49,11 @@ def _steer(
 
 
 def _leader(
-    points: tuple[tuple[float, float], ...], laps: tuple[float, ...] = (60.0,)
+    points: tuple[tuple[float, float], ...],
+    laps: tuple[float, ...] = (60.0,),
+    config: UserConfig = QUIET,
 ) -> LeaderSteering:
-    return LeaderSteering(LeaderRoute(points, laps), QUIET, np.random.default_rng(0))
+    return LeaderSteering(LeaderRoute(points, laps), config, np.random.default_rng(0))
 
 
 def test_it_steers_the_robot_by_the_robot_s_heading_not_its_own() -> None:
@@ -231,7 +235,7 @@ def test_the_push_is_proportional_to_the_speed_error_at_a_steady_speed() -> None
     # 100 m north in 1000 s: planned pace 0.1 m/s. A robot seen at a steady 0.05 m/s
     # (no acceleration): forward = speed_gesture_gain · (pace − 0.05), with the pace the
     # remaining path from the delayed view over the time left to the lap's deadline.
-    leader = _leader(((1.0, 101.0),), laps=(1000.0,))
+    leader = _leader(((1.0, 101.0),), laps=(1000.0,), config=PROPORTIONAL)
     g, t = _drive(leader, 0.05, 10.0)
     seen_y = 1.0 + 0.05 * (t - QUIET.leader.reaction_delay)
     pace = (101.0 - seen_y) / (1000.0 - t)
@@ -240,7 +244,7 @@ def test_the_push_is_proportional_to_the_speed_error_at_a_steady_speed() -> None
 
 def test_the_leader_holds_back_a_robot_ahead_of_the_pace_more_firmly() -> None:
     # the same robot seen at 0.2 m/s, twice the pace: the pull uses brake_gesture_gain
-    leader = _leader(((1.0, 101.0),), laps=(1000.0,))
+    leader = _leader(((1.0, 101.0),), laps=(1000.0,), config=PROPORTIONAL)
     g, t = _drive(leader, 0.2, 10.0)
     seen_y = 1.0 + 0.2 * (t - QUIET.leader.reaction_delay)
     pace = (101.0 - seen_y) / (1000.0 - t)
@@ -258,7 +262,7 @@ def test_the_push_eases_off_as_the_robot_accelerates() -> None:
     a = 0.01
     cfg = QUIET.leader
     tau = 0.5  # the judged speed's smoothing (user_leader._SPEED_TIME)
-    leader = _leader(((1.0, 101.0),), laps=(1000.0,))
+    leader = _leader(((1.0, 101.0),), laps=(1000.0,), config=PROPORTIONAL)
     g, t = _drive(leader, 0.0, 8.0, accel=a)
     t_seen = t - cfg.reaction_delay
     seen_y = 1.0 + 0.5 * a * t_seen**2
@@ -267,6 +271,32 @@ def test_the_push_eases_off_as_the_robot_accelerates() -> None:
     assert g[0] == pytest.approx(QUIET.speed_gesture_gain * (pace - expected), abs=2e-4)
     cruising = QUIET.speed_gesture_gain * (pace - a * t_seen)
     assert g[0] < cruising + QUIET.speed_gesture_gain * a * (tau - cfg.speed_anticipation) + 2e-4
+
+
+def test_the_leader_learns_to_push_harder_for_a_robot_that_stays_below_the_pace() -> None:
+    # The robot keeps a steady 0.05 m/s under a 0.1 m/s pace: on top of the proportional
+    # push the leader adds speed_gesture_gain · ∫ error dt / push_integral_time. Once its
+    # judged speed has settled (after a few seconds) the push grows at that rate: compare
+    # the gestures after 5 s and after 10 s of the same drive.
+    cfg = QUIET.leader
+    gain = QUIET.speed_gesture_gain
+
+    def pace(t: float) -> float:
+        return (101.0 - (1.0 + 0.05 * (t - cfg.reaction_delay))) / (1000.0 - t)
+
+    g5, t5 = _drive(_leader(((1.0, 101.0),), laps=(1000.0,)), 0.05, 5.0)
+    g10, t10 = _drive(_leader(((1.0, 101.0),), laps=(1000.0,)), 0.05, 10.0)
+    error = 0.5 * (pace(t5) + pace(t10)) - 0.05
+    grown = gain * (pace(t10) - pace(t5)) + gain * error * (t10 - t5) / cfg.push_integral_time
+    assert g10[0] - g5[0] == pytest.approx(grown, rel=1e-2)
+    # a robot that never speeds up: the push stops growing at the gesture limit
+    g, _ = _drive(_leader(((1.0, 101.0),), laps=(1000.0,)), 0.05, 120.0)
+    assert g[0] == pytest.approx(QUIET.gesture_limit, abs=1e-9)
+
+
+def test_config_rejects_a_non_positive_push_integral_time() -> None:
+    with pytest.raises(ConfigurationError, match="push_integral_time"):
+        LeaderConfig(push_integral_time=0.0)
 
 
 def test_the_pace_follows_the_absolute_lap_schedule_and_is_capped() -> None:
