@@ -270,3 +270,18 @@ def test_stop_time_fraction_and_route_fraction_covered() -> None:
     jump_x = np.concatenate([[2.0], x[:10]])
     jump_y = np.concatenate([[2.0], y[:10]])
     assert route_fraction_covered(jump_x, jump_y, route, corridor=0.1) < 0.25
+
+
+def test_a_detour_round_an_obstacle_on_the_line_still_covers_the_route() -> None:
+    # a 6 m straight route; the track swings 1 m to the side for 1.2 m of it (an obstacle
+    # on the line) and comes back: covered, unless the gap allowed is shorter than that
+    route = [(0.0, 0.0), (6.0, 0.0)]
+    x = np.linspace(0.0, 6.0, 601)
+    y = np.where((x > 2.4) & (x < 3.6), 1.0, 0.0)
+    assert route_fraction_covered(x, y, route, corridor=0.3, spacing=0.01) == pytest.approx(1.0)
+    short = route_fraction_covered(x, y, route, corridor=0.3, spacing=0.01, max_gap=0.5)
+    assert short == pytest.approx((2.4 + 0.3) / 6.0, abs=0.01)
+    # a robot that stops before the end covers no more than it drove
+    stop = x <= 4.0
+    got = route_fraction_covered(x[stop], y[stop], route, corridor=0.3, spacing=0.01)
+    assert got == pytest.approx((4.0 + 0.3) / 6.0, abs=0.01)

@@ -185,25 +185,31 @@ def route_fraction_covered(
     route: Sequence[tuple[float, float]],
     corridor: float = 0.5,
     spacing: float = 0.05,
+    max_gap: float = 2.0,
 ) -> float:
     """Fraction (0–1) of a route's length the track covered, in order.
 
     The route is the polyline through ``route``; it is sampled every ``spacing`` m and
     walked from its start: a sample counts as covered when the track comes within
-    ``corridor`` of it at or after the time it covered the sample before. The first
-    sample the track never reaches in order ends the count (a robot stopped halfway
-    covers half the route, even if it went near later parts of it out of order).
+    ``corridor`` of it at or after the time it covered the sample before. Samples the
+    track never came near are passed over while a later one within ``max_gap`` m of
+    route is covered in order (a detour round an obstacle standing on the straight line
+    between two waypoints); a longer uncovered stretch ends the count. The fraction is
+    the route length up to the last sample covered (a robot stopped halfway covers half
+    the route, even if it went near later parts of it out of order).
 
     Args:
         x, y: the track, world m (NaN samples ignored).
         route: the polyline's points, world m (at least two).
         corridor: how near the track must pass a route sample, m.
         spacing: sample spacing along the route, m.
+        max_gap: the longest stretch of route left uncovered between two covered
+            samples, m.
     """
     if len(route) < 2:
         raise InvalidInputError("a route needs at least two points")
-    if not (corridor > 0 and spacing > 0):
-        raise InvalidInputError("corridor and spacing must be positive")
+    if not (corridor > 0 and spacing > 0 and max_gap >= 0):
+        raise InvalidInputError("corridor and spacing must be positive, max_gap ≥ 0")
     track = _xy(x, y)
     pts = np.asarray(route, dtype=np.float64)
     seg = np.diff(pts, axis=0)
@@ -225,7 +231,9 @@ def route_fraction_covered(
     for i, point in enumerate(along):
         near = np.flatnonzero(np.hypot(*(track[k:] - point).T) < corridor)
         if near.size == 0:
-            break
+            if arc[i] - covered > max_gap:
+                break
+            continue
         k += int(near[0])
         covered = float(arc[i])
     return min(1.0, covered / total)

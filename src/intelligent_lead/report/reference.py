@@ -20,6 +20,7 @@ __all__ = [
     "DISTANCE_MEAN_TOLERANCE",
     "REACH_TOLERANCE",
     "ROUTE_CORRIDOR",
+    "ROUTE_MAX_GAP",
     "THESIS",
     "ThesisDistance",
     "ThesisReference",
@@ -33,6 +34,10 @@ REACH_TOLERANCE = 0.15
 """A waypoint counts as reached within this distance, m."""
 ROUTE_CORRIDOR = 0.5
 """A route sample counts as covered when the robot passes within this, m."""
+ROUTE_MAX_GAP = 2.0
+"""The longest stretch of route a covered track may leave between two covered samples, m:
+a detour round an obstacle on the straight line between two waypoints (the guide-dog
+room's O1) leaves about 1.5 m of that line more than the corridor away."""
 USER_STEERED_DISTANCE_TOLERANCE = 0.03
 """Allowed |mean distance − p_d| where the user steers (joystick, collaboration), m."""
 MAX_STOP_FRACTION = 0.10

@@ -38,6 +38,7 @@ from intelligent_lead.report.progress import StallSummary, route_remaining, stal
 from intelligent_lead.report.reference import (
     DESIRED_DISTANCE,
     ROUTE_CORRIDOR,
+    ROUTE_MAX_GAP,
     ThesisReference,
 )
 from intelligent_lead.report.trace import RunTrace
@@ -155,7 +156,11 @@ def run_metrics(trace: RunTrace, context: RunContext) -> RunMetrics:
     if context.waypoints and len(t):
         start = (float(trace.robot_x[0]), float(trace.robot_y[0]))
         route_fraction = route_fraction_covered(
-            trace.robot_x, trace.robot_y, [start, *context.waypoints], corridor=ROUTE_CORRIDOR
+            trace.robot_x,
+            trace.robot_y,
+            [start, *context.waypoints],
+            corridor=ROUTE_CORRIDOR,
+            max_gap=ROUTE_MAX_GAP,
         )
     wrist_error = np.linalg.norm(trace.wrist_fused - trace.wrist_true, axis=1)
     return RunMetrics(
