@@ -153,6 +153,18 @@ def test_user_speed_from_distance_rate() -> None:
     assert StopReason.USER_TOO_FAST in out[-1].reasons
 
 
+def test_a_robot_driving_across_the_users_line_is_not_a_fast_user() -> None:
+    # The robot drives at 1.2 m/s across the line to a standing user: O_D barely changes,
+    # which with the forward speed standing in reads as a user walking 1.2 m/s; with the
+    # lead base's speed along the line (0 here: it moves perpendicular to it) the user
+    # stands.
+    naive = _run(SafetySupervisor(CFG), 0.0, 0.5, measured_velocity=(1.2, 0.0))
+    assert StopReason.USER_TOO_FAST in naive[-1].reasons
+    along = _run(SafetySupervisor(CFG), 0.0, 0.5, measured_velocity=(1.2, 0.0), lead_base_speed=0.0)
+    assert along[-1].user_speed == pytest.approx(0.0, abs=1e-9)
+    assert StopReason.USER_TOO_FAST not in along[-1].reasons
+
+
 def test_obstacle_in_stop_zone() -> None:
     _check_cycle(
         SafetySupervisor(CFG),

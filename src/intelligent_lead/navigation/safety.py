@@ -283,6 +283,9 @@ class SafetyInputs:
         lead_attached: force sensor's verdict (None = unknown).
         pose: world pose, for the static map check (optional).
         operator_stop: an explicit stop request.
+        lead_base_speed: the lead base's speed away from the user along their line, m/s
+            (:func:`~intelligent_lead.navigation.user_speed.lead_base_speed_from_user`),
+            for the user-speed check; NaN: the forward speed stands in.
     """
 
     t: float
@@ -295,6 +298,7 @@ class SafetyInputs:
     lead_attached: bool | None = None
     pose: Pose2D | None = None
     operator_stop: bool = False
+    lead_base_speed: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -463,7 +467,9 @@ class SafetySupervisor:
         valid = has_user_distance(lead)
         user_speed = math.nan
         if lead is not None:
-            est = self._user.update(lead.t, lead.user_distance if valid else math.nan, v)
+            along = inputs.lead_base_speed
+            base_speed = along if math.isfinite(along) else v
+            est = self._user.update(lead.t, lead.user_distance if valid else math.nan, base_speed)
             user_speed = math.nan if est is None else est
         if mode in cfg.user_modes:
             released = inputs.lead_attached is False or (

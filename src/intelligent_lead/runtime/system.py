@@ -303,6 +303,7 @@ class GuideRobotSystem:
             direction = target_direction(pose, target)
             distance = math.inf if target is None else math.dist((pose.x, pose.y), target)
             vfh = self.vfh.evaluate(t, pose.yaw, direction, self._velocity[0], distance)
+        along = self._lead_base_speed() if use.lead else math.nan
         safety = self.safety.evaluate(
             SafetyInputs(
                 t=t,
@@ -314,6 +315,7 @@ class GuideRobotSystem:
                 last_seen=dict(self._last_seen),
                 lead_attached=self._attached if use.lead else None,
                 pose=pose,
+                lead_base_speed=along,
             )
         )
         finished = use.pose and tracker is not None and tracker.finished
@@ -328,7 +330,7 @@ class GuideRobotSystem:
                 speed_limit=0.0 if finished else self._speed_limit(safety, lead),
                 # an obstacle stop still lets the robot turn on the spot; others hold it
                 turn_limit=None if finished or not safety.stop else safety.turn_limit,
-                lead_base_speed=self._lead_base_speed() if use.lead else math.nan,
+                lead_base_speed=along,
             )
         )
         if not finished and lead is not None:
