@@ -182,8 +182,15 @@ def _plan(mode: DriveMode, robot: dict[str, Any], tmp_path: Path, duration: floa
         )
     )
     # the emulators share two loaded cores with everything else: a 1 s stall watchdog
-    # instead of the board's 0.5 s keeps a starved emulator thread from ending the run
-    devices = {**plan.devices, "lead": LeadBoardConfig(timeout=1.0)}
+    # instead of the board's and the servo's 0.5 s keeps a starved emulator process from
+    # ending the run (a fresh-clone CI run on a loaded machine lost the servo for 0.55 s)
+    servo = plan.devices.get("servo")
+    assert servo is not None
+    devices = {
+        **plan.devices,
+        "lead": LeadBoardConfig(timeout=1.0),
+        "servo": dataclasses.replace(servo, timeout=1.0),  # type: ignore[type-var]
+    }
     return dataclasses.replace(plan, devices=devices)
 
 
