@@ -372,9 +372,8 @@ class MotionController:
         lead_ok = has_user_distance(lead)
         user_speed = math.nan
         if lead is not None:
-            along = inputs.lead_base_speed
-            base_speed = along if math.isfinite(along) else v_meas
-            est = self._user.update(lead.t, lead.user_distance if lead_ok else math.nan, base_speed)
+            o_d = lead.user_distance if lead_ok else math.nan
+            est = self._user.update(lead.t, o_d, v_meas, inputs.lead_base_speed)
             user_speed = math.nan if est is None else est
         o_s = lead.speed_command if lead_ok and lead is not None and lead.gate_open else 0.0
         o_t = lead.turn_command if lead_ok and lead is not None and lead.gate_open else 0.0

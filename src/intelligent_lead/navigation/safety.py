@@ -467,9 +467,8 @@ class SafetySupervisor:
         valid = has_user_distance(lead)
         user_speed = math.nan
         if lead is not None:
-            along = inputs.lead_base_speed
-            base_speed = along if math.isfinite(along) else v
-            est = self._user.update(lead.t, lead.user_distance if valid else math.nan, base_speed)
+            o_d = lead.user_distance if valid else math.nan
+            est = self._user.update(lead.t, o_d, v, inputs.lead_base_speed)
             user_speed = math.nan if est is None else est
         if mode in cfg.user_modes:
             released = inputs.lead_attached is False or (

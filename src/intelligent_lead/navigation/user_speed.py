@@ -97,12 +97,21 @@ class UserSpeedEstimator:
         self._samples.clear()
         self._speed = None
 
-    def update(self, t: float, user_distance: float, robot_speed: float) -> float | None:
-        """Fold in O_D (m) at time ``t`` (s) with the robot's speed away from the user (m/s:
-        its forward speed for a user straight behind, see :func:`lead_base_speed_from_user`).
+    def update(
+        self,
+        t: float,
+        user_distance: float,
+        robot_speed: float,
+        lead_base_speed: float = math.nan,
+    ) -> float | None:
+        """Fold in O_D (m) at time ``t`` (s) with the robot's speed away from the user:
+        ``lead_base_speed`` (m/s, :func:`lead_base_speed_from_user`), or where that is NaN
+        (unknown) the forward speed ``robot_speed``, which it is for a user straight behind.
 
         A non-finite O_D is skipped (the estimate is kept until ``max_gap``).
         """
+        if math.isfinite(lead_base_speed):
+            robot_speed = lead_base_speed
         if self._t is not None and t < self._t:
             raise TimestampError(f"user speed estimator: time went backwards ({t})")
         self._t = t

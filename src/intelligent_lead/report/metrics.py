@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, is_dataclass
+from dataclasses import asdict, dataclass, is_dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -344,19 +344,13 @@ def waypoint_results(
             start += closest
     visits = waypoint_visits(ta, xa, ya, waypoints, reach_radius)
     return [
-        WaypointResult(
-            w.index,
-            w.x,
-            w.y,
-            w.reached,
-            w.time,
-            w.error,
-            w.closest_time,
-            visit.error,
-            visit.closest_time,
-            visit.start,
-            visit.end,
-            bool(visit.error <= reach_radius),
+        replace(
+            w,
+            visit_error=visit.error,
+            visit_closest_time=visit.closest_time,
+            visit_start=visit.start,
+            visit_end=visit.end,
+            visit_reached=bool(visit.error <= reach_radius),
         )
         for w, visit in zip(out, visits, strict=True)
     ]
@@ -454,14 +448,8 @@ def waypoint_visits(
             done = np.flatnonzero(ok[start:] & (crossed | left | gone))
             if done.size:
                 end = start + int(done[0])
-                while (
-                    end + 1 < n
-                    and ok[end + 1]
-                    and (
-                        math.hypot(xa[end + 1] - wx, ya[end + 1] - wy)
-                        < math.hypot(xa[end] - wx, ya[end] - wy)
-                    )
-                ):
+                # d is inf where a sample is missing: the run-on stops there
+                while end + 1 < n and d[end + 1 - start] < d[end - start]:
                     end += 1
         window = d[: end - start + 1]
         closest = int(np.argmin(window))

@@ -250,6 +250,8 @@ class LivePlant:
     ) -> None:
         self.devices = dict(devices)
         self.actuator = actuator
+        self._self_locking = bool(getattr(actuator, "commands_while_reading", False))
+        """The actuator serialises its own port (see :class:`Actuator`)."""
         self.config = config or LiveConfig()
         self._clock = clock or _Monotonic()
         self._sleep = sleep
@@ -290,14 +292,10 @@ class LivePlant:
 
     def _port_lock(self) -> contextlib.AbstractContextManager[object]:
         """The lock around the actuator's port (none when the driver keeps its own)."""
-        if getattr(self.actuator, "commands_while_reading", False):
-            return contextlib.nullcontext()
-        return self._lock
+        return contextlib.nullcontext() if self._self_locking else self._lock
 
     def _read(self, name: str, device: MessageSource) -> None:
-        shared = device is typing.cast(object, self.actuator) and not getattr(
-            device, "commands_while_reading", False
-        )
+        shared = device is typing.cast(object, self.actuator) and not self._self_locking
         timeout = 0.0 if shared else self.config.poll_timeout
         while not self._stop.is_set():
             try:

@@ -401,9 +401,13 @@ class LeaderSteering:
         learned the robot needs (:meth:`_learn_push`).
         """
         cfg, lead = self._config, self._leader
-        error = desired - (self._speed + lead.speed_anticipation * self._accel)
+        error = self._pace_error(desired)
         gain = cfg.speed_gesture_gain if error >= 0.0 else lead.brake_gesture_gain
         return gain * error + self._push_bias
+
+    def _pace_error(self, desired: float) -> float:
+        """``desired`` less the speed expected ``speed_anticipation`` s ahead, m/s."""
+        return desired - (self._speed + self._leader.speed_anticipation * self._accel)
 
     def _learn_push(self, desired: float, forward: float, dt: float) -> None:
         """Integrate the speed error into the push (``LeaderConfig.push_integral_time``),
@@ -411,7 +415,7 @@ class LeaderSteering:
         cfg, lead = self._config, self._leader
         if not math.isfinite(lead.push_integral_time):
             return
-        error = desired - (self._speed + lead.speed_anticipation * self._accel)
+        error = self._pace_error(desired)
         limit = cfg.gesture_limit
         if (forward >= limit and error > 0.0) or (forward <= -limit and error < 0.0):
             return
