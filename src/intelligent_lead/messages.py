@@ -233,12 +233,13 @@ def check_time(t: float) -> float:
 
 def check_vector(name: str, value: object, size: int) -> FloatArray:
     """Return ``value`` as a finite float64 vector of ``size`` or raise InvalidInputError."""
-    arr = np.asarray(value, dtype=np.float64)
+    arr = np.array(value, dtype=np.float64)  # a private copy
     if arr.shape != (size,):
         raise InvalidInputError(f"{name} must have shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    # Every message checks its vectors, so the common case is kept cheap: a sum of finite
+    # values is finite unless it overflows, and only then is each element looked at.
+    if not math.isfinite(sum(arr.tolist())) and not np.isfinite(arr).all():
         raise InvalidInputError(f"{name} must be finite, got {arr}")
-    arr = arr.copy()
     arr.flags.writeable = False
     return arr
 
@@ -260,11 +261,11 @@ class EncoderReading:
     def __post_init__(self) -> None:
         object.__setattr__(self, "t", check_time(self.t))
         arr = np.asarray(self.counts)
-        if arr.ndim != 1 or arr.size == 0 or not np.issubdtype(arr.dtype, np.integer):
+        if arr.ndim != 1 or arr.size == 0 or arr.dtype.kind not in "iu":  # signed, unsigned
             raise InvalidInputError(
                 f"counts must be a 1-D integer array, got {arr.dtype}{arr.shape}"
             )
-        if np.any(arr < 0):
+        if arr.min() < 0:
             raise InvalidInputError(f"encoder counts must be non-negative, got {arr}")
         arr = arr.astype(np.int64, copy=True)
         arr.flags.writeable = False
@@ -383,7 +384,7 @@ class LaserScan:
         arr = np.asarray(self.ranges, dtype=np.float64)
         if arr.ndim != 1 or arr.size == 0:
             raise InvalidInputError(f"ranges must be a non-empty 1-D array, got {arr.shape}")
-        if np.any(np.isnan(arr)) or np.any(arr < 0):
+        if not (arr >= 0).all():  # false for NaN as for a negative range
             raise InvalidInputError("ranges must be non-negative (inf for no echo), no NaN")
         if not (self.angle_increment > 0 and math.isfinite(self.angle_min)):
             raise InvalidInputError("angle_increment must be positive and angle_min finite")

@@ -536,7 +536,12 @@ class SafetySupervisor:
             corridor = self.user_corridor(lead.user_distance)
             hit = False
             if pts.size:
-                d2 = ((corridor[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)
+                # only points within the corridor's box grown by the radius can hit it:
+                # the pairwise test then runs on a handful of points, not the whole scan
+                lo = corridor.min(axis=0) - cfg.user_radius
+                hi = corridor.max(axis=0) + cfg.user_radius
+                near = pts[((pts >= lo) & (pts <= hi)).all(axis=1)]
+                d2 = ((corridor[:, None, :] - near[None, :, :]) ** 2).sum(axis=2)
                 hit = bool(np.any(d2 < cfg.user_radius**2))
             if not hit and self._grid is not None and inputs.pose is not None:
                 p = inputs.pose
