@@ -245,3 +245,28 @@ def test_manipulability_weight_inflates_r() -> None:
     mom = manipulability(geometric_jacobian(THESIS_LEAD, NOMINAL_POSE)[:3])
     assert rep.accepted
     assert rep.r_scale == pytest.approx((0.1 / mom) ** 2, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "cov",
+    [
+        np.diag([1e-4, 0.0, 2e-4]),  # diagonal, singular
+        np.array([[2e-4, 1e-4, 0.0], [1e-4, 2e-4, 0.0], [0.0, 0.0, 1e-4]]),
+        np.array([[1e-4, 2e-4, 0.0], [2e-4, 1e-4, 0.0], [0.0, 0.0, 1e-4]]),  # indefinite
+        np.array([[1e-4, 1e-5, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-4]]),  # not symmetric
+        np.diag([1e-4, -1e-9, 1e-4]),
+        np.zeros((3, 3)),
+    ],
+)
+def test_shoulder_covariance_is_taken_exactly_when_symmetric_and_semi_definite(
+    cov: np.ndarray,
+) -> None:
+    psd = bool(np.allclose(cov, cov.T)) and float(np.linalg.eigvalsh(cov).min()) >= 0.0
+    ekf = LeadEKF()
+    ekf.update_joint_angles(0.0, NOMINAL_POSE)
+    shoulder = ekf.wrist_position + np.array([0.0, -0.5, 0.0])
+    if psd:
+        ekf.update_shoulder_range(0.0, shoulder, cov, 0.5, 0.01)
+    else:
+        with pytest.raises(InvalidInputError, match="semi-definite"):
+            ekf.update_shoulder_range(0.0, shoulder, cov, 0.5, 0.01)

@@ -106,6 +106,18 @@ _ZERO3 = np.zeros(3)
 _NO_BASE = np.zeros((3, 6))
 
 
+def _is_psd3(S: FloatArray) -> bool:
+    """A finite 3 × 3 ``S`` is symmetric (to ``allclose``) and positive semi-definite.
+
+    A diagonal ``S`` (the skeleton's isotropic noise, every frame) is decided from its
+    diagonal alone; any other goes through the eigenvalues.
+    """
+    (a, b, c), (d, e, f), (g, h, i) = S.tolist()
+    if b == c == d == f == g == h == 0.0:
+        return a >= 0.0 and e >= 0.0 and i >= 0.0
+    return bool(np.allclose(S, S.T)) and float(np.min(np.linalg.eigvalsh(S))) >= 0.0
+
+
 class LeadEKF(EncoderModel):
     """The lead's EKF; feed IMU samples and measurements in (roughly) time order.
 
@@ -592,7 +604,7 @@ class LeadEKF(EncoderModel):
             raise InvalidInputError(f"shoulder must be a finite (3,) vector, got {shoulder!r}")
         if S_cov.shape != (3, 3) or not math.isfinite(float(S_cov.sum())):
             raise InvalidInputError("shoulder_cov must be a finite (3, 3) matrix")
-        if not np.allclose(S_cov, S_cov.T) or float(np.min(np.linalg.eigvalsh(S_cov))) < 0:
+        if not _is_psd3(S_cov):
             raise InvalidInputError("shoulder_cov must be symmetric positive semi-definite")
         if not (math.isfinite(d) and d >= 0 and math.isfinite(sd) and sd > 0):
             raise InvalidInputError(f"need D_SH ≥ 0 and distance_std > 0, got {d}, {sd}")

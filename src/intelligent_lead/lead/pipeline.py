@@ -366,6 +366,8 @@ class LeadPipeline:
         else:
             est = LeadEKF(cfg.ekf)
         trims = cfg.trims if cfg.trims is not None else Trims.default(cfg.arms)
+        self._shoulder_cov = np.eye(3) * cfg.skeleton_std**2  # the skeleton's joint noise
+        self._shoulder_cov.flags.writeable = False
         self._core = _Core(est, trims)
         if cfg.base_motion is not None and isinstance(est, LeadEKF):
             self._core.base_motion = BaseMotionEstimator(cfg.base_motion)
@@ -634,7 +636,7 @@ class LeadPipeline:
         if cfg.shoulder_range_update and core.theta_e_prev is not None:
             predicted = shoulder_wrist_from_elbow(core.theta_e_prev, cfg.arms)  # (4.2)
             report = core.estimator.update_shoulder_range(
-                msg.t, shoulder, np.eye(3) * cfg.skeleton_std**2, predicted, cfg.range_std
+                msg.t, shoulder, self._shoulder_cov, predicted, cfg.range_std
             )
             if report.accepted:
                 core.range_accepted += 1
