@@ -48,9 +48,9 @@ from intelligent_lead.studies.store import ResultStore
 RUNS = 12
 DURATION = 2.0
 SCALING_TARGET = 1.6
+"""Our reading of "close to linear" on 2 workers: at least 80 % parallel efficiency."""
 GUIDE_DOG_SECONDS = 23.4
 """Simulated seconds of one ``ilead run guide-dog`` (it ends at the goal)."""
-"""Our reading of "close to linear" on 2 workers: at least 80 % parallel efficiency."""
 
 
 def _runs() -> int:
