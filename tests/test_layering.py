@@ -14,7 +14,7 @@ import pytest
 import intelligent_lead
 
 LAYERS = [
-    ("errors", "messages", "atomic", "_jit"),
+    ("errors", "messages", "atomic", "_jit", "_finite"),
     ("geometry",),
     ("kinematics",),
     ("estimation",),

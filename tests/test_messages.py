@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from intelligent_lead._finite import all_finite
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.messages import EncoderReading, ImuSample, LaserScan, check_vector
 
@@ -89,3 +90,26 @@ def test_a_scan_takes_inf_for_no_echo_and_refuses_nan_and_negative_ranges() -> N
     for bad in ([1.0, math.nan], [-0.5, 1.0], [1.0, -math.inf]):
         with pytest.raises(InvalidInputError, match="non-negative"):
             _scan(bad)
+
+
+@given(
+    st.lists(_ANY_FLOAT, min_size=0, max_size=40),
+    st.sampled_from([(-1,), (2, -1)]),
+)
+def test_all_finite_agrees_with_numpy_elementwise(
+    values: list[float], shape: tuple[int, ...]
+) -> None:
+    arr = np.array(values, dtype=np.float64)
+    if len(shape) == 2:
+        arr = arr[: 2 * (arr.size // 2)]
+    arr = arr.reshape(shape)
+    assert all_finite(arr) == bool(np.isfinite(arr).all())
+
+
+def test_all_finite_on_large_arrays_and_integers() -> None:
+    big = np.full(1000, np.finfo(np.float64).max)
+    assert all_finite(big)  # the sum overflows, every element is finite
+    big[500] = math.nan
+    assert not all_finite(big)
+    assert all_finite(np.arange(100, dtype=np.int64))
+    assert all_finite(np.zeros(0))

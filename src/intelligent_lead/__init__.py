@@ -1,9 +1,9 @@
 """intelligent_lead: the Intelligent Lead guide-robot system of Cho (SNU, 2013).
 
 Layers, lowest first (a lower layer never imports a higher one; ``tests/test_layering.py``
-enforces it): ``errors``/``messages``/``atomic``/``_jit`` (compiled kernels) → ``geometry``
-→ ``kinematics`` → ``estimation`` → ``lead`` → ``navigation`` → ``sim`` → ``io`` →
-``runtime`` → ``report`` → ``experiments`` → ``studies`` → ``monitor`` → ``cli``.
+enforces it): ``errors``/``messages``/``atomic``/``_jit`` (compiled kernels)/``_finite``
+→ ``geometry`` → ``kinematics`` → ``estimation`` → ``lead`` → ``navigation`` → ``sim`` →
+``io`` → ``runtime`` → ``report`` → ``experiments`` → ``studies`` → ``monitor`` → ``cli``.
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead._finite import all_finite
 from intelligent_lead.errors import InvalidInputError
 
 __all__ = [
@@ -236,9 +237,7 @@ def check_vector(name: str, value: object, size: int) -> FloatArray:
     arr = np.array(value, dtype=np.float64)  # a private copy
     if arr.shape != (size,):
         raise InvalidInputError(f"{name} must have shape ({size},), got {arr.shape}")
-    # Every message checks its vectors, so the common case is kept cheap: a sum of finite
-    # values is finite unless it overflows, and only then is each element looked at.
-    if not math.isfinite(sum(arr.tolist())) and not np.isfinite(arr).all():
+    if not all_finite(arr):
         raise InvalidInputError(f"{name} must be finite, got {arr}")
     arr.flags.writeable = False
     return arr

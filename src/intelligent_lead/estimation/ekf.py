@@ -25,6 +25,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from intelligent_lead._finite import all_finite
 from intelligent_lead.errors import InvalidInputError, NotPositiveDefiniteError, TimestampError
 
 __all__ = [
@@ -55,7 +56,7 @@ def _as_matrix(name: str, value: ArrayLike, shape: tuple[int, int]) -> FloatArra
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != shape:
         raise InvalidInputError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         raise InvalidInputError(f"{name} must be finite")
     return arr
 
@@ -65,7 +66,7 @@ def _as_vector(name: str, value: ArrayLike, size: int | None = None) -> FloatArr
     if arr.ndim != 1 or (size is not None and arr.shape[0] != size):
         want = f"({size},)" if size is not None else "(n,)"
         raise InvalidInputError(f"{name} must have shape {want}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         raise InvalidInputError(f"{name} must be finite, got {arr}")
     return arr
 
@@ -84,7 +85,7 @@ def check_covariance(name: str, P: FloatArray) -> FloatArray:
         NotPositiveDefiniteError: ``P`` is not finite, visibly asymmetric, or has a
             non-positive eigenvalue (Cholesky fails).
     """
-    if not np.all(np.isfinite(P)):
+    if not all_finite(P):
         raise NotPositiveDefiniteError(f"{name} has non-finite entries")
     scale = float(np.max(np.abs(P))) if P.size else 0.0
     asym = float(np.max(np.abs(P - P.T))) if P.size else 0.0

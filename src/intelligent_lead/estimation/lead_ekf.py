@@ -114,7 +114,7 @@ def _is_psd3(S: FloatArray) -> bool:
     """
     (a, b, c), (d, e, f), (g, h, i) = S.tolist()
     if b == c == d == f == g == h == 0.0:
-        return a >= 0.0 and e >= 0.0 and i >= 0.0
+        return bool(a >= 0.0 and e >= 0.0 and i >= 0.0)
     return bool(np.allclose(S, S.T)) and float(np.min(np.linalg.eigvalsh(S))) >= 0.0
 
 

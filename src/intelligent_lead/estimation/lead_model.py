@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from intelligent_lead._finite import all_finite
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation import _quat
 from intelligent_lead.estimation._lead_kernels import _half_xi_dcm, propagate
@@ -54,7 +55,7 @@ _NO_BASE = np.zeros((3, 6))
 
 def _vec3(name: str, value: ArrayLike) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (3,) or not all_finite(arr):
         raise InvalidInputError(f"{name} must be a finite (3,) vector, got {value!r}")
     return arr
 

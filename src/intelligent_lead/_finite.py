@@ -1,0 +1,29 @@
+"""The finiteness test every message, state and matrix check runs (private).
+
+``np.all(np.isfinite(a))`` costs two numpy calls and a temporary per check; the filters
+and the messages run such checks tens of thousands of times per simulated second on
+arrays of 3 to 100 elements. A sum of finite values is finite unless it overflows, so for
+a small array one Python sum decides the usual case, and only a non-finite sum (a NaN or
+an infinity in ``a``, or an overflow) is looked at element by element: the answer is the
+same. Larger arrays take numpy's test, whose call overhead no longer dominates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["all_finite"]
+
+_SMALL = 16
+"""Up to this many elements a Python sum of the list beats numpy's two calls."""
+
+
+def all_finite(a: NDArray[np.floating] | NDArray[np.integer]) -> bool:
+    """True when every element of the numeric array ``a`` is finite (True when empty)."""
+    # Python floats overflow to inf without a warning, where numpy's reduction warns
+    if a.size <= _SMALL and math.isfinite(sum(a.ravel().tolist())):
+        return True
+    return bool(np.isfinite(a).all())
