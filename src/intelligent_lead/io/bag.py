@@ -27,6 +27,7 @@ from types import TracebackType
 from typing import Any, Self
 
 from intelligent_lead.errors import LogFormatError
+from intelligent_lead.io.cdr_layout import CdrLayouts
 from intelligent_lead.io.mcap_crc import (
     MAX_CHUNK_BYTES,
     CorruptRegion,
@@ -96,6 +97,7 @@ class LogWriter:
             raise LogFormatError(f"{self.path} exists already; a log is never overwritten")
         self._store = custom_typestore()
         self._conv = RosConverter(self._store)
+        self._layouts = CdrLayouts(self._store, self._conv)
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         if compress:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
@@ -149,15 +151,13 @@ class LogWriter:
             raise LogFormatError(f"no log topic for {kind.__name__}")
         name, msgtype = default
         topic = topic or name
-        ros = self._conv.to_ros(msg)
+        data = self._layouts.serialize(msg)
+        if data is None:
+            data = self._store.serialize_cdr(self._conv.to_ros(msg), msgtype)
         t = float(msg.t)  # type: ignore[attr-defined]  # every message and record has t
         if log_time is not None:
             t = float(log_time)
-        self._writer.write(
-            self._connection(topic, msgtype),
-            seconds_to_ns(t),
-            self._store.serialize_cdr(ros, msgtype),
-        )
+        self._writer.write(self._connection(topic, msgtype), seconds_to_ns(t), data)
         self.counts[topic] += 1
         self._last_t = t
         self._maybe_flush(t)

@@ -49,6 +49,7 @@ __all__ = [
     "custom_typestore",
     "ns_to_seconds",
     "seconds_to_ns",
+    "stamp_parts",
 ]
 
 COUNTS_PER_REV = 4096
@@ -77,6 +78,12 @@ def seconds_to_ns(t: float) -> int:
     return round(t * 1e9)
 
 
+def stamp_parts(t: float) -> tuple[int, int]:
+    """A header stamp's (sec, nanosec) for ``t`` s (``builtin_interfaces/Time``)."""
+    ns = seconds_to_ns(t)
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
 def ns_to_seconds(ns: int) -> float:
     """Integer nanoseconds → seconds, the inverse the simulator's clock also uses."""
     return ns / 1e9
@@ -91,11 +98,15 @@ class RosConverter:
 
     # -- helpers ---------------------------------------------------------------------
     def _header(self, t: float, frame: str) -> Any:
-        ns = seconds_to_ns(t)
-        stamp = self._t["builtin_interfaces/msg/Time"](
-            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
-        )
+        sec, nanosec = stamp_parts(t)
+        stamp = self._t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
         return self._t["std_msgs/msg/Header"](stamp=stamp, frame_id=str(frame))
+
+    @staticmethod
+    def joint_positions(counts: np.ndarray[Any, Any]) -> np.ndarray[Any, Any]:
+        """Encoder counts as the ``JointState`` positions they travel as, rad."""
+        out: np.ndarray[Any, Any] = counts.astype(np.float64) * (2.0 * math.pi / COUNTS_PER_REV)
+        return out
 
     @staticmethod
     def stamp_seconds(msg: Any) -> float:
@@ -120,7 +131,7 @@ class RosConverter:
             return T["sensor_msgs/msg/JointState"](
                 header=self._header(msg.t, msg.frame),
                 name=[f"lead_joint_{i + 1}" for i in range(n)],
-                position=msg.counts.astype(np.float64) * (2.0 * math.pi / COUNTS_PER_REV),
+                position=self.joint_positions(msg.counts),
                 velocity=np.zeros(0, np.float64),
                 effort=np.zeros(0, np.float64),
             )
