@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Protocol
 
@@ -44,15 +44,20 @@ class ControlClock:
     """Control ticks at ``k / rate_hz`` on an integer-nanosecond grid."""
 
     rate_hz: float = CONTROL_RATE_HZ
+    _period_ns: tuple[int, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
             raise ConfigurationError(f"control rate must be positive, got {self.rate_hz}")
+        # the period's exact fraction of a nanosecond, as integers: the log asks for a
+        # tick's time with every message
+        period = Fraction(1_000_000_000) / Fraction(str(self.rate_hz))
+        object.__setattr__(self, "_period_ns", (period.numerator, period.denominator))
 
     def tick(self, k: int) -> float:
-        """Time of tick ``k``, s."""
-        period_ns = Fraction(1_000_000_000) / Fraction(str(self.rate_hz))
-        return math.floor(k * period_ns) / 1e9
+        """Time of tick ``k``, s: ``⌊k · period⌋`` ns."""
+        num, den = self._period_ns
+        return (k * num // den) / 1e9
 
     def ticks(self, duration: float) -> Iterator[float]:
         """Ticks 1, 2, … up to ``duration`` (s)."""
