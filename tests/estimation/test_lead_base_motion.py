@@ -13,6 +13,7 @@ from intelligent_lead.estimation.lead_ekf import LeadEKF
 from intelligent_lead.estimation.lead_model import (
     BaseMotion,
     base_motion_jacobian,
+    compensate,
     compensate_imu,
     lead_dynamics,
     lead_jacobian,
@@ -183,3 +184,21 @@ def test_default_filter_does_not_diverge_when_the_base_motion_is_unknown() -> No
     assert float(np.linalg.norm(ekf.wrist_position - T[:3, 3])) < 2e-3
     assert ekf.resets == 0
     assert math.isfinite(float(ekf.wrist_covariance.sum()))
+
+
+@pytest.mark.parametrize("path", ["compiled", "loops", "numpy"])
+def test_compensate_kernel_is_the_compensation_and_the_jacobian(path: str) -> None:
+    """The one-call kernel against :func:`compensate_imu` and :func:`base_motion_jacobian`
+    (each checked above against a closed form and finite differences)."""
+    rng = np.random.default_rng(11)
+    call = {"compiled": compensate, "loops": compensate.loops, "numpy": compensate.numpy}[path]
+    for _ in range(20):
+        x, m = _state(rng), _motion(rng)
+        w, f, dt = rng.normal(0, 1.0, 3), rng.normal(0, 5.0, 3), float(rng.uniform(0.001, 0.02))
+        w_c, f_c, B = np.empty(3), np.empty(3), np.empty((3, 6))
+        call(x, w, f, m.angular_velocity, m.angular_acceleration, m.linear_acceleration,
+             dt, w_c, f_c, B)  # fmt: skip
+        ref_w, ref_f = compensate_imu(x, w, f, m)
+        np.testing.assert_allclose(w_c, ref_w, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(f_c, ref_f, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(B, dt * base_motion_jacobian(x, m), rtol=0, atol=1e-14)

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from intelligent_lead.io import cdr_layout
+from intelligent_lead.io import _cdr_layout as cdr_layout
 from intelligent_lead.io.bag import LogReader, LogWriter
-from intelligent_lead.io.cdr_layout import CdrLayouts
+from intelligent_lead.io._cdr_layout import CdrLayouts
 from intelligent_lead.io.ros_convert import DEFAULT_TOPICS, RosConverter, custom_typestore
 from intelligent_lead.messages import (
     EncoderReading,

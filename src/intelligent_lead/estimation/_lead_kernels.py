@@ -656,3 +656,79 @@ track_still = Kernel(_track_still, _track_still_np, examples=_example_track_stil
 whose reading has not changed since before ``t``: a joint that moved (by more than
 10⁻¹² rad) gets ``still_since = t`` and its rotation and evidence reset, in place (the
 lead EKF's stuck-encoder clock)."""
+
+
+def _cross3(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float) -> FloatArray:
+    out = np.empty(3)
+    out[0] = a1 * b2 - a2 * b1
+    out[1] = a2 * b0 - a0 * b2
+    out[2] = a0 * b1 - a1 * b0
+    return out
+
+
+def _compensate(
+    x: FloatArray,
+    w: FloatArray,
+    f: FloatArray,
+    W: FloatArray,
+    W_dot: FloatArray,
+    a0: FloatArray,
+    dt: float,
+    w_out: FloatArray,
+    f_out: FloatArray,
+    B_out: FloatArray,
+) -> None:
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    C = np.empty((3, 3))  # C_n^b(q), (2.17) = (3.45)
+    C[0, 0] = 1 - 2 * (q2 * q2 + q3 * q3)
+    C[0, 1] = 2 * (q0 * q3 + q1 * q2)
+    C[0, 2] = 2 * (q1 * q3 - q0 * q2)
+    C[1, 0] = 2 * (q1 * q2 - q0 * q3)
+    C[1, 1] = 1 - 2 * (q1 * q1 + q3 * q3)
+    C[1, 2] = 2 * (q0 * q1 + q2 * q3)
+    C[2, 0] = 2 * (q0 * q2 + q1 * q3)
+    C[2, 1] = 2 * (q2 * q3 - q0 * q1)
+    C[2, 2] = 1 - 2 * (q1 * q1 + q2 * q2)
+    r0, r1, r2 = x[0], x[1], x[2]
+    vn = np.empty(3)  # ṙ in N: C_b^n v
+    for i in range(3):
+        vn[i] = C[0, i] * x[3] + C[1, i] * x[4] + C[2, i] * x[5]
+    wr = _cross3(W[0], W[1], W[2], r0, r1, r2)
+    wwr = _cross3(W[0], W[1], W[2], wr[0], wr[1], wr[2])
+    dwr = _cross3(W_dot[0], W_dot[1], W_dot[2], r0, r1, r2)
+    wv = _cross3(W[0], W[1], W[2], vn[0], vn[1], vn[2])
+    cw = np.empty(3)
+    for i in range(3):
+        a_i = a0[i] + dwr[i] + wwr[i] + 2.0 * wv[i]  # the frame's acceleration at r
+        cw[i] = C[i, 0] * W[0] + C[i, 1] * W[1] + C[i, 2] * W[2]
+        wv[i] = a_i  # reused: a_frame
+    for i in range(3):
+        w_out[i] = w[i] - cw[i]
+        f_out[i] = f[i] - (C[i, 0] * wv[0] + C[i, 1] * wv[1] + C[i, 2] * wv[2])
+    # M = S(Ω̇) + S(Ω)², S(Ω)² = Ω Ωᵀ − |Ω|² I
+    ww = W[0] * W[0] + W[1] * W[1] + W[2] * W[2]
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = W[i] * W[j] - (ww if i == j else 0.0)
+    M[0, 1] -= W_dot[2]
+    M[0, 2] += W_dot[1]
+    M[1, 0] += W_dot[2]
+    M[1, 2] -= W_dot[0]
+    M[2, 0] -= W_dot[1]
+    M[2, 1] += W_dot[0]
+    for i in range(3):
+        for j in range(3):
+            B_out[i, j] = -dt * (C[i, 0] * M[0, j] + C[i, 1] * M[1, j] + C[i, 2] * M[2, j])
+    # −2 S(C Ω)
+    B_out[0, 3], B_out[0, 4], B_out[0, 5] = 0.0, 2.0 * dt * cw[2], -2.0 * dt * cw[1]
+    B_out[1, 3], B_out[1, 4], B_out[1, 5] = -2.0 * dt * cw[2], 0.0, 2.0 * dt * cw[0]
+    B_out[2, 3], B_out[2, 4], B_out[2, 5] = 2.0 * dt * cw[1], -2.0 * dt * cw[0], 0.0
+
+
+def _example_compensate() -> list[tuple[object, ...]]:
+    # IMU inputs from a message (read-only) or not; the base's motion either way
+    x, _ = _example_state()
+    z, ro = np.zeros(3), read_only(np.zeros(3))
+    outs = (np.empty(3), np.empty(3), np.empty((3, 6)))
+    return [(x, w, w, m, m, m, 0.01, *outs) for w in (z, ro) for m in (z, ro)]

@@ -71,8 +71,7 @@ from intelligent_lead.estimation.lead_config import LeadEKFConfig
 from intelligent_lead.estimation.lead_model import (
     BaseMotion,
     WristKinematics,
-    base_motion_jacobian,
-    compensate_imu,
+    compensate,
     half_xi_dcm,
     lead_dynamics,
     lead_jacobian,
@@ -369,11 +368,17 @@ class LeadEKF(EncoderModel):
                 self._propagate(omega, f, dt / steps, True)
             return
         base = self._base if with_imu else None
+        B = _NO_BASE
         if with_imu:
             assert omega is not None
             assert f is not None
             if base is not None:
-                omega, f = compensate_imu(self._x, omega, f, base)
+                w_c, f_c, B = np.empty(3), np.empty(3), np.empty((3, 6))
+                compensate(
+                    self._x, omega, f, base.angular_velocity, base.angular_acceleration,
+                    base.linear_acceleration, dt, w_c, f_c, B,
+                )  # fmt: skip
+                omega, f = w_c, f_c
             g = self._g_n
             var_a, var_g = self._var_acc, self._var_gyro
             if not self._base_known:
@@ -382,10 +387,7 @@ class LeadEKF(EncoderModel):
         else:
             omega = f = g = _ZERO3
             var_a, var_g = cfg.no_imu_accel_density**2, cfg.no_imu_gyro_density**2
-        if base is None:
-            B, var_v = _NO_BASE, var_a
-        else:
-            B, var_v = dt * base_motion_jacobian(self._x, base), var_a + self._var_base
+        var_v = var_a if base is None else var_a + self._var_base
         x_new, P = np.empty(10), np.empty((10, 10))
         ok = propagate(self._x, self._P, omega, f, g, dt, var_v, var_g, B, x_new, P)
         self._x = x_new

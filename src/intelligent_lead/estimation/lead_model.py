@@ -31,9 +31,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from intelligent_lead._finite import all_finite
+from intelligent_lead._jit import Kernel
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation import _quat
-from intelligent_lead.estimation._lead_kernels import _half_xi_dcm, propagate
+from intelligent_lead.estimation._lead_kernels import (
+    _compensate,
+    _cross3,
+    _example_compensate,
+    _half_xi_dcm,
+    propagate,
+)
 from intelligent_lead.kinematics._fk_kernels import revolute_wrist
 from intelligent_lead.kinematics.dh import DHChain, DHConvention, JointType, joint_transforms
 
@@ -41,6 +48,7 @@ __all__ = [
     "BaseMotion",
     "WristKinematics",
     "base_motion_jacobian",
+    "compensate",
     "compensate_imu",
     "lead_dynamics",
     "lead_jacobian",
@@ -140,6 +148,30 @@ def base_motion_jacobian(x: FloatArray, motion: BaseMotion) -> FloatArray:
     out[:, :3] = -C_nb @ (_quat.skew(motion.angular_acceleration) + S_w @ S_w)
     out[:, 3:] = -2.0 * _quat.skew(C_nb @ W)
     return out
+
+
+def _compensate_np(
+    x: FloatArray,
+    w: FloatArray,
+    f: FloatArray,
+    W: FloatArray,
+    W_dot: FloatArray,
+    a0: FloatArray,
+    dt: float,
+    w_out: FloatArray,
+    f_out: FloatArray,
+    B_out: FloatArray,
+) -> None:
+    motion = BaseMotion(W, W_dot, a0)
+    w_out[:], f_out[:] = compensate_imu(x, w, f, motion)
+    B_out[:] = dt * base_motion_jacobian(x, motion)
+
+
+compensate = Kernel(_compensate, _compensate_np, helpers=(_cross3,), examples=_example_compensate)
+"""``compensate(x, ω, f, Ω, Ω̇, a₀, dt, ω_out, f_out, B_out)``: :func:`compensate_imu`'s
+``(ω_c, f_c)`` and ``dt`` × :func:`base_motion_jacobian` of the motion ``(Ω, Ω̇, a₀)``, in
+one compiled call that writes the three outputs (the filter runs it for every IMU sample
+while the base moves)."""
 
 
 @dataclass(frozen=True, slots=True, eq=False)

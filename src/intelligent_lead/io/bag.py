@@ -27,7 +27,7 @@ from types import TracebackType
 from typing import Any, Self
 
 from intelligent_lead.errors import LogFormatError
-from intelligent_lead.io.cdr_layout import CdrLayouts
+from intelligent_lead.io._cdr_layout import CdrLayouts
 from intelligent_lead.io.mcap_crc import (
     MAX_CHUNK_BYTES,
     CorruptRegion,
