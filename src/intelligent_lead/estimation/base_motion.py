@@ -26,6 +26,7 @@ from intelligent_lead.estimation.lead_model import BaseMotion
 __all__ = ["BaseMotionConfig", "BaseMotionEstimator"]
 
 FloatArray = NDArray[np.float64]
+_SUM = np.add.reduce
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,38 +55,46 @@ class _Slope:
 
     def __init__(self, window: float) -> None:
         self._window = window
-        self._data: deque[tuple[float, float]] = deque()
+        # times and values apart: a slope then converts two flat sequences of floats
+        self._t: deque[float] = deque()
+        self._v: deque[float] = deque()
 
     def __deepcopy__(self, memo: dict[int, object]) -> _Slope:
-        # the readings are tuples of floats (immutable): a new deque of the same tuples
+        # the readings are floats (immutable): new deques of the same floats
         other = _Slope.__new__(_Slope)
         other._window = self._window
-        other._data = deque(self._data)
+        other._t = deque(self._t)
+        other._v = deque(self._v)
         memo[id(self)] = other
         return other
 
     def add(self, t: float, value: float) -> None:
-        if self._data and t < self._data[-1][0]:
+        times = self._t
+        if times and t < times[-1]:
             raise TimestampError(f"base motion reading went back in time: {t}")
-        self._data.append((t, value))
-        while self._data and self._data[0][0] < t - self._window:
-            self._data.popleft()
+        times.append(t)
+        self._v.append(value)
+        while times[0] < t - self._window:
+            times.popleft()
+            self._v.popleft()
 
     @property
     def empty(self) -> bool:
-        return not self._data
+        return not self._t
 
     @property
     def last(self) -> tuple[float, float]:
-        return self._data[-1]
+        return self._t[-1], self._v[-1]
 
     def slope(self) -> float:
-        if len(self._data) < 3:
+        n = len(self._t)
+        if n < 3:
             return 0.0
-        arr = np.asarray(self._data)
-        t = arr[:, 0] - arr[:, 0].mean()
+        times, values = np.array(self._t), np.array(self._v)
+        # np.add.reduce(a) / n is ndarray.mean's arithmetic without its Python wrapper
+        t = times - _SUM(times) / n
         den = float(t @ t)
-        return 0.0 if den <= 0 else float(t @ (arr[:, 1] - arr[:, 1].mean())) / den
+        return 0.0 if den <= 0 else float(t @ (values - _SUM(values) / n)) / den
 
 
 class BaseMotionEstimator:
