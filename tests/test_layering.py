@@ -14,7 +14,7 @@ import pytest
 import intelligent_lead
 
 LAYERS = [
-    ("errors", "messages", "atomic", "_jit", "_finite"),
+    ("errors", "messages", "atomic", "_jit", "_checks"),
     ("geometry",),
     ("kinematics",),
     ("estimation",),

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from intelligent_lead._finite import all_finite
+from intelligent_lead._checks import all_finite, diagonal_non_negative
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.messages import EncoderReading, ImuSample, LaserScan, check_vector
 
@@ -113,3 +113,22 @@ def test_all_finite_on_large_arrays_and_integers() -> None:
     assert not all_finite(big)
     assert all_finite(np.arange(100, dtype=np.int64))
     assert all_finite(np.zeros(0))
+
+
+@given(
+    st.lists(
+        st.floats(min_value=-1.0, max_value=1.0, allow_nan=False).map(
+            lambda v: 0.0 if abs(v) < 0.5 else v
+        ),
+        min_size=9,
+        max_size=9,
+    )
+)
+def test_a_diagonal_non_negative_matrix_is_symmetric_psd(entries: list[float]) -> None:
+    cov = np.array(entries).reshape(3, 3)
+    if diagonal_non_negative(cov):
+        assert np.array_equal(cov, np.diag(np.diag(cov)))
+        assert float(np.linalg.eigvalsh(cov).min()) >= 0.0
+    else:
+        off = cov - np.diag(np.diag(cov))
+        assert off.any() or float(np.diag(cov).min()) < 0.0

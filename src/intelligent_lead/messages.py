@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from intelligent_lead._finite import all_finite
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import InvalidInputError
 
 __all__ = [

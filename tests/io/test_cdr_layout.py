@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from intelligent_lead.io import _cdr_layout as cdr_layout
-from intelligent_lead.io.bag import LogReader, LogWriter
 from intelligent_lead.io._cdr_layout import CdrLayouts
+from intelligent_lead.io.bag import LogReader, LogWriter
 from intelligent_lead.io.ros_convert import DEFAULT_TOPICS, RosConverter, custom_typestore
 from intelligent_lead.messages import (
     EncoderReading,

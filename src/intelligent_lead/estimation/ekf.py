@@ -25,7 +25,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from intelligent_lead._finite import all_finite
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import InvalidInputError, NotPositiveDefiniteError, TimestampError
 
 __all__ = [

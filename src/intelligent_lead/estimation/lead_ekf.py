@@ -41,6 +41,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from intelligent_lead._checks import diagonal_non_negative
 from intelligent_lead.errors import (
     ConfigurationError,
     FrameError,
@@ -106,14 +107,9 @@ _NO_BASE = np.zeros((3, 6))
 
 
 def _is_psd3(S: FloatArray) -> bool:
-    """A finite 3 × 3 ``S`` is symmetric (to ``allclose``) and positive semi-definite.
-
-    A diagonal ``S`` (the skeleton's isotropic noise, every frame) is decided from its
-    diagonal alone; any other goes through the eigenvalues.
-    """
-    (a, b, c), (d, e, f), (g, h, i) = S.tolist()
-    if b == c == d == f == g == h == 0.0:
-        return bool(a >= 0.0 and e >= 0.0 and i >= 0.0)
+    """A finite 3 × 3 ``S`` is symmetric (to ``allclose``) and positive semi-definite."""
+    if diagonal_non_negative(S):  # the skeleton's isotropic noise, every frame
+        return True
     return bool(np.allclose(S, S.T)) and float(np.min(np.linalg.eigvalsh(S))) >= 0.0
 
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from intelligent_lead._finite import all_finite
+from intelligent_lead._checks import all_finite
 from intelligent_lead._jit import Kernel
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation import _quat

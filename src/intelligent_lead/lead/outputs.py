@@ -41,6 +41,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead._checks import all_finite, diagonal_non_negative
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
 from intelligent_lead.messages import GateReason, Handedness, check_vector
 
@@ -161,14 +162,15 @@ class BodyCovariances:
     def __post_init__(self) -> None:
         for name in ("wrist", "left_shoulder", "right_shoulder", "torso"):
             cov = np.asarray(getattr(self, name), dtype=np.float64)
-            if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
+            if cov.shape != (3, 3) or not all_finite(cov):
                 raise InvalidInputError(f"{name} covariance must be a finite 3×3 matrix")
-            scale = max(float(np.abs(cov).max()), 1e-300)
-            asym = float(np.abs(cov - cov.T).max())
-            if asym > 1e-9 * scale or float(np.linalg.eigvalsh(cov)[0]) < -1e-12 * scale:
-                raise InvalidInputError(
-                    f"{name} covariance must be symmetric positive semidefinite"
-                )
+            if not diagonal_non_negative(cov):  # else symmetric PSD as it stands
+                scale = max(float(np.abs(cov).max()), 1e-300)
+                asym = float(np.abs(cov - cov.T).max())
+                if asym > 1e-9 * scale or float(np.linalg.eigvalsh(cov)[0]) < -1e-12 * scale:
+                    raise InvalidInputError(
+                        f"{name} covariance must be symmetric positive semidefinite"
+                    )
             object.__setattr__(self, name, cov.copy())
 
     @classmethod

@@ -1,11 +1,16 @@
-"""The finiteness test every message, state and matrix check runs (private).
+"""Cheap checks that every message, state and covariance goes through (private).
 
-``np.all(np.isfinite(a))`` costs two numpy calls and a temporary per check; the filters
+**Finiteness.** ``np.all(np.isfinite(a))`` costs two numpy calls and a temporary per check; the filters
 and the messages run such checks tens of thousands of times per simulated second on
 arrays of 3 to 100 elements. A sum of finite values is finite unless it overflows, so for
 a small array one Python sum decides the usual case, and only a non-finite sum (a NaN or
 an infinity in ``a``, or an overflow) is looked at element by element: the answer is the
 same. Larger arrays take numpy's test, whose call overhead no longer dominates.
+
+**Diagonal covariances.** The skeleton's and most sensors' noise is isotropic: a 3 × 3
+diagonal matrix with a non-negative diagonal is symmetric positive semi-definite as it
+stands, so the checks that would otherwise take its eigenvalues decide it from six zeros
+and three signs (and take the eigenvalues of any other matrix, as before).
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["all_finite"]
+__all__ = ["all_finite", "diagonal_non_negative"]
 
 _SMALL = 16
 """Up to this many elements a Python sum of the list beats numpy's two calls."""
@@ -27,3 +32,10 @@ def all_finite(a: NDArray[np.floating] | NDArray[np.integer]) -> bool:
     if a.size <= _SMALL and math.isfinite(sum(a.ravel().tolist())):
         return True
     return bool(np.isfinite(a).all())
+
+
+def diagonal_non_negative(cov: NDArray[np.floating]) -> bool:
+    """True when the 3 × 3 ``cov`` is diagonal with a non-negative diagonal (then it is
+    symmetric positive semi-definite); False says nothing either way."""
+    (a, b, c), (d, e, f), (g, h, i) = cov.tolist()
+    return bool(b == c == d == f == g == h == 0.0 and a >= 0.0 and e >= 0.0 and i >= 0.0)
