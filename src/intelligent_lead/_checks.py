@@ -1,11 +1,12 @@
 """Cheap checks that every message, state and covariance goes through (private).
 
-**Finiteness.** ``np.all(np.isfinite(a))`` costs two numpy calls and a temporary per check; the filters
-and the messages run such checks tens of thousands of times per simulated second on
-arrays of 3 to 100 elements. A sum of finite values is finite unless it overflows, so for
-a small array one Python sum decides the usual case, and only a non-finite sum (a NaN or
-an infinity in ``a``, or an overflow) is looked at element by element: the answer is the
-same. Larger arrays take numpy's test, whose call overhead no longer dominates.
+**Finiteness.** ``np.all(np.isfinite(a))`` costs two numpy calls and a temporary per
+check; the filters and the messages run such checks tens of thousands of times per
+simulated second on arrays of 3 to 100 elements. A sum of finite values is finite unless
+it overflows, so for a small array one Python sum decides the usual case, and only a
+non-finite sum (a NaN or an infinity in ``a``, or an overflow) is looked at element by
+element: the answer is the same. Larger arrays take numpy's test, whose call overhead no
+longer dominates.
 
 **Diagonal covariances.** The skeleton's and most sensors' noise is isotropic: a 3 × 3
 diagonal matrix with a non-negative diagonal is symmetric positive semi-definite as it
