@@ -366,8 +366,8 @@ class LeadPipeline:
         else:
             est = LeadEKF(cfg.ekf)
         trims = cfg.trims if cfg.trims is not None else Trims.default(cfg.arms)
-        self._shoulder_cov = np.eye(3) * cfg.skeleton_std**2  # the skeleton's joint noise
-        self._shoulder_cov.flags.writeable = False
+        self._joint_cov = np.eye(3) * cfg.skeleton_std**2  # the skeleton's joint noise
+        self._joint_cov.flags.writeable = False
         self._core = _Core(est, trims)
         if cfg.base_motion is not None and isinstance(est, LeadEKF):
             self._core.base_motion = BaseMotionEstimator(cfg.base_motion)
@@ -636,7 +636,7 @@ class LeadPipeline:
         if cfg.shoulder_range_update and core.theta_e_prev is not None:
             predicted = shoulder_wrist_from_elbow(core.theta_e_prev, cfg.arms)  # (4.2)
             report = core.estimator.update_shoulder_range(
-                msg.t, shoulder, self._shoulder_cov, predicted, cfg.range_std
+                msg.t, shoulder, self._joint_cov, predicted, cfg.range_std
             )
             if report.accepted:
                 core.range_accepted += 1
@@ -685,12 +685,8 @@ class LeadPipeline:
             wrist = core.estimator.wrist_position
             cov: BodyCovariances | None
             try:
-                cov = BodyCovariances(
-                    core.estimator.wrist_covariance,
-                    np.eye(3) * body_var,
-                    np.eye(3) * body_var,
-                    np.eye(3) * body_var,
-                )
+                joint = self._joint_cov
+                cov = BodyCovariances(core.estimator.wrist_covariance, joint, joint, joint)
             except IntelligentLeadError:
                 cov = None  # a filter covariance that is not PSD: report σ as NaN, go on
             values = compute_outputs(
