@@ -200,13 +200,13 @@ class EncoderModel:
         cfg = self._cfg
         kin = wrist_kinematics(cfg.chain, th, self._revolute)
         e, R, _ = self._fk_innovation(kin, r_scale)
+        P_cols = self._P[cols][:, cols]
         for _ in range(3):
             U = self._joint_columns(kin.jacobian, e.size)[:, idx]
-            S = self._P[cols][:, cols] + R
-            SiU = np.linalg.solve(S, U)
+            SiU = np.linalg.solve(P_cols + R, U)
             N = U.T @ SiU
             # a little damping keeps the step finite when two faulty joints' columns align
-            N[np.diag_indices_from(N)] += 1e-9 * (1.0 + float(np.trace(N)))
+            N.flat[:: N.shape[0] + 1] += 1e-9 * (1.0 + float(N.trace()))
             step = np.clip(np.linalg.solve(N, SiU.T @ e), -0.5, 0.5)
             th[idx] -= step  # e = FK(θ) − prediction: move θ_f against it
             kin = wrist_kinematics(cfg.chain, th, self._revolute)
