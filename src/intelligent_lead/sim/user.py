@@ -153,9 +153,14 @@ class WalkingUser:
         if not np.all(np.isfinite(self._position)) or not math.isfinite(start.yaw):
             raise InvalidInputError(f"start pose must be finite: {start}")
         self._velocity = np.zeros(2)
-        self._yaw = float(start.yaw)
+        self._speed = 0.0  # |velocity|, kept with it (read several times per step)
+        self._yaw = 0.0
+        self._cos_yaw, self._sin_yaw = 1.0, 0.0
+        self._rotation = planar_rotation(0.0)
+        self._set_yaw(float(start.yaw))
         self._bend = 0.0
         self._phase = 0.0
+        self._gait = (0.0, 0.0)  # (bob, sway) of the current phase and speed, m
         self._holding = True
         self._pull_delay = DelayLine(config.reaction_delay)
         self._anchor_delay = DelayLine(config.reaction_delay)
@@ -209,7 +214,7 @@ class WalkingUser:
     @property
     def speed(self) -> float:
         """Planar walking speed, m/s."""
-        return float(np.linalg.norm(self._velocity))
+        return self._speed
 
     @property
     def holding(self) -> bool:
@@ -261,34 +266,56 @@ class WalkingUser:
         """+1 when the holding shoulder is on the body's left, −1 on its right."""
         return -1.0 if self._config.handedness is Handedness.RIGHT else 1.0
 
-    def _gait_offsets(self) -> tuple[float, float]:
+    def _set_yaw(self, yaw: float) -> None:
+        """Set the heading and its rotation (read by every body point of the step)."""
+        self._yaw = yaw
+        self._cos_yaw, self._sin_yaw = math.cos(yaw), math.sin(yaw)
+        rotation = planar_rotation(yaw)
+        rotation.setflags(write=False)
+        self._rotation = rotation
+
+    def _update_gait(self) -> None:
+        """Recompute the bob and sway after the phase or the speed changed."""
         cfg = self._config
-        scale = min(self.speed / cfg.comfortable_speed, 1.0)
+        scale = min(self._speed / cfg.comfortable_speed, 1.0)
         bob = cfg.bob_amplitude * scale * math.sin(2.0 * self._phase)  # one cycle per step
         sway = cfg.sway_amplitude * scale * math.sin(self._phase)  # one cycle per stride
-        return bob, sway
+        self._gait = (bob, sway)
+
+    def _gait_offsets(self) -> tuple[float, float]:
+        """(bob, sway) of the gait now, m."""
+        return self._gait
 
     def _upper_body_point(
         self, forward: float, left: float, height: float, gait: bool = True
     ) -> FloatArray:
         """World position of an upper-body point given upright body coordinates (m);
         ``gait=False`` leaves out the bob and sway."""
+        return np.array(self._upper_body_xyz(forward, left, height, gait))
+
+    def _upper_body_xyz(
+        self, forward: float, left: float, height: float, gait: bool = True
+    ) -> tuple[float, float, float]:
+        """:meth:`_upper_body_point` as floats (the per-step geometry avoids tiny arrays)."""
         cfg = self._config
-        bob, sway = self._gait_offsets() if gait else (0.0, 0.0)
+        bob, sway = self._gait if gait else (0.0, 0.0)
         up = height - cfg.hip_height
         cb, sb = math.cos(self._bend), math.sin(self._bend)
-        local = np.array(
-            [forward * cb + up * sb, left + sway, cfg.hip_height + bob + up * cb - forward * sb]
+        lx, ly = forward * cb + up * sb, left + sway
+        c, s = self._cos_yaw, self._sin_yaw
+        px, py = self._position.tolist()
+        return (
+            c * lx - s * ly + px,
+            s * lx + c * ly + py,
+            cfg.hip_height + bob + up * cb - forward * sb,
         )
-        world: FloatArray = planar_rotation(self._yaw) @ local
-        world[:2] += self._position
-        return world
 
     def _shoulder(self, side: float, gait: bool = True) -> FloatArray:
+        return np.array(self._shoulder_xyz(side, gait))
+
+    def _shoulder_xyz(self, side: float, gait: bool = True) -> tuple[float, float, float]:
         cfg = self._config
-        return self._upper_body_point(
-            0.0, side * 0.5 * cfg.shoulder_width, cfg.shoulder_height, gait
-        )
+        return self._upper_body_xyz(0.0, side * 0.5 * cfg.shoulder_width, cfg.shoulder_height, gait)
 
     def _neutral_wrist(self) -> FloatArray:
         return self._wrist_from_offset(np.zeros(3))
@@ -299,26 +326,24 @@ class WalkingUser:
         The hand is held steady while the torso bobs and sways (the shoulder used here
         leaves the gait out), so the gait does not shake the handle."""
         cfg = self._config
-        shoulder = self._shoulder(self._side(), gait=False)
-        local = np.array([cfg.neutral_wrist_forward, 0.0, -cfg.neutral_wrist_drop]) + offset
-        wrist: FloatArray = shoulder + planar_rotation(self._yaw) @ local
-        return self._clip_to_arm(shoulder, wrist)
-
-    def _clip_to_arm(self, shoulder: FloatArray, wrist: FloatArray) -> FloatArray:
-        cfg = self._config
-        lo, hi = cfg.arm_reach
+        sx, sy, sz = self._shoulder_xyz(self._side(), gait=False)
+        o0, o1, o2 = offset.tolist()
+        l0, l1, l2 = cfg.neutral_wrist_forward + o0, 0.0 + o1, -cfg.neutral_wrist_drop + o2
+        c, s = self._cos_yaw, self._sin_yaw
+        # the grip turned with the body: shoulder + Rz(yaw) · local, in floats
+        rx, ry, rz = c * l0 - s * l1, s * l0 + c * l1, l2
         # keep the gait's bob and sway within the arm's range
+        lo, hi = cfg.arm_reach
         margin = cfg.bob_amplitude + cfg.sway_amplitude
         lo, hi = lo + margin, hi - margin
-        r = wrist - shoulder
-        d = float(np.linalg.norm(r))
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
         if d < 1e-9:
-            r, d = planar_rotation(self._yaw)[:, 0], 1.0
-        clipped: FloatArray = shoulder + r / d * min(max(d, lo), hi)
-        return clipped
+            rx, ry, rz, d = c, s, 0.0, 1.0
+        m = min(max(d, lo), hi)
+        return np.array((sx + rx / d * m, sy + ry / d * m, sz + rz / d * m))
 
     def _elbow_preference(self, side: float) -> FloatArray:
-        outward = planar_rotation(self._yaw)[:, 1] * side
+        outward = self._rotation[:, 1] * side
         pref: FloatArray = -_UP + 0.5 * outward
         return pref
 
@@ -349,7 +374,7 @@ class WalkingUser:
         return joints
 
     def _hanging_arm(self, shoulder: FloatArray, side: float) -> tuple[FloatArray, FloatArray]:
-        rot = planar_rotation(self._yaw)
+        rot = self._rotation
         upper_dir = -_UP + 0.1 * side * rot[:, 1]
         fore_dir = -_UP + 0.2 * rot[:, 0]
         elbow = shoulder + self._config.upper_arm * upper_dir / np.linalg.norm(upper_dir)
@@ -468,7 +493,7 @@ class WalkingUser:
         cfg = self._config
         bend_target = cfg.bend_angle if bending else 0.0
         step_bend = cfg.bend_rate * dt
-        self._bend += float(np.clip(bend_target - self._bend, -step_bend, step_bend))
+        self._bend += min(max(bend_target - self._bend, -step_bend), step_bend)
         stumbling = self._active(t, UserEvent.STUMBLE)
         if stumbling and not self._stumbling:
             direction = self._rng.normal(size=3)
@@ -487,7 +512,7 @@ class WalkingUser:
         cfg = self._config
         pull = self._pull_delay.read(t) if self._holding else None
         if over_speed:
-            out: FloatArray = cfg.over_speed * planar_rotation(self._yaw)[:2, 0]
+            out: FloatArray = cfg.over_speed * self._rotation[:2, 0]
             return out
         if self._behaviour is UserBehaviour.GESTURES or pull is None:
             return np.zeros(2)
@@ -511,30 +536,38 @@ class WalkingUser:
         desired = self._desired_velocity(t, over_speed)
         if self._stumbling:
             desired = desired * cfg.stumble_speed_factor
-        dv = desired - self._velocity
-        dv_norm = float(np.linalg.norm(dv))
+        # planar vectors in floats: numpy's per-call cost exceeds this arithmetic
+        v0x, v0y = self._velocity.tolist()
+        dvx, dvy = (desired - self._velocity).tolist()
+        dv_norm = math.sqrt(dvx * dvx + dvy * dvy)
         if dv_norm > cfg.max_acceleration * dt:
-            dv *= cfg.max_acceleration * dt / dv_norm
-        velocity = self._velocity + dv
-        speed = float(np.linalg.norm(velocity))
+            k = cfg.max_acceleration * dt / dv_norm
+            dvx, dvy = dvx * k, dvy * k
+        vx, vy = v0x + dvx, v0y + dvy
+        speed = math.sqrt(vx * vx + vy * vy)
         if speed > speed_limit:
-            velocity *= speed_limit / speed
+            k = speed_limit / speed
+            vx, vy = vx * k, vy * k
         # heading: people face the way they walk; standing still they keep their heading,
         # except a LEADER, who turns to face the robot it steers (a robot turning on the
         # spot swings the lead's anchor sideways; a person keeps the handle in front)
         facing: float | None = None
         if speed > _FACING_SPEED and not over_speed:
-            facing = math.atan2(velocity[1], velocity[0])
+            facing = math.atan2(vy, vx)
         elif self._leader is not None and not over_speed:
             facing = self._facing_anchor(t)
         if facing is not None:
             turn = wrap_angle(facing - self._yaw)
-            rate = float(np.clip(_YAW_GAIN * turn, -cfg.max_yaw_rate, cfg.max_yaw_rate))
-            self._yaw = wrap_angle(self._yaw + rate * dt)
-        self._velocity = self._move(velocity * dt, clearance) / dt
-        self._counters.max_speed_reached = max(self._counters.max_speed_reached, self.speed)
-        scale = min(self.speed / cfg.comfortable_speed, 1.0)
+            rate = min(max(_YAW_GAIN * turn, -cfg.max_yaw_rate), cfg.max_yaw_rate)
+            self._set_yaw(wrap_angle(self._yaw + rate * dt))
+        mx, my = self._move(np.array((vx * dt, vy * dt)), clearance).tolist()
+        mx, my = mx / dt, my / dt
+        self._velocity = np.array((mx, my))
+        self._speed = math.sqrt(mx * mx + my * my)
+        self._counters.max_speed_reached = max(self._counters.max_speed_reached, self._speed)
+        scale = min(self._speed / cfg.comfortable_speed, 1.0)
         self._phase = (self._phase + math.pi * cfg.step_frequency * scale * dt) % (2.0 * math.pi)
+        self._update_gait()
 
     def _facing_anchor(self, t: float) -> float | None:
         """Bearing (world, rad) of the lead's anchor as the hand feels it, or None."""
@@ -548,17 +581,11 @@ class WalkingUser:
 
     def _place_wrist(self, offset: FloatArray, lowering: bool) -> None:
         """The desired wrist from the gesture ``offset``; the wrist itself while holding."""
-        cfg = self._config
-        if self._bend > 0.0 and not lowering:
-            # the arm keeps its direction in the world while the chest tilts (it hangs
-            # from the shoulder), so θ_V grows with the bend
-            shoulder = self._shoulder(self._side(), gait=False)
-            local = np.array([cfg.neutral_wrist_forward, 0.0, -cfg.neutral_wrist_drop]) + offset
-            self._desired_wrist = self._clip_to_arm(
-                shoulder, shoulder + planar_rotation(self._yaw) @ local
-            )
-        else:
-            self._desired_wrist = self._wrist_from_offset(offset)
+        # bent (and not lowering) the arm keeps its direction in the world while the chest
+        # tilts (it hangs from the shoulder), so θ_V grows with the bend: the grip is then
+        # the upright one, which is what _wrist_from_offset gives in every case
+        del lowering
+        self._desired_wrist = self._wrist_from_offset(offset)
         if self._holding:
             self._wrist = self._desired_wrist.copy()
         else:
@@ -567,27 +594,28 @@ class WalkingUser:
     def _move(self, displacement: FloatArray, clearance: ClearanceFn | None) -> FloatArray:
         """Move the body by ``displacement`` (world, m) unless it would enter an
         obstacle; slides along the free axis, else stays. Returns the actual move."""
-        actual = displacement.copy()
-        if clearance is not None and float(np.linalg.norm(displacement)) > 0.0:
-            candidates = np.array(
-                [displacement, [displacement[0], 0.0], [0.0, displacement[1]], [0.0, 0.0]]
-            )
-            points = self._position + candidates
-            free = np.asarray(clearance(points), dtype=np.float64) >= self._config.body_radius
-            if not free[0]:
+        dx, dy = displacement.tolist()
+        px, py = self._position.tolist()
+        ax, ay = dx, dy
+        if clearance is not None and dx * dx + dy * dy > 0.0:
+            radius = self._config.body_radius
+            # the slides are looked at only when the full move is blocked (the rare case)
+            ahead = np.asarray(clearance(np.array(((px + dx, py + dy),))), dtype=np.float64)
+            if not float(ahead.reshape(-1)[0]) >= radius:
                 self._counters.collisions += 1
                 if not self._counters.in_contact:
                     self._counters.collision_episodes += 1
                 self._counters.in_contact = True
                 # an axis slide is allowed only if it does not go deeper into contact
-                actual = next(
-                    (candidates[i] for i in (1, 2) if free[i]), np.zeros(2, dtype=np.float64)
-                )
+                slides = ((dx, 0.0), (0.0, dy))
+                points = np.array([(px + sx, py + sy) for sx, sy in slides])
+                free = np.asarray(clearance(points), dtype=np.float64) >= radius
+                ax, ay = next((slides[i] for i in (0, 1) if free[i]), (0.0, 0.0))
             else:
                 self._counters.in_contact = False
-        self._position = self._position + actual
-        self._counters.distance_walked += float(np.linalg.norm(actual))
-        return actual
+        self._position = np.array((px + ax, py + ay))
+        self._counters.distance_walked += math.sqrt(ax * ax + ay * ay)
+        return np.array((ax, ay))
 
     def grasp(
         self, handle_world: FloatArray, world: SupportsClearance | ClearanceFn | None = None
@@ -607,11 +635,12 @@ class WalkingUser:
         handle = check_vector("handle_world", handle_world, 3)
         cfg = self._config
         lo, hi = cfg.arm_reach
-        shoulder = self._shoulder(self._side())
-        r = handle - shoulder
-        d = float(np.linalg.norm(r))
+        sx, sy, sz = self._shoulder_xyz(self._side())
+        hx, hy, hz = handle.tolist()
+        rx, ry, rz = hx - sx, hy - sy, hz - sz
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
         if not (lo <= d <= hi):
-            rz = float(r[2])
+            r = np.array((rx, ry, rz))
             rho = float(np.hypot(r[0], r[1]))
             rho_max2 = hi**2 - rz**2
             if rho_max2 <= 0.0:
@@ -620,7 +649,7 @@ class WalkingUser:
             rho_target = min(
                 max(rho, math.sqrt(max(lo**2 - rz**2, 0.0)) + 1e-9), math.sqrt(rho_max2) - 1e-9
             )
-            direction = r[:2] / rho if rho > 1e-9 else planar_rotation(self._yaw)[:2, 0]
+            direction = r[:2] / rho if rho > 1e-9 else self._rotation[:2, 0]
             shift = (rho - rho_target) * direction
             moved = self._move(shift, clearance_of(world))
             self._counters.pulled_steps += 1
