@@ -38,6 +38,7 @@ from intelligent_lead.kinematics.dh import (
 from intelligent_lead.kinematics.ik import IKResult, solve_ik
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.messages import check_time, check_vector
+from intelligent_lead.sim._finite import all_finite
 from intelligent_lead.sim.user import ClearanceFn, SupportsClearance, WalkingUser
 
 __all__ = [
@@ -131,7 +132,7 @@ class LeadArmStats:
 
 def _check_pose(value: FloatArray) -> FloatArray:
     tf = np.asarray(value, dtype=np.float64)
-    if tf.shape != (4, 4) or not np.all(np.isfinite(tf)):
+    if tf.shape != (4, 4) or not all_finite(tf):
         raise InvalidInputError("lead_base_pose_world must be a finite 4x4 transform")
     return tf
 

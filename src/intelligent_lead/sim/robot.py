@@ -70,10 +70,26 @@ def pose_matrix(x: float, y: float, z: float, roll: float, pitch: float, yaw: fl
     ``R = (C_n^b)ᵀ`` with ``C_n^b`` of thesis (2.1); positive pitch lowers the frame's x
     axis in a z-up parent.
     """
-    t = np.eye(4)
-    t[:3, :3] = np.asarray(euler_to_dcm(roll, pitch, yaw)).T  # (2.1)
-    t[:3, 3] = (x, y, z)
-    return t
+    if not (type(roll) is float and type(pitch) is float and type(yaw) is float):
+        t = np.eye(4)
+        t[:3, :3] = np.asarray(euler_to_dcm(roll, pitch, yaw)).T  # (2.1)
+        t[:3, 3] = (x, y, z)
+        return t
+    if not (math.isfinite(roll) and math.isfinite(pitch) and math.isfinite(yaw)):
+        raise InvalidInputError("roll, pitch or yaw has a NaN or an infinity")
+    # the robot's base pose at every physics step: euler_to_dcm's products in floats,
+    # written transposed straight into the transform
+    cf, ct, cp = math.cos(roll), math.cos(pitch), math.cos(yaw)
+    sf, st, sp = math.sin(roll), math.sin(pitch), math.sin(yaw)
+    return np.array(  # (2.1): R = (C_n^b)ᵀ
+        (
+            (ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp, x),
+            (ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp, y),
+            (-st, sf * ct, cf * ct, z),
+            (0.0, 0.0, 0.0, 1.0),
+        ),
+        dtype=np.float64,
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.kinematics.encoder import MAE2_A2, EncoderSpec
 from intelligent_lead.messages import EncoderReading, Frame, check_time
+from intelligent_lead.sim._finite import all_finite
 
 __all__ = ["EncoderModel", "EncoderModelConfig", "Quantisation"]
 
@@ -85,7 +86,7 @@ class EncoderModel:
         """Counts in ``[0, counts_per_rev)`` for ``joint_angles`` (rad), noise included."""
         cfg = self.config
         q = np.asarray(joint_angles, dtype=np.float64)
-        if q.shape != (cfg.n_joints,) or not np.all(np.isfinite(q)):
+        if q.shape != (cfg.n_joints,) or not all_finite(q):
             raise InvalidInputError(
                 f"joint_angles must be a finite ({cfg.n_joints},) vector, got {q.shape}"
             )

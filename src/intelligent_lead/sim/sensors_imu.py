@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.messages import Frame, ImuSample, check_time, check_vector
+from intelligent_lead.sim._finite import all_finite
 
 __all__ = [
     "GRAVITY_WORLD",
@@ -166,7 +167,7 @@ class PoseDifferentiator:
         """
         t = check_time(t)
         tf = np.asarray(pose_world, dtype=np.float64)
-        if tf.shape != (4, 4) or not np.all(np.isfinite(tf)):
+        if tf.shape != (4, 4) or not all_finite(tf):
             raise InvalidInputError("pose_world must be a finite 4x4 transform")
         if self._history and t <= self._history[-1][0]:
             raise TimestampError(f"pose time must increase: {t} <= {self._history[-1][0]}")

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.messages import Frame, LaserScan
+from intelligent_lead.sim._finite import all_finite
 from intelligent_lead.sim.world import World
 
 __all__ = ["LaserConfig", "LaserScanner"]
@@ -126,7 +127,7 @@ class LaserScanner:
             laser_pose_world: ``T_world_laser`` 4×4.
         """
         tf = np.asarray(laser_pose_world, dtype=np.float64)
-        if tf.shape != (4, 4) or not np.all(np.isfinite(tf)):
+        if tf.shape != (4, 4) or not all_finite(tf):
             raise InvalidInputError("laser_pose_world must be a finite 4x4 transform")
         d = tf[:3, :3] @ self._dirs  # beam directions in world (3, N)
         horiz = np.hypot(d[0], d[1])

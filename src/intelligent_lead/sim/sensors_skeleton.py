@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.messages import Frame, Joint, SkeletonFrame
+from intelligent_lead.sim._finite import all_finite
 from intelligent_lead.sim.camera_mount import CameraMount, PanMountConfig
 
 __all__ = ["SkeletonCamera", "SkeletonCameraConfig", "SkeletonCameraStats", "TrackerState"]
@@ -116,7 +117,7 @@ class SkeletonCameraStats:
 
 def _check_pose(name: str, value: FloatArray) -> FloatArray:
     tf = np.asarray(value, dtype=np.float64)
-    if tf.shape != (4, 4) or not np.all(np.isfinite(tf)):
+    if tf.shape != (4, 4) or not all_finite(tf):
         raise InvalidInputError(f"{name} must be a finite 4x4 transform")
     return tf
 
@@ -241,7 +242,7 @@ class SkeletonCamera:
         names = list(joints_world)
         if names:
             pts = np.array([np.asarray(joints_world[j], dtype=np.float64) for j in names])
-            if pts.shape != (len(names), 3) or not np.all(np.isfinite(pts)):
+            if pts.shape != (len(names), 3) or not all_finite(pts):
                 raise InvalidInputError("joint positions must be finite (3,) vectors")
             cam = pts @ world_to_camera[:3, :3].T + world_to_camera[:3, 3]
             seen = self.visible(cam)

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from intelligent_lead.errors import InvalidInputError
+from intelligent_lead.sim._finite import all_finite
 
 __all__ = [
     "DEFAULT_BOX_HEIGHT",
@@ -287,7 +288,7 @@ class World:
         org_in = np.asarray(origins, dtype=np.float64)
         # One shared origin keeps every origin-only term at shape (M,) instead of (N, M).
         org = org_in.reshape(1, 2) if org_in.shape == (2,) else org_in.reshape(n, 2)
-        if not (np.all(np.isfinite(org)) and np.all(np.isfinite(ang))):
+        if not (all_finite(org) and all_finite(ang)):
             raise InvalidInputError("ray origins and angles must be finite")
         # Layout (shapes M, rays N): reducing over the short leading axis is elementwise.
         dx = np.cos(ang)[None, :]
@@ -433,7 +434,7 @@ class World:
 
     def _shape_clearance(self, pts: FloatArray) -> FloatArray:
         """:meth:`clearance` of (N, 2) points to the walls, cylinders and boxes only."""
-        if not np.all(np.isfinite(pts)):
+        if not all_finite(pts):
             raise InvalidInputError("clearance points must be finite")
         px = pts[:, 0:1]
         py = pts[:, 1:2]
