@@ -4,8 +4,9 @@ Thesis §5 (thesis ch. 5): a 6 m × 6 m room with 0.5 m cylinders and clutter (c
 Everything is in the ``world`` frame (origin at the room corner on the floor, z up).
 
 The hot path is :meth:`World.ray_cast`, called by the laser model for 1,081 beams at
-40 Hz. It is fully vectorised: every ray against every shape as broadcast ``(N, M)``
-arrays, with analytic ray–segment, ray–circle and ray–slab (box) intersections. Shapes
+40 Hz: analytic ray–segment (walls and box sides) and ray–circle intersections in one
+compiled loop over rays and shapes (:mod:`~intelligent_lead.sim._ray_kernels`, whose numpy
+fallback broadcasts every ray against every shape), the box tops and the floor vectorised. Shapes
 have a height: a ray that rises or falls (a tilted scan plane) only hits a shape where its
 height ``z(s) = z0 + slope·s`` lies in ``[0, height]``; it lands on the *top* of a cylinder
 or box when it descends into it from above. The floor ``z = 0`` is a separate obstacle
@@ -29,6 +30,7 @@ from scipy import ndimage
 
 from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.sim._finite import all_finite
+from intelligent_lead.sim._ray_kernels import cast_shapes
 
 __all__ = [
     "DEFAULT_BOX_HEIGHT",
@@ -290,59 +292,39 @@ class World:
         org = org_in.reshape(1, 2) if org_in.shape == (2,) else org_in.reshape(n, 2)
         if not (all_finite(org) and all_finite(ang)):
             raise InvalidInputError("ray origins and angles must be finite")
-        # Layout (shapes M, rays N): reducing over the short leading axis is elementwise.
-        dx = np.cos(ang)[None, :]
-        dy = np.sin(ang)[None, :]
-        ox = org[:, 0][None, :]
-        oy = org[:, 1][None, :]
         three_d = origin_height is not None
         z0 = float(origin_height) if origin_height is not None else 0.0
-        slope = (
-            np.zeros((1, n))
-            if slopes is None
-            else np.asarray(slopes, dtype=np.float64).reshape(1, n)
+        slope1 = np.zeros(n) if slopes is None else np.asarray(slopes, dtype=np.float64).reshape(n)
+        best = np.empty(n)
+        ox, oy = org[:, 0].copy(), org[:, 1].copy()
+        cast_shapes(
+            ox,
+            oy,
+            ang,
+            three_d,
+            z0,
+            slope1,
+            self._rs_a,
+            self._rs_e,
+            self._rs_h,
+            self._cyl_c,
+            self._cyl_r2,
+            self._cyl_h,
+            best,
         )
-        best = np.full(n, np.inf)
-
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            if self._rs_a.shape[0]:
-                # Ray o + t·d against segment a + u·e: t = (a−o)×e / d×e, u = (a−o)×d / d×e.
-                ax = self._rs_a[:, 0:1] - ox
-                ay = self._rs_a[:, 1:2] - oy
-                ex = self._rs_e[:, 0:1]
-                ey = self._rs_e[:, 1:2]
-                inv = 1.0 / (dx * ey - dy * ex)
-                t = (ax * ey - ay * ex) * inv
-                u = (ax * dy - ay * dx) * inv
-                ok = (t >= 0) & (u >= 0) & (u <= 1)
-                if three_d:
-                    z = z0 + slope * t
-                    ok &= (z >= 0) & (z <= self._rs_h[:, None])
-                best = np.minimum(best, np.where(ok, t, np.inf).min(axis=0))
-
-            if self._cyl_c.shape[0]:
-                # |o + t·d − c|² = r²: t = −b ± sqrt(b² − (|f|² − r²)), f = o − c, b = f·d.
-                fx = ox - self._cyl_c[:, 0:1]
-                fy = oy - self._cyl_c[:, 1:2]
-                bb = fx * dx + fy * dy
-                disc = bb * bb - (fx * fx + fy * fy - self._cyl_r2[:, None])
-                root = np.sqrt(disc)
-                t_in = -bb - root
-                t = np.where(t_in >= 0, t_in, -bb + root)
-                ok = (disc >= 0) & (t >= 0)
-                if three_d:
-                    z = z0 + slope * t
-                    ok &= (z >= 0) & (z <= self._cyl_h[:, None])
-                best = np.minimum(best, np.where(ok, t, np.inf).min(axis=0))
-
-            if three_d and self._top_min < z0:
-                best = np.minimum(best, self._top_hits(ox, oy, dx, dy, z0, slope))
+        if three_d and self._top_min < z0:
+            slope = slope1.reshape(1, n)
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                tops = self._top_hits(
+                    ox[None, :], oy[None, :], np.cos(ang)[None, :], np.sin(ang)[None, :], z0, slope
+                )
+            best = np.minimum(best, tops)
 
         if self._sdf is not None:
             best = np.minimum(best, self._sphere_trace(org, ang, float(np.max(max_range))))
 
         if three_d:
-            s1 = slope[0]
+            s1 = slope1
             falling = s1 < 0
             floor = np.full(n, np.inf)
             floor[falling] = z0 / -s1[falling]
