@@ -517,16 +517,19 @@ class WalkingUser:
         if self._behaviour is UserBehaviour.GESTURES or pull is None:
             return np.zeros(2)
         # walk so as to cancel the (delayed) pull: the wrist back at its neutral grip
-        desired: FloatArray = cfg.position_gain * pull[:2]
+        gain = cfg.position_gain
+        dx, dy = gain * float(pull[0]), gain * float(pull[1])
         felt = self._anchor_delay.read(t)
         # FOLLOWER and LEADER both walk in the robot's track; the LEADER steers it with
         # gestures (its route sets them), the FOLLOWER only follows
         if felt is not None:
-            desired = desired + self._track.velocity(t, felt, self._position)
-        norm = float(np.linalg.norm(desired))
+            tx, ty = self._track.velocity(t, felt, self._position).tolist()
+            dx, dy = dx + tx, dy + ty
+        norm = math.sqrt(dx * dx + dy * dy)
         if norm > cfg.comfortable_speed:
-            desired = desired * (cfg.comfortable_speed / norm)
-        return desired
+            k = cfg.comfortable_speed / norm
+            dx, dy = dx * k, dy * k
+        return np.array((dx, dy))
 
     def _walk(self, t: float, dt: float, clearance: ClearanceFn | None) -> None:
         """Accelerate toward the desired velocity, face the walking direction, move."""

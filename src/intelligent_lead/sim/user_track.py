@@ -14,6 +14,8 @@ into it (the lead's gate needs the arm in front of the chest).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -54,25 +56,30 @@ class TrackFollower:
                 direction there (zero when unknown).
             position: the user's floor position (world, m), (2,).
         """
-        velocity = np.zeros(2)
+        # the FOLLOWER's planar vectors in floats (250 Hz; numpy's per-call cost dominates)
+        ax, ay, _, fx, fy, _ = anchor.tolist()
+        vx = vy = 0.0
         prev = self._prev
         if prev is not None and t > prev[0]:
-            velocity = (anchor[:2] - prev[1][:2]) / (t - prev[0])
+            span = t - prev[0]
+            vx, vy = (ax - float(prev[1][0])) / span, (ay - float(prev[1][1])) / span
         self._prev = (t, anchor.copy())
-        forward = anchor[3:5]
-        norm = float(np.linalg.norm(forward))
+        norm = math.sqrt(fx * fx + fy * fy)
         if norm > 1e-9:
-            if self._breadcrumbs:
-                target = self.breadcrumb(anchor[:2], position)
-                rel = position - anchor[:2]
-                gap = float(np.linalg.norm(rel))
-                if 1e-9 < gap < self._distance:
-                    unit = rel / gap
-                    target = anchor[:2] + unit * self._distance
-            else:
-                target = anchor[:2] - self._distance * forward / norm
-            track: FloatArray = velocity + self._gain * (target - position)
+            px, py = position.tolist()
+            if not self._breadcrumbs:
+                tx = ax - self._distance * fx / norm
+                ty = ay - self._distance * fy / norm
+                return np.array((vx + self._gain * (tx - px), vy + self._gain * (ty - py)))
+            target = self.breadcrumb(anchor[:2], position)
+            rel = position - anchor[:2]
+            gap = float(np.linalg.norm(rel))
+            if 1e-9 < gap < self._distance:
+                unit = rel / gap
+                target = anchor[:2] + unit * self._distance
+            track: FloatArray = np.array((vx, vy)) + self._gain * (target - position)
             return track
+        velocity = np.array((vx, vy))
         rel = anchor[:2] - position
         dist = float(np.linalg.norm(rel))
         if dist < 1e-9:
