@@ -264,7 +264,7 @@ class DiffDriveRobot:
         self._y = float(start.y)
         self._yaw = float(start.yaw)
         self._wheels = np.zeros(2)  # servo rim speeds [left, right], m/s
-        self._ground = np.zeros(2)  # slipped ground speeds, m/s
+        self._ground = (0.0, 0.0)  # slipped ground speeds (left, right), m/s
         self._distance = 0.0
         self._mount_tf = {name: m.matrix() for name, m in config.mounts.items()}
         # poses of the base and the mounts at the current state; cleared by step()
@@ -284,7 +284,7 @@ class DiffDriveRobot:
     def velocity(self) -> tuple[float, float]:
         """True body velocity (v m/s, ω rad/s) over the last step, slip included."""
         left, right = self._ground
-        return (float(left + right) / 2.0, float(right - left) / self.config.wheel_base)
+        return ((left + right) / 2.0, (right - left) / self.config.wheel_base)
 
     @property
     def wheel_speeds(self) -> tuple[float, float]:
@@ -316,7 +316,8 @@ class DiffDriveRobot:
         dr = min(max(ur + (wr - ur) * decay - wr, -amax), amax)
         self._wheels = np.array((wl + dl, wr + dr))
         slip = 1.0 + cfg.slip_std * self._rng.standard_normal(2) if cfg.slip_std > 0 else 1.0
-        self._ground = self._wheels * slip
+        gl, gr = (self._wheels * slip).tolist()
+        self._ground = (gl, gr)
         v, w = self.velocity
         th = self._yaw
         if abs(w) > 1e-9:

@@ -363,9 +363,10 @@ class ImuModel:
             wave = np.sin(arg)
             accel = accel + cfg.vibration_accel_amplitude * wave[:3]
             gyro = gyro + cfg.vibration_gyro_amplitude * wave[3:]
-        if np.any(np.abs(gyro) > cfg.gyro_range):
+        # the largest magnitude decides (a NaN compares false either way)
+        if np.abs(gyro).max() > cfg.gyro_range:
             self._gyro_saturated += 1
-        if np.any(np.abs(accel) > cfg.accel_range):
+        if np.abs(accel).max() > cfg.accel_range:
             self._accel_saturated += 1
         # np.clip, without its per-call overhead
         gyro = np.minimum(np.maximum(gyro, -cfg.gyro_range), cfg.gyro_range)
