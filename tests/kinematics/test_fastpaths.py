@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from intelligent_lead.kinematics._fk_kernels import revolute_jacobian
 from intelligent_lead.kinematics.dh import (
     DHChain,
     DHConvention,
@@ -59,3 +60,21 @@ def test_position_ik_still_reaches_targets() -> None:
         assert res.converged
         p = forward_kinematics(THESIS_LEAD, res.q)[:3, 3]
         assert np.linalg.norm(p - target) < 1e-6
+
+
+@pytest.mark.parametrize("convention", list(DHConvention))
+def test_compiled_jacobian_equals_its_numpy_twin_bit_for_bit(convention: DHConvention) -> None:
+    # element-wise arithmetic only: numba and numpy round every operation alike
+    rng = np.random.default_rng(14)
+    axis0 = 0 if convention is DHConvention.STANDARD else 1
+    for _ in range(100):
+        chain = _random_chain(rng, convention)
+        q = 3.0 * rng.normal(size=5)
+        frames = joint_transforms(chain, q)
+        tool = frames[-1] @ chain.tool
+        a, b = np.empty((6, 5)), np.empty((6, 5))
+        revolute_jacobian(frames, tool, axis0, a)
+        revolute_jacobian.numpy(frames, tool, axis0, b)
+        np.testing.assert_array_equal(a, b)
+        # the general (batched) code's Jacobian: columns z × (p − o); z
+        np.testing.assert_allclose(a, geometric_jacobian(chain, q[None])[0], rtol=0, atol=1e-13)

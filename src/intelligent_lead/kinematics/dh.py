@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
 from intelligent_lead.geometry.rotations import dcm_to_euler
-from intelligent_lead.kinematics._fk_kernels import revolute_frames
+from intelligent_lead.kinematics._fk_kernels import revolute_frames, revolute_jacobian
 
 __all__ = [
     "DHChain",
@@ -366,17 +366,11 @@ def _jacobian_from_frames(chain: DHChain, frames: FloatArray) -> FloatArray:
     """Geometric Jacobian (..., 6, n) from the link frames (..., n+1, 4, 4)."""
     n = chain.n_joints
     if frames.ndim == 3 and chain._all_revolute:
-        # fast path (one configuration, revolute joints); the same operations as below
+        # fast path (one configuration, revolute joints): the same operations as below,
+        # the element-wise part in one compiled call (the IK asks at 250 Hz)
         end1 = frames[n] @ chain.tool
-        ax = frames[:n] if chain.convention is DHConvention.STANDARD else frames[1:]
-        zx, zy, zz = ax[:, 0, 2], ax[:, 1, 2], ax[:, 2, 2]
-        px, py, pz = end1[0, 3], end1[1, 3], end1[2, 3]
-        dx, dy, dz = px - ax[:, 0, 3], py - ax[:, 1, 3], pz - ax[:, 2, 3]
         jac1 = np.empty((6, n))
-        jac1[0] = zy * dz - zz * dy
-        jac1[1] = zz * dx - zx * dz
-        jac1[2] = zx * dy - zy * dx
-        jac1[3:] = ax[:, :3, 2].T
+        revolute_jacobian(frames, end1, 0 if chain.convention is DHConvention.STANDARD else 1, jac1)
         return jac1
     end = frames[..., n, :, :] @ chain.tool
     p_end = end[..., :3, 3]
