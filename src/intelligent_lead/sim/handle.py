@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, OutOfReachError
 from intelligent_lead.kinematics.dh import (
     DHChain,
@@ -38,7 +39,6 @@ from intelligent_lead.kinematics.dh import (
 from intelligent_lead.kinematics.ik import IKResult, solve_ik
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.messages import check_time, check_vector
-from intelligent_lead.sim._finite import all_finite
 from intelligent_lead.sim.user import ClearanceFn, SupportsClearance, WalkingUser
 
 __all__ = [

@@ -23,10 +23,10 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.kinematics.encoder import MAE2_A2, EncoderSpec
 from intelligent_lead.messages import EncoderReading, Frame, check_time
-from intelligent_lead.sim._finite import all_finite
 
 __all__ = ["EncoderModel", "EncoderModelConfig", "Quantisation"]
 

@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.messages import Frame, LaserScan
-from intelligent_lead.sim._finite import all_finite
 from intelligent_lead.sim.world import World
 
 __all__ = ["LaserConfig", "LaserScanner"]

@@ -37,9 +37,9 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, TimestampError
 from intelligent_lead.messages import Frame, Joint, SkeletonFrame
-from intelligent_lead.sim._finite import all_finite
 from intelligent_lead.sim.camera_mount import CameraMount, PanMountConfig
 
 __all__ = ["SkeletonCamera", "SkeletonCameraConfig", "SkeletonCameraStats", "TrackerState"]

@@ -28,8 +28,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import InvalidInputError
-from intelligent_lead.sim._finite import all_finite
 from intelligent_lead.sim._ray_kernels import cast_shapes
 
 __all__ = [
