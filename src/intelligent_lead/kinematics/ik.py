@@ -28,8 +28,10 @@ from numpy.typing import ArrayLike, NDArray
 from intelligent_lead.errors import InvalidInputError, OutOfReachError
 from intelligent_lead.geometry.quaternion import quat_to_rotation_vector
 from intelligent_lead.geometry.rotations import dcm_to_quat
+from intelligent_lead.kinematics._ik_kernels import dls_position
 from intelligent_lead.kinematics.dh import (
     DHChain,
+    DHConvention,
     _check_q,
     _frames,
     _jacobian_from_frames,
@@ -167,6 +169,44 @@ def solve_ik(
         raise OutOfReachError(
             f"target {np.array2string(p_target, precision=4)} m is {distance:.4f} m from the "
             f"first joint, beyond the chain's total length {reach:.4f} m"
+        )
+
+    if r_target is None and chain._all_revolute:
+        # the lead's case (250 Hz in the simulator): the whole solve in one compiled call
+        n = chain.n_joints
+        q_out = np.empty(n)
+        tool_pose = np.empty((4, 4))
+        pos, iters, ok = dls_position(
+            chain._theta,
+            chain._lk0,
+            chain._lkc,
+            chain._lks,
+            chain.base,
+            chain.tool,
+            0 if chain.convention is DHConvention.STANDARD else 1,
+            p_target,
+            q_start,
+            max_iter,
+            tol,
+            damping,
+            nullspace_gain,
+            max_step,
+            q_out,
+            tool_pose,
+        )
+        if not ok and raise_on_failure:
+            raise OutOfReachError(
+                f"inverse kinematics did not converge in {iters} steps: position error "
+                f"{pos:.3g} m (target {np.array2string(p_target, precision=4)} m likely "
+                "outside the workspace)"
+            )
+        return IKResult(
+            q=q_out,
+            converged=bool(ok),
+            position_error=float(pos),
+            orientation_error=None,
+            iterations=int(iters),
+            tool_pose=tool_pose,
         )
 
     m = 3 if r_target is None else 6
