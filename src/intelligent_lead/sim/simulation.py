@@ -205,6 +205,7 @@ class Simulation:
         self.user, self.arm = self._make_user(rngs[9])
         self._command = WheelCommand(t=0.0, left=0.0, right=0.0)
         self._sample: LeadArmSample | None = None
+        self._sample_t = math.nan  # the physics state _sample belongs to
         self.stats = SimulationStats()
 
         self._clock = Scheduler()
@@ -364,6 +365,7 @@ class Simulation:
             self._sample = couple_user_and_lead(
                 self.user, self.arm, max(t, 1e-9), dt, base, self.world
             )
+            self._sample_t = self.t
             if not self._sample.reached:
                 self.stats.lead_out_of_reach += 1
         self.stats.physics_steps += 1
@@ -408,7 +410,11 @@ class Simulation:
         if self.t <= self._imu_state_t:
             return None
         self._imu_state_t = self.t
-        pose = self.arm.handle_pose_world(self.robot.lead_base_pose_world())
+        sample = self._sample
+        if sample is not None and self._sample_t == self.t:
+            pose = sample.handle_pose_world  # this state's, from the physics step
+        else:
+            pose = self.arm.handle_pose_world(self.robot.lead_base_pose_world())
         return self.imu.measure_pose(self.t, pose)
 
     def _link_imu_task(self, unit: int) -> Callable[[float], InputMessage | None]:
