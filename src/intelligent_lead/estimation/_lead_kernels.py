@@ -727,8 +727,8 @@ def _compensate(
 
 
 def _example_compensate() -> list[tuple[object, ...]]:
-    # IMU inputs from a message (read-only) or not; the base's motion either way
+    # what the filter passes: a message's (read-only) rates, the base motion's own arrays;
+    # any other layout compiles on its first call (each costs about 1.5 s cold)
     x, _ = _example_state()
     z, ro = np.zeros(3), read_only(np.zeros(3))
-    outs = (np.empty(3), np.empty(3), np.empty((3, 6)))
-    return [(x, w, w, m, m, m, 0.01, *outs) for w in (z, ro) for m in (z, ro)]
+    return [(x, ro, ro, z, z, z, 0.01, np.empty(3), np.empty(3), np.empty((3, 6)))]

@@ -192,6 +192,10 @@ class World:
         self._rs_a = np.vstack([self._seg_a, np.array(box_a).reshape(-1, 2)])
         self._rs_e = np.vstack([self._seg_e, np.array(box_e).reshape(-1, 2)])
         self._rs_h = np.concatenate([self._seg_h, np.array(box_h, dtype=np.float64)])
+        # The world does not change; read-only shapes are also what the compiled ray cast
+        # is compiled for before the first scan (warm_up), so no scan compiles another.
+        for arr in (self._rs_a, self._rs_e, self._rs_h, self._cyl_c, self._cyl_r2, self._cyl_h):
+            arr.flags.writeable = False
         tops = np.concatenate([self._cyl_h, self._box_h])
         self._top_min = float(tops.min()) if tops.size else math.inf
         self._sdf: FloatArray | None = None
