@@ -14,7 +14,7 @@ import pytest
 import intelligent_lead
 
 LAYERS = [
-    ("errors", "messages", "atomic", "_jit", "_checks"),
+    ("errors", "messages", "atomic", "input_files", "_jit", "_checks"),
     ("geometry",),
     ("kinematics",),
     ("estimation",),

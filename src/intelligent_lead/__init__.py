@@ -1,7 +1,8 @@
 """intelligent_lead: the Intelligent Lead guide-robot system of Cho (SNU, 2013).
 
 Layers, lowest first (a lower layer never imports a higher one; ``tests/test_layering.py``
-enforces it): ``errors``/``messages``/``atomic``/``_jit`` (compiled kernels)/``_checks``
+enforces it): ``errors``/``messages``/``atomic``/``input_files``/``_jit`` (compiled
+kernels)/``_checks``
 → ``geometry`` → ``kinematics`` → ``estimation`` → ``lead`` → ``navigation`` → ``sim`` →
 ``io`` → ``runtime`` → ``report`` → ``experiments`` → ``studies`` → ``monitor`` → ``cli``.
 """

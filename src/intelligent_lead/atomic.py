@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import IO, Any, Literal, overload
 
 from intelligent_lead.errors import OutputError
+from intelligent_lead.input_files import special_file_kind
 
 __all__ = [
     "atomic_write",
@@ -32,11 +33,17 @@ def check_output_path(path: str | Path) -> Path:
     """``path`` as a Path after checking that a file can be created there.
 
     Raises:
-        OutputError: the folder does not exist or is not a folder, or ``path`` is a folder.
+        OutputError: the folder does not exist or is not a folder, or ``path`` is a folder,
+            a FIFO, a device or a socket.
     """
     target = Path(path)
     if target.is_dir():
         raise OutputError(f"{target}: is a directory, not an output file")
+    kind = special_file_kind(target)
+    if kind is not None:
+        # The rename that makes a write atomic would replace the device node or FIFO
+        # itself (as root, ``-o /dev/null`` would turn /dev/null into a regular file).
+        raise OutputError(f"{target}: is {kind}; outputs are written as regular files")
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.exists():
         raise OutputError(f"{target}: folder {parent} does not exist")

@@ -62,7 +62,9 @@ def _read_table(
     with no usable row is an error naming its first bad row.
     """
     from intelligent_lead.errors import InvalidInputError, LogFormatError
+    from intelligent_lead.input_files import refuse_special_file
 
+    refuse_special_file(path, "CSV file", LogFormatError)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

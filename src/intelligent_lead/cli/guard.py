@@ -1,9 +1,10 @@
 """One error handler for every ``ilead`` command.
 
 :func:`guard_app` wraps each registered command so that, before its body runs, its
-options are checked (:func:`intelligent_lead.cli.validate.check_parameters`, outputs that
-would overwrite an input refused) and, while it runs, an error caused by the input is
-printed as one ``error: …`` line with exit status 2:
+options are checked (:func:`intelligent_lead.cli.validate.check_parameters`; input paths
+that are FIFOs or devices, and outputs that would overwrite an input, refused) and, while
+it runs, an error caused by the input is printed as one ``error: …`` line with exit
+status 2:
 
 * the package's own errors (:class:`~intelligent_lead.errors.IntelligentLeadError`);
 * ``OSError`` (a file that cannot be read or written), named by its file;
@@ -111,7 +112,7 @@ def _fail(message: str) -> typer.Exit:
 
 def guard(func: F) -> F:
     """Wrap one command callback with the checks and the error mapping above."""
-    from intelligent_lead.cli.validate import check_outputs, check_parameters
+    from intelligent_lead.cli.validate import check_inputs, check_outputs, check_parameters
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -119,6 +120,7 @@ def guard(func: F) -> F:
         try:
             opts = _opts(ctx)
             check_parameters(kwargs, opts)
+            check_inputs(kwargs, opts)
             check_outputs(kwargs, opts)
             return func(*args, **kwargs)
         except (typer.Exit, typer.Abort, _cx.ClickException, KeyboardInterrupt):

@@ -28,6 +28,7 @@ __all__ = [
     "RULES",
     "Bound",
     "check_beam_count",
+    "check_inputs",
     "check_parameters",
 ]
 
@@ -135,7 +136,7 @@ RULES: Mapping[str, Bound] = {
 }
 """Bounds by parameter name, shared by every command that has the parameter."""
 
-OUTPUT_PARAMETERS = frozenset({"output", "out", "json_out"})
+OUTPUT_PARAMETERS = frozenset({"output", "out", "json_out", "markdown_out"})
 """Parameters naming something a command writes; never allowed to resolve to an input."""
 
 
@@ -176,7 +177,32 @@ def check_parameters(values: Mapping[str, object], opts: Mapping[str, str]) -> N
             raise InvalidInputError(f"{option_label(name, opts)} is out of range: {value}")
 
 
-_OUTPUT_FILES = ("output", "json_out")  # "out" is a folder for some commands
+_OUTPUT_FILES = ("output", "json_out", "markdown_out")  # "out" is a folder for some commands
+_PATH_STRINGS = ("scenario", "robot", "target")
+"""String parameters that may name a file (a shipped name otherwise)."""
+
+
+def check_inputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
+    """Refuse a path parameter naming a FIFO, a device or a socket, before any work.
+
+    Reading one would block for ever (a FIFO) or never end (``/dev/zero``); writing the
+    ``--demo`` file there would block too.
+
+    Raises:
+        InvalidInputError: naming the option and what the path is.
+    """
+    from intelligent_lead.input_files import special_file_kind
+
+    for name, value in values.items():
+        if name in OUTPUT_PARAMETERS:
+            continue
+        if not isinstance(value, Path) and not (name in _PATH_STRINGS and isinstance(value, str)):
+            continue
+        kind = special_file_kind(value) if str(value) else None
+        if kind is not None:
+            raise InvalidInputError(
+                f"{option_label(name, opts)} {value}: is {kind}, not a regular file"
+            )
 
 
 def check_outputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:

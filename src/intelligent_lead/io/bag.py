@@ -27,6 +27,7 @@ from types import TracebackType
 from typing import Any, Self
 
 from intelligent_lead.errors import LogFormatError
+from intelligent_lead.input_files import refuse_special_file, special_file_kind
 from intelligent_lead.io._cdr_layout import CdrLayouts
 from intelligent_lead.io.mcap_crc import (
     MAX_CHUNK_BYTES,
@@ -240,6 +241,8 @@ class _CorruptIndexedError(Exception):
 
 def _metadata_files(folder: Path) -> set[str]:
     """The storage file names metadata.yaml lists (empty when it cannot be read)."""
+    if special_file_kind(folder / "metadata.yaml") is not None:
+        return set()
     try:
         import yaml
 
@@ -254,6 +257,9 @@ def _metadata_problem(folder: Path) -> str:
     """Why ``folder/metadata.yaml`` is not a usable rosbag2 metadata file ("" if it is)."""
     import yaml
 
+    kind = special_file_kind(folder / "metadata.yaml")
+    if kind is not None:
+        return f"metadata.yaml is {kind}, not a regular file"
     try:
         info = yaml.safe_load((folder / "metadata.yaml").read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
@@ -366,6 +372,12 @@ class LogReader:
             self.truncated = True
 
     def _find_mcap(self) -> Path:
+        mcap = self._choose_mcap()
+        refuse_special_file(mcap, "log file", LogFormatError)
+        return mcap
+
+    def _choose_mcap(self) -> Path:
+        refuse_special_file(self.path, "log", LogFormatError)
         if self.path.is_file():
             return self.path
         if not self.path.is_dir():

@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
 from intelligent_lead.errors import InvalidInputError, ScenarioError
+from intelligent_lead.input_files import refuse_special_file
 
 __all__ = [
     "CellState",
@@ -295,6 +296,7 @@ such as a few-kB PNG that inflates to gigabytes, is refused before it is decoded
 
 def _check_image_size(path: Path) -> None:
     """Refuse an image whose declared size exceeds :data:`MAX_MAP_CELLS`, undecoded."""
+    refuse_special_file(path, "map image", ScenarioError)
     try:
         with path.open("rb") as fh:
             head = fh.read(24)
@@ -357,6 +359,7 @@ def load_map_server(yaml_path: str | Path) -> OccupancyGrid:
         ScenarioError: missing or invalid keys, bad thresholds, unreadable image.
     """
     path = Path(yaml_path)
+    refuse_special_file(path, "map file", ScenarioError)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from intelligent_lead.errors import ConfigurationError
+from intelligent_lead.input_files import refuse_special_file
 from intelligent_lead.navigation.control import ControllerConfig
 from intelligent_lead.navigation.safety import SafetyConfig
 from intelligent_lead.sim.faults import FaultKind, FaultSpec
@@ -410,6 +411,7 @@ def load_spec(path: Path) -> SweepSpec:
     """Read and validate a spec file (or a shipped spec by name, e.g. ``smoke``)."""
     if not path.exists() and path.suffix == "" and (_SPEC_DIR / f"{path}.toml").is_file():
         path = _SPEC_DIR / f"{path}.toml"
+    refuse_special_file(path, "spec", ConfigurationError)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
