@@ -88,6 +88,9 @@ def _run(
             f"--backend must be one of {[k.value for k in BackendKind]}"
         ) from None
     spec = load_spec(spec_path)
+    from intelligent_lead.sim.scenario import load_scenario
+
+    load_scenario(spec.scenario)  # a missing or invalid scenario: refused once, not per run
     db = out or Path("runs") / f"sweep-{spec.name}.sqlite"
 
     def progress(p: SweepProgress) -> None:

@@ -53,6 +53,7 @@ WAYPOINT_KEEPOUT = 0.7
 """No random obstacle centre within this of a waypoint, m."""
 _WALL_MARGIN = 0.2
 _MAX_TRIES = 200
+_MAX_DRAWS_PER_OBSTACLE = 1_000
 
 _NOISE_FIELDS = {
     "laser": ("sigma_near", "sigma_far"),
@@ -101,7 +102,9 @@ def random_cylinders(
     """A valid random obstacle layout (see the module docstring).
 
     Raises:
-        ConfigurationError: no valid layout found in ``_MAX_TRIES`` attempts.
+        ConfigurationError: no valid layout found in ``_MAX_TRIES`` attempts, or the
+            room has no place for all of them (``_MAX_DRAWS_PER_OBSTACLE`` random
+            positions per obstacle tried).
     """
     if count <= 0:
         return ()
@@ -114,7 +117,15 @@ def random_cylinders(
     start = (base.start.x, base.start.y)
     for _ in range(_MAX_TRIES):
         placed: list[Cylinder] = []
+        draws = 0
         while len(placed) < count:
+            draws += 1
+            if draws > _MAX_DRAWS_PER_OBSTACLE * count:
+                # Rejection sampling never ends in a room too small for the obstacles.
+                raise ConfigurationError(
+                    f"cannot place {count} obstacles of radius {radius:g} m in {scenario}: "
+                    f"{draws - 1} random positions tried, {len(placed)} fit"
+                )
             x, y = float(rng.uniform(lo_x, hi_x)), float(rng.uniform(lo_y, hi_y))
             if math.dist((x, y), start) < START_KEEPOUT:
                 continue

@@ -305,6 +305,81 @@ def _check_parameter(name: str) -> None:
         )
 
 
+def _table(raw: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    value = raw.get(key, {})
+    if not isinstance(value, Mapping):
+        raise ConfigurationError(f"[{key}] must be a table of parameter = ..., got {value!r}")
+    return value
+
+
+@dataclass(frozen=True, slots=True)
+class _Domain:
+    """The values a special parameter accepts: ``low ≤ v ≤ high`` (``low < v`` if open)."""
+
+    low: float
+    high: float
+    low_open: bool = False
+    integer: bool = False
+
+    def holds(self, v: float) -> bool:
+        above = v > self.low if self.low_open else v >= self.low
+        return above and v <= self.high and (not self.integer or float(v).is_integer())
+
+    def describe(self) -> str:
+        kind = "an integer" if self.integer else "a number"
+        return f"{kind} in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}]"
+
+
+MAX_RANDOM_OBSTACLES = 1_000
+"""Most random cylinders of ``obstacles.count`` (each is placed by rejection sampling)."""
+
+_SPECIAL_DOMAINS = {
+    "sensors.noise_scale": _Domain(0.0, 1e3),
+    "terrain.roughness": _Domain(0.0, 10.0),
+    "obstacles.count": _Domain(0.0, MAX_RANDOM_OBSTACLES, integer=True),
+    "obstacles.radius": _Domain(0.0, 10.0, low_open=True),
+}
+"""What a special parameter's values may be: checked when the spec is read, not in a worker."""
+
+
+def _check_special_value(where: str, name: str, v: ParamValue) -> None:
+    domain = _SPECIAL_DOMAINS.get(name)
+    if domain is None:
+        return
+    if isinstance(v, str) or not domain.holds(float(v)):
+        raise ConfigurationError(f"{where}: {name} must be {domain.describe()}, got {v!r}")
+
+
+def _check_support(where: str, dist: Distribution, domain: _Domain, what: str) -> None:
+    """Every value ``dist`` can draw lies in ``domain`` (a normal: its mean does)."""
+    values = dist.values if dist.kind is not DistributionKind.NORMAL else dist.values[:1]
+    for v in values:
+        if isinstance(v, str) or not (domain.low <= float(v) <= domain.high):
+            raise ConfigurationError(
+                f"{where}: values must be {what} in [{domain.low:g}, {domain.high:g}], "
+                f"got {dist.kind.value} {list(dist.values)}"
+            )
+
+
+def _check_special_support(where: str, name: str, dist: Distribution) -> None:
+    domain = _SPECIAL_DOMAINS.get(name)
+    if domain is None:
+        return
+    if dist.kind is DistributionKind.CHOICE:
+        for v in dist.values:
+            _check_special_value(where, name, v)
+        return
+    low_high = dist.values if dist.kind is DistributionKind.UNIFORM else dist.values[:1]
+    for v in low_high:
+        if not domain.holds(float(v)) and not (
+            domain.integer and domain.low <= float(v) <= domain.high
+        ):
+            raise ConfigurationError(
+                f"{where}: {name} must be {domain.describe()}, got {dist.kind.value} "
+                f"{list(dist.values)}"
+            )
+
+
 MAX_SWEEP_RUNS = 100_000
 """Most runs one spec may expand to (checked from the sizes, before anything is expanded)."""
 MAX_RUN_DURATION_S = 86_400.0
@@ -326,7 +401,22 @@ def parse_spec(raw: Mapping[str, Any], name: str = "sweep") -> SweepSpec:
     duration = raw.get("duration", 6.0)
     samples = raw.get("samples", 1)
     seed = raw.get("seed", 0)
-    if not isinstance(duration, int | float) or not (math.isfinite(duration) and duration > 0):
+    for key in ("scenario", "name", "description"):
+        if key in raw and not isinstance(raw[key], str):
+            raise ConfigurationError(f"{key} must be a string, got {raw[key]!r}")
+    spec_name = raw.get("name", name)
+    bad_name = not spec_name or len(spec_name) > 100 or spec_name.startswith(".")
+    if "name" in raw and (bad_name or any(c in spec_name for c in "/\\\0")):
+        # The name becomes the default results file runs/sweep-NAME.sqlite.
+        raise ConfigurationError(
+            f"name must be a file-name-safe string (no '/', '\\', leading '.'; at most "
+            f"100 characters), got {spec_name!r}"
+        )
+    if (
+        isinstance(duration, bool)
+        or not isinstance(duration, int | float)
+        or not (math.isfinite(duration) and duration > 0)
+    ):
         raise ConfigurationError(f"duration must be a positive number, got {duration!r}")
     if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
         raise ConfigurationError(f"samples must be a positive integer, got {samples!r}")
@@ -344,17 +434,20 @@ def parse_spec(raw: Mapping[str, Any], name: str = "sweep") -> SweepSpec:
     ):
         raise ConfigurationError("seeds must be a non-empty list of non-negative integers")
     grid = []
-    for key, values in dict(raw.get("grid", {})).items():
+    for key, values in _table(raw, "grid").items():
         _check_parameter(key)
         if not isinstance(values, list) or not values:
             raise ConfigurationError(f"grid.{key}: needs a non-empty list of values")
         grid.append((key, tuple(_value(f"grid.{key}", v) for v in values)))
+        for v in grid[-1][1]:
+            _check_special_value(f"grid.{key}", key, v)
     random = []
-    for key, dist in dict(raw.get("random", {})).items():
+    for key, dist in _table(raw, "random").items():
         _check_parameter(key)
         if key in dict(grid):
             raise ConfigurationError(f"{key} is both in [grid] and [random]")
         random.append((key, Distribution.parse(f"random.{key}", dist)))
+        _check_special_support(f"random.{key}", key, random[-1][1])
     return SweepSpec(
         experiment=experiment,
         scenario=str(raw.get("scenario", "guide_dog")),
@@ -365,7 +458,7 @@ def parse_spec(raw: Mapping[str, Any], name: str = "sweep") -> SweepSpec:
         grid=tuple(sorted(grid)),
         random=tuple(sorted(random, key=lambda kv: kv[0])),
         faults=_parse_faults(raw["faults"]) if "faults" in raw else None,
-        name=str(raw.get("name", name)),
+        name=spec_name,
     )
 
 
@@ -387,13 +480,20 @@ def _parse_faults(raw: object) -> FaultSampling:
             f"faults.kinds: 'all' or a list of {[k.value for k in FaultKind]}"
         ) from None
     per_run = raw.get("per_run", 1)
-    if not isinstance(per_run, int) or not 1 <= per_run <= len(kinds):
+    if isinstance(per_run, bool) or not isinstance(per_run, int) or not 1 <= per_run <= len(kinds):
         raise ConfigurationError(f"faults.per_run must be an integer in [1, {len(kinds)}]")
     start = Distribution.parse("faults.start", raw.get("start", {"uniform": [2.0, 3.0]}))
     duration = Distribution.parse("faults.duration", raw.get("duration", {"uniform": [0.5, 1.5]}))
+    for where, dist in (("faults.start", start), ("faults.duration", duration)):
+        _check_support(where, dist, _Domain(0.0, MAX_RUN_DURATION_S), "seconds")
     params_raw = raw.get("params", {})
-    if not isinstance(params_raw, Mapping):
-        raise ConfigurationError("faults.params must be a table of tables")
+    if not isinstance(params_raw, Mapping) or not all(
+        isinstance(v, Mapping) for v in params_raw.values()
+    ):
+        raise ConfigurationError(
+            "faults.params must be a table of tables (kind = {param = value}), "
+            f"got {params_raw!r}"
+        )
     params = {str(k): dict(v) for k, v in params_raw.items()}
     sampling = FaultSampling(kinds, per_run, start, duration, params)
     # validate the overrides now, not inside a worker
