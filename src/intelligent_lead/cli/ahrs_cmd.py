@@ -78,6 +78,7 @@ def ahrs(
     """Estimate the attitude from gyro, accelerometer and (optional) magnetometer samples."""
     import numpy as np
 
+    from intelligent_lead.cli.validate import check_columns_unique, describe_missing_input
     from intelligent_lead.errors import IntelligentLeadError
     from intelligent_lead.estimation.ahrs import AHRSConfig
     from intelligent_lead.estimation.ahrs_robust import RobustAHRSConfig
@@ -94,6 +95,11 @@ def ahrs(
         raise _fail(f"--gyro-unit must be rad/s or deg/s, got {gyro_unit!r}")
     if acc_unit not in _ACC_UNITS:
         raise _fail(f"--acc-unit must be m/s2 or g, got {acc_unit!r}")
+    if demo is not None and input_csv is not None:
+        raise _fail(
+            f"give an input CSV or --demo, not both (--demo writes {demo}, it would replace "
+            "the input when they are one file)"
+        )
     nav = Frame(frame.lower())
     try:
         if demo is not None:
@@ -115,9 +121,10 @@ def ahrs(
     if input_csv is None:
         raise _fail("give an input CSV (or --demo IMU.csv)")
     if not input_csv.is_file():
-        raise _fail(f"{input_csv} does not exist")
+        raise _fail(describe_missing_input(input_csv))
     with input_csv.open() as fh:
         header = [c.strip() for c in fh.readline().strip().split(",")]
+    check_columns_unique(input_csv, header)
     missing = [c for c in _REQUIRED if c not in header]
     if missing:
         raise _fail(f"{input_csv}: missing column(s) {', '.join(missing)}")

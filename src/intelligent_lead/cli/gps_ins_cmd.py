@@ -33,6 +33,9 @@ GPS_COLUMNS = ("t", "lat", "lon", "height")
 GPS_VELOCITY = ("v_n", "v_e", "v_d")
 MAX_HEIGHT_M = 1.0e5
 """Largest |height| of a GPS fix, m (100 km: above it a fix is not from a ground receiver)."""
+MAX_IMU_GAP_S = 60.0
+"""Largest step between IMU rows, s; a later row is a bad row (a clock jump, not a
+dropout the strapdown integration could bridge). The lead CSV's limit is the same."""
 MAX_REPORTED_ROWS = 10
 """Bad rows named one by one on stderr; the rest are only counted."""
 OUTPUT_COLUMNS = (
@@ -53,7 +56,11 @@ OUTPUT_COLUMNS = (
 
 
 def _read_table(
-    path: Path, required: tuple[str, ...], optional: tuple[str, ...], bad: list[str]
+    path: Path,
+    required: tuple[str, ...],
+    optional: tuple[str, ...],
+    bad: list[str],
+    max_gap: float = math.inf,
 ) -> tuple[list[str], list[tuple[int, list[float]]]]:
     """Rows of the wanted columns as floats, with their 1-based line numbers.
 
@@ -61,6 +68,7 @@ def _read_table(
     does not increase) is skipped and described in ``bad`` as ``path:line: why``; a file
     with no usable row is an error naming its first bad row.
     """
+    from intelligent_lead.cli.validate import check_columns_unique
     from intelligent_lead.errors import InvalidInputError, LogFormatError
     from intelligent_lead.input_files import refuse_special_file
 
@@ -80,6 +88,7 @@ def _read_table(
             continue
         if header is None:
             header = [c.strip() for c in row]
+            check_columns_unique(path, header)
             missing = [c for c in required if c not in header]
             if missing:
                 raise LogFormatError(
@@ -88,7 +97,7 @@ def _read_table(
             columns = list(required) + [c for c in optional if c in header]
             index = {c: header.index(c) for c in columns}
             continue
-        problem = _row_problem(row, header, columns, index, last_t)
+        problem = _row_problem(row, header, columns, index, last_t, max_gap)
         if problem:
             bad.append(f"{path}:{line_no}: {problem}")
             continue
@@ -103,7 +112,12 @@ def _read_table(
 
 
 def _row_problem(
-    row: list[str], header: list[str], columns: list[str], index: dict[str, int], last_t: float
+    row: list[str],
+    header: list[str],
+    columns: list[str],
+    index: dict[str, int],
+    last_t: float,
+    max_gap: float,
 ) -> str:
     """Why a data row cannot be used ("" when it can)."""
     if len(row) != len(header):
@@ -119,6 +133,8 @@ def _row_problem(
     t = float(row[index[columns[0]]])
     if t <= last_t:
         return f"t = {t} does not increase"
+    if math.isfinite(last_t) and t - last_t > max_gap:
+        return f"t = {t} jumps {t - last_t:g} s after the previous row (at most {max_gap:g} s)"
     return ""
 
 
@@ -133,8 +149,23 @@ def read_imu_csv(
     """
     import numpy as np
 
-    columns, rows = _read_table(path, IMU_COLUMNS, MAG_COLUMNS, bad if bad is not None else [])
+    from intelligent_lead.cli.validate import imu_rows_in_range
+    from intelligent_lead.errors import InvalidInputError
+
+    skipped = bad if bad is not None else []
+    already = len(skipped)
+    columns, rows = _read_table(path, IMU_COLUMNS, MAG_COLUMNS, skipped, MAX_IMU_GAP_S)
+    total = len(rows) + len(skipped) - already
     data = np.array([r for _, r in rows], dtype=np.float64)
+    usable = imu_rows_in_range(data)
+    out_of_range = [
+        f"{path}:{rows[k][0]}: gyro, specific force or magnetometer out of physical range"
+        for k in np.flatnonzero(~usable)
+    ]
+    skipped += out_of_range
+    if not np.any(usable):
+        raise InvalidInputError(f"{skipped[already]} (every one of the {total} IMU row(s) is bad)")
+    data = data[usable]
     mag = data[:, 7:10] if all(c in columns for c in MAG_COLUMNS) else None
     return data[:, 0], data[:, 1:4], data[:, 4:7], mag
 
@@ -205,7 +236,7 @@ def register(app: typer.Typer) -> None:
         decimate: int = typer.Option(1, help="Write every N-th IMU-rate row."),
     ) -> None:
         """Fuse an IMU log and a GPS log with the error-state EKF of thesis §3.2."""
-        from intelligent_lead.errors import IntelligentLeadError
+        from intelligent_lead.errors import IntelligentLeadError, InvalidInputError
         from intelligent_lead.estimation.gps_ins import GpsInsConfig
         from intelligent_lead.estimation.gps_ins_run import AlignmentConfig, run_gps_ins
 
@@ -213,6 +244,17 @@ def register(app: typer.Typer) -> None:
         try:
             t, gyro, accel, mag = read_imu_csv(imu_csv, bad)
             fixes = read_gps_csv(gps_csv, bad)
+            if t.size < 2:
+                raise InvalidInputError(
+                    f"{imu_csv}: {t.size} usable IMU row(s); at least 2 are needed"
+                    + (f" (first bad row: {bad[0]})" if bad else "")
+                )
+            if not any(t[0] <= fix.t <= t[-1] for fix in fixes):
+                raise InvalidInputError(
+                    f"{gps_csv}: no fix lies in the IMU log's time span [{t[0]:g}, {t[-1]:g}] s "
+                    f"of {imu_csv} (fixes from {fixes[0].t:g} to {fixes[-1].t:g} s): "
+                    "do the two files share one clock?"
+                )
             config = GpsInsConfig(
                 position_std=(position_std, position_std, height_std),
                 velocity_std=velocity_std,

@@ -40,6 +40,7 @@ def lead(
     ),
 ) -> None:
     """Compute user distance, speed and turn commands and the gate for every row."""
+    from intelligent_lead.cli.validate import describe_missing_input
     from intelligent_lead.errors import IntelligentLeadError
     from intelligent_lead.lead.gestures import experiment_5_1_trajectory, write_gesture_csv
     from intelligent_lead.lead.offline import process_csv, write_output_csv
@@ -52,13 +53,18 @@ def lead(
     try:
         arms = ArmLengths(upper_arm, forearm)
         config = LeadPipelineConfig(arms=arms, output=OutputConfig(handedness=hand))
+        if demo is not None and input_csv is not None:
+            raise _fail(
+                f"give an input CSV or --demo, not both (--demo writes {demo}, it would "
+                "replace the input when they are one file)"
+            )
         if demo is not None:
             write_gesture_csv(demo, experiment_5_1_trajectory(arms=arms, handedness=hand))
             input_csv = demo
         if input_csv is None:
             raise _fail("give an input CSV (or --demo GESTURES.csv)")
         if not input_csv.is_file():
-            raise _fail(f"{input_csv} does not exist")
+            raise _fail(describe_missing_input(input_csv))
         result = process_csv(input_csv, config, rate)
         write_output_csv(output, result.rows)
     except IntelligentLeadError as exc:

@@ -60,7 +60,9 @@ def run(
     if experiment not in EXPERIMENTS:
         raise _fail(f"unknown experiment {experiment!r}; one of {', '.join(EXPERIMENTS)}")
     if scenario is not None and not scenario.is_file():
-        raise _fail(f"scenario file {scenario} does not exist")
+        from intelligent_lead.cli.validate import describe_missing_input
+
+        raise _fail(f"scenario file {describe_missing_input(scenario)}")
     if max_duration is not None and not max_duration > 0:
         raise _fail("--max-duration must be positive")
     name = experiment if ablation is None else f"{experiment}-{ablation}"

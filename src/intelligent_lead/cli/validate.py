@@ -28,6 +28,7 @@ __all__ = [
     "RULES",
     "Bound",
     "check_beam_count",
+    "check_columns_unique",
     "check_inputs",
     "check_parameters",
 ]
@@ -102,6 +103,8 @@ RULES: Mapping[str, Bound] = {
     "decimate": _count(1, 1_000_000),
     "align_samples": _count(1, 1_000_000),
     "port": _count(0, 65_535),
+    "foxglove": _count(0, 65_535),  # a WebSocket port
+    "sample": _count(0, 1_000_000),
     # rates, speeds, tolerances
     "rate": _positive(MAX_CONTROL_RATE_HZ),
     "speed": _positive(100.0),
@@ -112,6 +115,8 @@ RULES: Mapping[str, Bound] = {
     "max_duration": _positive(MAX_DURATION_S),
     "timeout": _positive(MAX_DURATION_S),
     "align_seconds": _positive(3_600.0),
+    "tau_acc": Bound(0.01, 3_600.0),  # below a sample period the filter is meaningless
+    "tau_mag": Bound(0.01, 3_600.0),
     "onset": Bound(0.0, MAX_DURATION_S),
     "fault_duration": _positive(MAX_DURATION_S),
     # noise and standard deviations
@@ -133,6 +138,7 @@ RULES: Mapping[str, Bound] = {
     "forearm": _positive(2.0),
     "robot_radius": _positive(10.0),
     "laser_range": _positive(1_000.0),
+    "reference_length": _positive(1e6),
 }
 """Bounds by parameter name, shared by every command that has the parameter."""
 
@@ -252,7 +258,8 @@ def imu_rows_in_range(data: Any) -> Any:
     """Mask of IMU rows ``t, gyr×3, acc×3[, mag×3]`` that are finite and physically possible.
 
     A gyro of 10³⁰⁰ rad/s is not a measurement; such rows are skipped and counted like
-    NaN rows instead of overflowing the quaternion integration.
+    NaN rows instead of overflowing the quaternion integration. So is a magnetometer
+    reading of exactly zero on every axis.
     """
     import numpy as np
 
@@ -260,7 +267,12 @@ def imu_rows_in_range(data: Any) -> Any:
     with np.errstate(invalid="ignore", over="ignore"):
         gyro_ok = np.all(np.abs(data[:, 1:4]) <= MAX_GYRO_RAD_S, axis=1)
         accel_ok = np.all(np.abs(data[:, 4:7]) <= MAX_ACCEL_M_S2, axis=1)
-        mag_ok = np.all(np.abs(data[:, 7:]) <= 1e9, axis=1) if data.shape[1] > 7 else True
+        # A magnetometer reading exactly (0, 0, 0) is a disconnected sensor, not a field.
+        mag_ok = (
+            np.all(np.abs(data[:, 7:]) <= 1e9, axis=1) & np.any(data[:, 7:] != 0, axis=1)
+            if data.shape[1] > 7
+            else True
+        )
         time_ok = np.abs(data[:, 0]) <= 1e10
     return finite & gyro_ok & accel_ok & mag_ok & time_ok
 
@@ -279,3 +291,31 @@ def refuse_overwriting_map(output: Path, map_yaml: Path) -> None:
     except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError):
         pass  # the map loader reports an unreadable map
     refuse_overwriting_inputs([output], inputs)
+
+
+def check_columns_unique(path: Path, header: list[str]) -> None:
+    """Refuse a CSV header that names a column twice (which one would be read?).
+
+    Raises:
+        LogFormatError: naming the repeated columns and their positions (1-based).
+    """
+    from intelligent_lead.errors import LogFormatError
+
+    seen: dict[str, list[int]] = {}
+    for k, name in enumerate(header, start=1):
+        seen.setdefault(name, []).append(k)
+    repeated = {n: at for n, at in seen.items() if len(at) > 1 and n}
+    if repeated:
+        described = "; ".join(
+            f"{n} (columns {', '.join(str(k) for k in at)})" for n, at in repeated.items()
+        )
+        raise LogFormatError(f"{path}: repeated column(s) {described}")
+
+
+def describe_missing_input(path: Path) -> str:
+    """Why ``path`` cannot be read as an input file: missing, a folder, or below a file."""
+    if path.is_dir():
+        return f"{path} is a directory, not a file"
+    if any(parent.exists() and not parent.is_dir() for parent in path.parents):
+        return f"{path}: a parent of it is a file, not a folder"
+    return f"{path} does not exist"

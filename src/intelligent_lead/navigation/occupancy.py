@@ -276,13 +276,15 @@ def read_pgm(path: Path) -> NDArray[np.uint8]:
             raise ScenarioError(f"{path}: PGM data truncated")
         values = np.frombuffer(body, dtype=dtype, count=count).astype(np.float64)
     else:
-        try:
-            values = np.array(raw[pos:].split(), dtype=np.float64)
-        except ValueError as exc:
-            raise ScenarioError(f"{path}: bad P2 PGM data") from exc
-        if values.size < count:
+        words = raw[pos:].split()
+        if len(words) < count:
             raise ScenarioError(f"{path}: PGM data truncated")
-        values = values[:count]
+        # Grey levels are decimal integers: "nan", "-5" or "1e3" are not pixels.
+        bad = next((w for w in words[:count] if not w.isdigit()), None)
+        if bad is not None:
+            shown = bad[:20].decode("latin-1")
+            raise ScenarioError(f"{path}: bad P2 PGM value {shown!r} (decimal 0..{maxval})")
+        values = np.array(words[:count], dtype=np.float64)
     if np.any(values > maxval):
         raise ScenarioError(f"{path}: PGM value above maxval {maxval}")
     grey = np.round(values * (255.0 / maxval)).astype(np.uint8)
@@ -292,6 +294,14 @@ def read_pgm(path: Path) -> NDArray[np.uint8]:
 MAX_MAP_CELLS = 25_000_000
 """Most cells of a map image (5000 × 5000: a 250 m square at 5 cm); a larger image,
 such as a few-kB PNG that inflates to gigabytes, is refused before it is decoded."""
+
+
+MAX_ORIGIN_M = 1.0e7
+"""Largest |x|, |y| of a map origin, m (beyond the Earth's radius it is not a place)."""
+MIN_RESOLUTION_M = 1.0e-4
+"""Finest map cell, m (0.1 mm)."""
+MAX_RESOLUTION_M = 1.0e3
+"""Coarsest map cell, m (1 km)."""
 
 
 def _check_image_size(path: Path) -> None:
@@ -382,8 +392,11 @@ def load_map_server(yaml_path: str | Path) -> OccupancyGrid:
     if mode != "trinary":
         raise ScenarioError(f"{path}: only mode 'trinary' is supported, got {mode!r}")
     resolution = _number(meta, "resolution", path)
-    if resolution <= 0:
-        raise ScenarioError(f"{path}: resolution must be positive, got {resolution}")
+    if not MIN_RESOLUTION_M <= resolution <= MAX_RESOLUTION_M:
+        raise ScenarioError(
+            f"{path}: resolution must be in [{MIN_RESOLUTION_M:g}, {MAX_RESOLUTION_M:g}] "
+            f"m/cell, got {resolution}"
+        )
     occupied_thresh = _number(meta, "occupied_thresh", path)
     free_thresh = _number(meta, "free_thresh", path)
     if not 0.0 <= free_thresh < occupied_thresh <= 1.0:
@@ -400,6 +413,10 @@ def load_map_server(yaml_path: str | Path) -> OccupancyGrid:
         raise ScenarioError(f"{path}: origin must be numbers, got {origin!r}") from exc
     if not all(math.isfinite(v) for v in (ox, oy, oyaw)):
         raise ScenarioError(f"{path}: origin must be finite, got {origin!r}")
+    if max(abs(ox), abs(oy)) > MAX_ORIGIN_M or abs(oyaw) > 4 * math.pi:
+        raise ScenarioError(
+            f"{path}: origin {origin!r} is beyond ±{MAX_ORIGIN_M:g} m or its yaw beyond ±4π rad"
+        )
     negate = meta["negate"]
     if negate not in (0, 1) or isinstance(negate, float):
         raise ScenarioError(f"{path}: negate must be 0 or 1, got {negate!r}")
