@@ -2,9 +2,10 @@
 
 :func:`expect_bad_input` runs ``ilead ARGV`` in-process (typer's CliRunner: fast enough for
 hundreds of cases) and asserts what every bad input must give: exit status 2, one
-``error: …`` line (naming ``names`` when given), no traceback, at most ``seconds`` of wall
-time and ``megabytes`` of growth of the process's peak resident memory (``ru_maxrss``, a
-high-water mark, so a transient spike counts), and input files byte-for-byte unchanged.
+``error: …`` line (naming ``names`` when given), the last line on stderr, no traceback,
+at most ``seconds`` of wall time and ``megabytes`` of growth of the process's peak
+resident memory (``ru_maxrss``, a high-water mark, so a transient spike counts), and
+input files byte-for-byte unchanged.
 A sample runs as a real process under an address-space limit (``test_processes.py``).
 """
 
@@ -82,6 +83,8 @@ def expect_bad_input(
     assert "Traceback" not in text, shown
     errors = [line for line in text.splitlines() if line.startswith("error: ")]
     assert len(errors) == 1, shown
+    # One line: nothing (a YAML parser's second line, say) follows it on stderr.
+    assert result.stderr.rstrip().splitlines()[-1] == errors[0], shown
     for name in names:
         assert name in errors[0], f"{name!r} not named: {shown}"
     assert elapsed < seconds, f"{elapsed:.1f} s: {shown}"

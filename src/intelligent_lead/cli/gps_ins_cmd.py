@@ -270,7 +270,9 @@ def register(app: typer.Typer) -> None:
                 t, gyro, accel, fixes, config, alignment, mag=mag, decimate=decimate
             )
         except IntelligentLeadError as exc:
-            typer.echo(f"error: {exc}", err=True)
+            from intelligent_lead.cli.guard import one_line
+
+            typer.echo(f"error: {one_line(exc)}", err=True)
             raise typer.Exit(2) from None
         _write_track(output, track)
         for message in bad[:MAX_REPORTED_ROWS]:

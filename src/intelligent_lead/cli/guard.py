@@ -32,7 +32,7 @@ from typer.core import TyperGroup
 
 from intelligent_lead.errors import IntelligentLeadError
 
-__all__ = ["EXIT_BAD_INPUT", "GuardedGroup", "describe_input_error", "guard_app"]
+__all__ = ["EXIT_BAD_INPUT", "GuardedGroup", "describe_input_error", "guard_app", "one_line"]
 
 EXIT_BAD_INPUT = 2
 F = TypeVar("F", bound=Callable[..., Any])
@@ -50,8 +50,12 @@ _cx: Any = _click_module("exceptions")
 _globals: Any = _click_module("globals")
 
 
-def _one_line(text: str) -> str:
+def one_line(text: object) -> str:
+    """``text`` on one line (a YAML or TOML parser's message spans several)."""
     return " ".join(str(text).split()) or "invalid input"
+
+
+_one_line = one_line
 
 
 def _input_files(values: dict[str, Any]) -> list[str]:

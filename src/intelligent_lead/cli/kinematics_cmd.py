@@ -91,7 +91,9 @@ def kinematics(
         sigma_theta = quantisation_std(MAE2_A2)
         cov = handle_position_covariance(chain, q, sigma_theta)
     except IntelligentLeadError as exc:
-        typer.echo(f"error: {exc}", err=True)
+        from intelligent_lead.cli.guard import one_line
+
+        typer.echo(f"error: {one_line(exc)}", err=True)
         raise typer.Exit(code=2) from exc
 
     name = "modified (Craig)" if chain.convention is DHConvention.MODIFIED else "standard (Fu)"

@@ -22,7 +22,9 @@ log_app = typer.Typer(
 
 
 def _fail(message: str) -> typer.Exit:
-    typer.echo(f"error: {message}", err=True)
+    from intelligent_lead.cli.guard import one_line
+
+    typer.echo(f"error: {one_line(message)}", err=True)
     return typer.Exit(code=2)
 
 

@@ -20,7 +20,9 @@ __all__ = ["parse_numbers", "register"]
 
 
 def _fail(message: str) -> typer.Exit:
-    typer.echo(f"error: {message}", err=True)
+    from intelligent_lead.cli.guard import one_line
+
+    typer.echo(f"error: {one_line(message)}", err=True)
     return typer.Exit(code=2)
 
 

@@ -64,7 +64,9 @@ def sweep(
                 raise typer.BadParameter(f"unexpected argument {results}")
             _run(Path(target), backend, address, workers, out, quiet)
     except IntelligentLeadError as exc:
-        typer.echo(f"error: {exc}", err=True)
+        from intelligent_lead.cli.guard import one_line
+
+        typer.echo(f"error: {one_line(exc)}", err=True)
         raise typer.Exit(2) from exc
 
 
