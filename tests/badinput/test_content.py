@@ -203,3 +203,34 @@ def test_p2_pixels_that_are_not_grey_levels(pixels: str, tmp_path: Path) -> None
     (tmp_path / "p2.pgm").write_text(f"P2\n2 1\n255\n{pixels}\n", encoding="ascii")
     argv = ["navigate", str(yaml), "--start", "0.01,0.01,0", "--goal", "0.05,0.01"]
     expect_bad_input(argv, [yaml], names=["p2.pgm", pixels.split()[0]])
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return fixtures.small_log(tmp_path_factory.mktemp("content-log"))
+
+
+@pytest.mark.parametrize("where", ["non_empty", "inside_the_log", "a_file", "below_a_file"])
+def test_unusable_replay_folder(where: str, tmp_path: Path, log: Path) -> None:
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "keep.txt").write_text("mine", encoding="utf-8")
+    (tmp_path / "file").write_text("mine", encoding="utf-8")
+    out = {
+        "non_empty": tmp_path / "full",
+        "inside_the_log": log / "replay",
+        "a_file": tmp_path / "file",
+        "below_a_file": tmp_path / "file" / "replay",
+    }[where]
+    expect_bad_input(
+        ["replay", str(log), "-o", str(out)], [log, tmp_path / "full"], names=["output"]
+    )
+    assert not (log / "replay").exists()
+
+
+@pytest.mark.parametrize("where", ["folder", "the_spec"])
+def test_unusable_sweep_results_file(where: str, tmp_path: Path) -> None:
+    spec = tmp_path / "spec.toml"
+    spec.write_text(BASE_SPEC, encoding="utf-8")
+    out = tmp_path if where == "folder" else spec
+    argv = ["sweep", str(spec), "--out", str(out), "--quiet"]
+    expect_bad_input(argv, [spec], names=[str(out)], seconds=10)

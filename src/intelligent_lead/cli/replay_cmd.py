@@ -56,6 +56,19 @@ def _check_remap(log: Path, topics: dict[str, str]) -> None:
         )
 
 
+def _check_target(target: Path, log: Path) -> None:
+    """Refuse an output folder that holds anything, or lies inside the log's folder."""
+    if target.exists() and not target.is_dir():
+        raise _fail(f"output {target} exists and is not a folder")
+    if any(parent.exists() and not parent.is_dir() for parent in target.parents):
+        raise _fail(f"output {target}: a parent of it is a file, not a folder")
+    if target.is_dir() and any(target.iterdir()):
+        raise _fail(f"output directory {target} exists already and is not empty")
+    bag_dir = log.resolve() if log.is_dir() else log.resolve().parent
+    if target.resolve() == bag_dir or bag_dir in target.resolve().parents:
+        raise _fail(f"output {target} lies inside the log {bag_dir}; the log is never changed")
+
+
 def replay(
     log: Path = typer.Argument(..., help="The recorded bag directory (or its .mcap file)."),
     out: Path | None = typer.Option(
@@ -99,6 +112,7 @@ def replay(
         known = ", ".join(m.value for m in DriveMode)
         raise _fail(f"unknown mode {mode!r}; known: {known}") from None
     target = out if out is not None else log.parent / f"{log.name.removesuffix('.mcap')}_replay"
+    _check_target(target, log)
     try:
         if topics:
             _check_remap(log, topics)

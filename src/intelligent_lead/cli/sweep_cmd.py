@@ -89,6 +89,10 @@ def _run(
         raise ConfigurationError(
             f"--backend must be one of {[k.value for k in BackendKind]}"
         ) from None
+    if out is not None:
+        from intelligent_lead.atomic import check_output_path
+
+        check_output_path(out)  # the results file: not a folder, its folder exists
     spec = load_spec(spec_path)
     from intelligent_lead.sim.scenario import load_scenario
 

@@ -221,7 +221,12 @@ def check_outputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None
         if isinstance(target, Path):
             check_output_path(target)  # before any work: the folder exists, not a folder
     inputs = [v for k, v in values.items() if k not in OUTPUT_PARAMETERS and isinstance(v, Path)]
-    inputs += [Path(v) for k, v in values.items() if k == "scenario" and isinstance(v, str)]
+    # A string naming an existing file is an input; "report", "guide_robot" are names.
+    inputs += [
+        Path(v)
+        for k, v in values.items()
+        if k in _PATH_STRINGS and isinstance(v, str) and v and Path(v).is_file()
+    ]
     if outputs and inputs:
         refuse_overwriting_inputs(outputs, inputs)
     # Two different outputs that are one file would let the second clobber the first.
