@@ -234,3 +234,15 @@ def test_unusable_sweep_results_file(where: str, tmp_path: Path) -> None:
     out = tmp_path if where == "folder" else spec
     argv = ["sweep", str(spec), "--out", str(out), "--quiet"]
     expect_bad_input(argv, [spec], names=[str(out)], seconds=10)
+
+
+@pytest.mark.parametrize(
+    ("meta", "named"),
+    [("[1, 2]", "expected an object"), ("{}", "missing key 'start_pose'")],
+    ids=["a_list", "no_keys"],
+)
+def test_barn_world_json_without_its_keys(meta: str, named: str, tmp_path: Path) -> None:
+    (tmp_path / "world_0.json").write_text(meta, encoding="utf-8")
+    (tmp_path / "world_0.yaml").write_text("x: 1\n", encoding="utf-8")
+    argv = ["navigate-benchmark", "--dev", str(tmp_path), "--no-family", "--workers", "1"]
+    expect_bad_input(argv, [tmp_path], names=["world_0.json", named])

@@ -193,7 +193,14 @@ def dev_cases(folder: str | Path) -> tuple[BenchmarkCase, ...]:
             gx, gy = (float(v) for v in data["goal"])
             length = float(data["path_length_m"])
             fill = float(data["checks"]["field_fill_fraction"])
-        except (OSError, KeyError, TypeError, ValueError) as exc:
+        except KeyError as exc:
+            raise ScenarioError(f"{meta}: missing key {exc}") from exc
+        except (TypeError, IndexError) as exc:
+            raise ScenarioError(
+                f"{meta}: expected an object with start_pose [x, y, yaw], goal [x, y], "
+                f"path_length_m and checks.field_fill_fraction ({exc})"
+            ) from exc
+        except (OSError, ValueError) as exc:
             raise ScenarioError(f"{meta}: {exc}") from exc
         yaml_path = meta.with_suffix(".yaml")
         band = difficulty_band(fill).value
