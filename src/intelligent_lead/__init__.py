@@ -2,9 +2,9 @@
 
 Layers, lowest first (a lower layer never imports a higher one; ``tests/test_layering.py``
 enforces it): ``errors``/``messages``/``atomic``/``input_files``/``_jit`` (compiled
-kernels)/``_checks``
-→ ``geometry`` → ``kinematics`` → ``estimation`` → ``lead`` → ``navigation`` → ``sim`` →
-``io`` → ``runtime`` → ``report`` → ``experiments`` → ``studies`` → ``monitor`` → ``cli``.
+kernels)/``_checks`` → ``geometry`` → ``kinematics`` → ``estimation`` → ``lead`` →
+``navigation`` → ``sim`` → ``io`` → ``runtime`` → ``report`` → ``experiments`` →
+``studies`` → ``monitor`` → ``cli``.
 """
 
 from __future__ import annotations
