@@ -96,6 +96,42 @@ revolute_frames = Kernel(
 """``revolute_frames(θ₀, q, K0, Kc, Ks, base)`` → ``[T_0, …, T_n]`` (n+1, 4, 4), (2.7)."""
 
 
+def _revolute_jacobian(frames: FloatArray, end: FloatArray, axis0: int, J: FloatArray) -> None:
+    # element-wise products and differences only: the same operations as the numpy twin
+    n = J.shape[1]
+    px, py, pz = end[0, 3], end[1, 3], end[2, 3]
+    for i in range(n):
+        f = frames[axis0 + i]
+        zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
+        dx, dy, dz = px - f[0, 3], py - f[1, 3], pz - f[2, 3]
+        J[0, i] = zy * dz - zz * dy
+        J[1, i] = zz * dx - zx * dz
+        J[2, i] = zx * dy - zy * dx
+        J[3, i], J[4, i], J[5, i] = zx, zy, zz
+
+
+def _revolute_jacobian_np(frames: FloatArray, end: FloatArray, axis0: int, J: FloatArray) -> None:
+    n = J.shape[1]
+    ax = frames[axis0 : axis0 + n]
+    zx, zy, zz = ax[:, 0, 2], ax[:, 1, 2], ax[:, 2, 2]
+    dx, dy, dz = end[0, 3] - ax[:, 0, 3], end[1, 3] - ax[:, 1, 3], end[2, 3] - ax[:, 2, 3]
+    J[0] = zy * dz - zz * dy
+    J[1] = zz * dx - zx * dz
+    J[2] = zx * dy - zy * dx
+    J[3:] = ax[:, :3, 2].T
+
+
+revolute_jacobian = Kernel(
+    _revolute_jacobian,
+    _revolute_jacobian_np,
+    examples=lambda: [(np.zeros((3, 4, 4)), np.eye(4), 0, np.empty((6, 2)))],
+)
+"""``revolute_jacobian(frames, T, axis0, J)``: the geometric Jacobian ``[z_i × (p − o_i);
+z_i]`` (6, n) into ``J`` from the link frames (n+1, 4, 4) and the tool pose ``T`` (the
+tool point ``p``); ``axis0`` 0 for the standard convention, 1 for the modified. Only
+element-wise arithmetic, so both implementations give the same bits."""
+
+
 def _revolute_wrist(
     theta0: FloatArray,
     q: FloatArray,
@@ -111,14 +147,7 @@ def _revolute_wrist(
     frames = _revolute_frames(theta0, q, k0, kc, ks, base)
     n = q.shape[0]
     _affine_product(frames[n], tool, T)  # (2.7); the tool is rigid
-    for i in range(n):
-        f = frames[axis0 + i]
-        zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
-        dx, dy, dz = T[0, 3] - f[0, 3], T[1, 3] - f[1, 3], T[2, 3] - f[2, 3]
-        J[0, i] = zy * dz - zz * dy
-        J[1, i] = zz * dx - zx * dz
-        J[2, i] = zx * dy - zy * dx
-        J[3, i], J[4, i], J[5, i] = zx, zy, zz
+    _revolute_jacobian(frames, T, axis0, J)
     M = np.empty((3, 3))
     for r in range(3):
         for col in range(3):
@@ -159,7 +188,7 @@ def _revolute_wrist_np(
 revolute_wrist = Kernel(
     _revolute_wrist,
     _revolute_wrist_np,
-    helpers=(_affine_product, _revolute_frames),
+    helpers=(_affine_product, _revolute_frames, _revolute_jacobian),
     examples=lambda: [
         (*_chain_example(), read_only(np.eye(4)), 0, np.empty((4, 4)), np.empty((6, 2)))
     ],
@@ -167,39 +196,3 @@ revolute_wrist = Kernel(
 """``revolute_wrist(θ₀, q, K0, Kc, Ks, base, tool, axis0, T, J)`` → ``det(J_v J_vᵀ)``,
 writing the tool pose into ``T`` (4, 4) and the Jacobian into ``J`` (6, n) (module
 docstring); ``axis0`` 0 for the standard convention, 1 for the modified."""
-
-
-def _revolute_jacobian(frames: FloatArray, end: FloatArray, axis0: int, J: FloatArray) -> None:
-    # element-wise products and differences only: the same operations as the numpy twin
-    n = J.shape[1]
-    px, py, pz = end[0, 3], end[1, 3], end[2, 3]
-    for i in range(n):
-        f = frames[axis0 + i]
-        zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
-        dx, dy, dz = px - f[0, 3], py - f[1, 3], pz - f[2, 3]
-        J[0, i] = zy * dz - zz * dy
-        J[1, i] = zz * dx - zx * dz
-        J[2, i] = zx * dy - zy * dx
-        J[3, i], J[4, i], J[5, i] = zx, zy, zz
-
-
-def _revolute_jacobian_np(frames: FloatArray, end: FloatArray, axis0: int, J: FloatArray) -> None:
-    n = J.shape[1]
-    ax = frames[axis0 : axis0 + n]
-    zx, zy, zz = ax[:, 0, 2], ax[:, 1, 2], ax[:, 2, 2]
-    dx, dy, dz = end[0, 3] - ax[:, 0, 3], end[1, 3] - ax[:, 1, 3], end[2, 3] - ax[:, 2, 3]
-    J[0] = zy * dz - zz * dy
-    J[1] = zz * dx - zx * dz
-    J[2] = zx * dy - zy * dx
-    J[3:] = ax[:, :3, 2].T
-
-
-revolute_jacobian = Kernel(
-    _revolute_jacobian,
-    _revolute_jacobian_np,
-    examples=lambda: [(np.zeros((3, 4, 4)), np.eye(4), 0, np.empty((6, 2)))],
-)
-"""``revolute_jacobian(frames, T, axis0, J)``: the geometric Jacobian ``[z_i × (p − o_i);
-z_i]`` (6, n) into ``J`` from the link frames (n+1, 4, 4) and the tool pose ``T`` (the
-tool point ``p``); ``axis0`` 0 for the standard convention, 1 for the modified. Only
-element-wise arithmetic, so both implementations give the same bits."""

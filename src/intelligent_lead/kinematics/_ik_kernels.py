@@ -28,6 +28,7 @@ from intelligent_lead.kinematics._fk_kernels import (
     _affine_product,
     _revolute_frames,
     _revolute_frames_np,
+    _revolute_jacobian,
 )
 
 __all__ = ["dls_position"]
@@ -95,21 +96,14 @@ def _dls_position(
     gain = nullspace_gain
     iterations = 0
     converged = pos_err < tol
-    J = np.empty((3, n))
+    J = np.empty((6, n))
     dq = np.empty(n)
     pull = np.empty(n)
     q_new = np.empty(n)
     T_new = np.empty((4, 4))
     while not converged and iterations < max_iter:
         iterations += 1
-        px, py, pz = T[0, 3], T[1, 3], T[2, 3]
-        for i in range(n):
-            f = frames[axis0 + i]
-            zx, zy, zz = f[0, 2], f[1, 2], f[2, 2]
-            dx, dy, dz = px - f[0, 3], py - f[1, 3], pz - f[2, 3]
-            J[0, i] = zy * dz - zz * dy
-            J[1, i] = zz * dx - zx * dz
-            J[2, i] = zx * dy - zy * dx
+        _revolute_jacobian(frames, T, axis0, J)  # the linear rows 0-2 are used
         a00 = a01 = a02 = a11 = a12 = a22 = 0.0
         for i in range(n):
             j0, j1, j2 = J[0, i], J[1, i], J[2, i]
@@ -235,7 +229,7 @@ def _example() -> list[tuple[object, ...]]:
 dls_position = Kernel(
     _dls_position,
     _dls_position_np,
-    helpers=(_affine_product, _revolute_frames, _spd3_solve),
+    helpers=(_affine_product, _revolute_frames, _revolute_jacobian, _spd3_solve),
     examples=_example,
 )
 """``dls_position(θ₀, K0, Kc, Ks, base, tool, axis0, p, q₀, max_iter, tol, λ₀, k, max_step,

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from intelligent_lead.errors import InvalidInputError, OutOfReachError
 from intelligent_lead.geometry.quaternion import quat_to_rotation_vector
 from intelligent_lead.geometry.rotations import dcm_to_quat
-from intelligent_lead.kinematics._ik_kernels import dls_position
+from intelligent_lead.kinematics._ik_kernels import _spd3_solve, dls_position
 from intelligent_lead.kinematics.dh import (
     DHChain,
     DHConvention,
@@ -76,27 +76,11 @@ def _eye(n: int) -> FloatArray:
 def _solve_spd3(a: FloatArray, shift: float, b: FloatArray) -> FloatArray:
     """``(a + shift I)⁻¹ b`` for a symmetric positive semi-definite 3 × 3 ``a``, shift > 0.
 
-    Cofactors in plain floats (LAPACK's call overhead dominates at this size).
+    Cofactors in plain floats (LAPACK's call overhead dominates at this size): the compiled
+    solve's own helper.
     """
     (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
-    a00 += shift
-    a11 += shift
-    a22 += shift
-    b0, b1, b2 = b.tolist()
-    c00 = a11 * a22 - a12 * a12
-    c01 = a02 * a12 - a01 * a22
-    c02 = a01 * a12 - a02 * a11
-    c11 = a00 * a22 - a02 * a02
-    c12 = a01 * a02 - a00 * a12
-    c22 = a00 * a11 - a01 * a01
-    r = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02)
-    return np.array(
-        (
-            (c00 * b0 + c01 * b1 + c02 * b2) * r,
-            (c01 * b0 + c11 * b1 + c12 * b2) * r,
-            (c02 * b0 + c12 * b1 + c22 * b2) * r,
-        )
-    )
+    return np.array(_spd3_solve(a00, a01, a02, a11, a12, a22, shift, *b.tolist()))
 
 
 def _parse_target(target: ArrayLike) -> tuple[FloatArray, FloatArray | None]:
