@@ -18,9 +18,12 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import pytest
 import typer
 import typer.testing
 from typer.testing import CliRunner
+
+from tests.badinput import fixtures
 
 SECONDS = 20.0
 MEGABYTES = 200.0
@@ -91,3 +94,15 @@ def expect_bad_input(
     assert peak / 2**20 < megabytes, f"{peak / 2**20:.0f} MB: {shown}"
     assert _digest(inputs) == before, "an input changed: " + shown
     return errors[0]
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Well-formed inputs beside the bad one of a case: IMU and GPS CSVs, a map, a log."""
+    root = tmp_path_factory.mktemp("good")
+    return {
+        "imu": fixtures.imu_csv(root / "imu.csv"),
+        "gps": fixtures.gps_csv(root / "gps.csv"),
+        "map": fixtures.map_yaml(root),
+        "log": fixtures.small_log(root),
+    }

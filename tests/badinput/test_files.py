@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.badinput import fixtures
 from tests.badinput.conftest import expect_bad_input
 
 
@@ -71,17 +70,6 @@ COMMANDS: dict[str, list[str]] = {
     "replay-scenario": ["replay", "{log}", "--scenario", "{X}", "-o", "{out}/rp"],
     "live-scenario": ["live", "--scenario", "{X}"],
 }
-
-
-@pytest.fixture(scope="module")
-def good(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("good")
-    return {
-        "imu": fixtures.imu_csv(root / "imu.csv"),
-        "gps": fixtures.gps_csv(root / "gps.csv"),
-        "map": fixtures.map_yaml(root),
-        "log": fixtures.small_log(root),
-    }
 
 
 def _argv(template: list[str], values: dict[str, Path]) -> list[str]:

@@ -34,17 +34,6 @@ def _zero_link(path: Path) -> Path:
 SPECIAL: dict[str, Callable[[Path], Path]] = {"fifo": _fifo, "dev_zero": _zero_link}
 
 
-@pytest.fixture(scope="module")
-def good(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("good-special")
-    return {
-        "imu": fixtures.imu_csv(root / "imu.csv"),
-        "gps": fixtures.gps_csv(root / "gps.csv"),
-        "map": fixtures.map_yaml(root),
-        "log": fixtures.small_log(root),
-    }
-
-
 @pytest.mark.timeout(60)
 @pytest.mark.parametrize("kind", sorted(SPECIAL))
 @pytest.mark.parametrize("command", sorted(COMMANDS))
