@@ -19,7 +19,6 @@ Correspondence with Robotics Toolbox for Python (``roboticstoolbox``): a ``DHLin
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import Enum
 from functools import lru_cache
@@ -27,6 +26,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import ConfigurationError, InvalidInputError
 from intelligent_lead.geometry.rotations import dcm_to_euler
 from intelligent_lead.kinematics._fk_kernels import revolute_frames, revolute_jacobian
@@ -200,8 +200,7 @@ def _check_q(chain: DHChain, q: ArrayLike) -> FloatArray:
         raise InvalidInputError(
             f"q must have {chain.n_joints} joint values in its last axis, got shape {a.shape}"
         )
-    # the sum is finite for finite values (barring overflow, then the full test decides)
-    if not math.isfinite(float(a.sum())) and not np.all(np.isfinite(a)):
+    if not all_finite(a):
         raise InvalidInputError("joint values have a NaN or an infinity")
     return a
 

@@ -25,6 +25,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import InvalidInputError, OutOfReachError
 from intelligent_lead.geometry.quaternion import quat_to_rotation_vector
 from intelligent_lead.geometry.rotations import dcm_to_quat
@@ -85,7 +86,7 @@ def _solve_spd3(a: FloatArray, shift: float, b: FloatArray) -> FloatArray:
 
 def _parse_target(target: ArrayLike) -> tuple[FloatArray, FloatArray | None]:
     t = np.asarray(target, dtype=np.float64)
-    if not math.isfinite(float(t.sum())) and not np.all(np.isfinite(t)):
+    if not all_finite(t):
         raise InvalidInputError("IK target has a NaN or an infinity")
     if t.shape == (3,):
         return t, None
