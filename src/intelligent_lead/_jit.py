@@ -7,7 +7,11 @@ with a numpy implementation of the same maths:
 
 * nothing is imported or compiled at import time: the first call imports numba and
   compiles the loops with ``cache=True`` (the machine code is kept on disk, so only a
-  cold first run pays the compile time, about a second per kernel);
+  cold first run pays the compile time, one to a few seconds per kernel);
+* :func:`warm_up` resolves every kernel before a loop starts; when the first one is not
+  on disk yet (a fresh install, or edited sources) it hands part of the others to
+  helper processes, so that a cold start compiles on every core it may use (the
+  machine code they write to the cache is then loaded here);
 * without numba (a core dependency, but an environment may lack it), or with
   ``ILEAD_JIT=0`` in the environment, or when compiling fails, the numpy version runs;
   the results agree to rounding (tests check both paths against each other and against
@@ -18,15 +22,29 @@ with a numpy implementation of the same maths:
 
 from __future__ import annotations
 
+import importlib
 import os
+import subprocess
+import sys
 import types
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 __all__ = ["JIT_ENV", "Kernel", "jit_enabled", "read_only", "status", "warm_up"]
 
 JIT_ENV = "ILEAD_JIT"
 """Environment variable: ``0`` keeps every kernel on its numpy implementation."""
+
+COMPILE_WORKERS = 4
+"""At most this many processes (this one included) compile a cold cache."""
+
+_CHILD_CODE = (
+    "import sys; from intelligent_lead._jit import _compile_named; _compile_named(sys.argv[1:])"
+)
+
+_CHILD_TIMEOUT = 900.0
+"""Seconds a compiling helper process may take before it is stopped (this process then
+compiles what it left)."""
 
 _KERNELS: list[Kernel] = []
 
@@ -99,6 +117,21 @@ class Kernel:
         self._fn, self._reason = compiled, "numba"
         return result
 
+    @property
+    def compiled_here(self) -> bool:
+        """True when this process compiled machine code for the kernel (no cache hit)."""
+        stats = getattr(self._fn, "stats", None)
+        return bool(stats is not None and getattr(stats, "cache_misses", None))
+
+    def _cost(self) -> int:
+        """Compile-time weight: functions compiled (kernel and helpers) × signatures."""
+        return (1 + len(self._helpers)) * (len(self._examples()) if self._examples else 0)
+
+    def _resolve_examples(self) -> None:
+        if self._examples is not None:
+            for args in self._examples():
+                self(*args)
+
     def _with_compiled_helpers(self, njit: Callable[..., Any]) -> Callable[..., Any]:
         """``loops`` with its helpers' global names bound to their compiled versions.
 
@@ -141,15 +174,82 @@ def read_only(a: Any) -> Any:
     return a
 
 
-def warm_up() -> dict[str, str]:
+def warm_up(workers: int | None = None) -> dict[str, str]:
     """Resolve every kernel that has an example now (import numba, load or compile the
     machine code), so that a real-time loop does not pay it on its first tick; returns
-    :func:`status`."""
+    :func:`status`.
+
+    When the first unresolved kernel had to be compiled, the cache is taken to be cold
+    and the remaining ones are shared with up to ``workers − 1`` helper processes
+    (default: the usable cores, at most :data:`COMPILE_WORKERS`); a helper that fails
+    only leaves its share to be compiled here.
+    """
+    pending = [k for k in _KERNELS if k._examples is not None and k._fn is None]
+    if pending:
+        first = pending.pop(0)
+        first._resolve_examples()
+        if pending and first.compiled_here:
+            _compile_in_helpers(pending, _usable_cores() if workers is None else workers)
     for kernel in _KERNELS:
-        if kernel._examples is not None:
-            for args in kernel._examples():
-                kernel(*args)
+        kernel._resolve_examples()  # a cache hit for what the helpers compiled
     return status()
+
+
+def _usable_cores() -> int:
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not on every platform
+        n = os.cpu_count() or 1
+    return min(n, COMPILE_WORKERS)
+
+
+def _compile_in_helpers(kernels: Sequence[Kernel], workers: int) -> None:
+    """Compile ``kernels`` in ``workers`` processes, this one included (cost-balanced
+    shares: the heaviest kernel first to the least loaded process)."""
+    if workers < 2 or not sys.executable:
+        return
+    shares: list[list[Kernel]] = [[] for _ in range(min(workers, len(kernels)))]
+    loads = [0] * len(shares)
+    for kernel in sorted(kernels, key=Kernel._cost, reverse=True):
+        i = loads.index(min(loads))
+        shares[i].append(kernel)
+        loads[i] += kernel._cost()
+    # the helpers import the package from where this process found it
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    children = []
+    for share in shares[1:]:
+        names = [f"{k._loops.__module__}:{k.name}" for k in share]
+        try:
+            children.append(
+                subprocess.Popen(
+                    [sys.executable, "-c", _CHILD_CODE, *names],
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+        except OSError:  # cannot start a process here: compile it all in this one
+            shares[0].extend(share)
+    for kernel in shares[0]:
+        kernel._resolve_examples()
+    for child in children:
+        try:
+            child.wait(timeout=_CHILD_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
+def _compile_named(names: Sequence[str]) -> None:
+    """A helper process's work: resolve the kernels named ``module:name`` (writing the
+    on-disk cache the parent then loads)."""
+    wanted = set(names)
+    for module in sorted({n.partition(":")[0] for n in names}):
+        importlib.import_module(module)
+    for kernel in _KERNELS:
+        if f"{kernel._loops.__module__}:{kernel.name}" in wanted:
+            kernel._resolve_examples()
 
 
 def status() -> dict[str, str]:

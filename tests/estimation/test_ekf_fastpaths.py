@@ -6,8 +6,11 @@ import copy
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 from scipy.stats import chi2
 
+from intelligent_lead.errors import NotPositiveDefiniteError
 from intelligent_lead.estimation import _quat, ekf
 from intelligent_lead.estimation.lead_ekf import BaseMotion, LeadEKF, lead_dynamics, lead_jacobian
 from intelligent_lead.estimation.lead_model import half_xi_dcm as _half_xi_dcm
@@ -101,3 +104,44 @@ def test_half_xi_dcm() -> None:
         q = rng.normal(size=4)
         q /= np.linalg.norm(q)
         np.testing.assert_allclose(_half_xi_dcm(q), 0.5 * _quat.xi(q) @ _quat.dcm_nb(q), atol=1e-15)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.floats(-3.0, 3.0), min_size=9, max_size=9),
+    st.floats(-2.0, 2.0),
+    st.floats(-12.0, 12.0),
+)
+def test_check_covariance_3x3_decides_as_lapack(
+    entries: list[float], shift: float, log_scale: float
+) -> None:
+    """The 3 × 3 scalar path accepts exactly the matrices LAPACK's Cholesky factors, and
+    returns numpy's symmetrisation bit for bit (cases within 1e-9 of singular skipped)."""
+    A = np.reshape(entries, (3, 3))
+    P = (A @ A.T + shift * np.eye(3)) * 10.0**log_scale
+    eig = np.linalg.eigvalsh(P)
+    assume(abs(eig.min()) > 1e-9 * max(abs(eig).max(), 1e-300))
+    try:
+        np.linalg.cholesky(P)
+        lapack_ok = True
+    except np.linalg.LinAlgError:
+        lapack_ok = False
+    if lapack_ok:
+        out = ekf.check_covariance("P", P)
+        assert out.dtype == np.float64
+        np.testing.assert_array_equal(out, 0.5 * (P + P.T))
+    else:
+        with pytest.raises(NotPositiveDefiniteError, match="not positive definite"):
+            ekf.check_covariance("P", P)
+
+
+def test_check_covariance_3x3_symmetry_and_integers() -> None:
+    with pytest.raises(NotPositiveDefiniteError, match="not symmetric"):
+        ekf.check_covariance("P", np.array([[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+    # a rounding-level asymmetry is accepted and averaged away
+    P = np.diag([2.0, 3.0, 4.0])
+    P[0, 1], P[1, 0] = 0.1, 0.1 * (1.0 + 1e-12)
+    out = ekf.check_covariance("P", P)
+    assert out[0, 1] == out[1, 0]
+    np.testing.assert_array_equal(ekf.check_covariance("P", np.eye(3, dtype=np.int64)), np.eye(3))
+    assert ekf.check_covariance("P", np.eye(3, dtype=np.int64)).dtype == np.float64

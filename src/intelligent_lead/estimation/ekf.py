@@ -87,12 +87,12 @@ def check_covariance(name: str, P: FloatArray) -> FloatArray:
     """
     if not all_finite(P):
         raise NotPositiveDefiniteError(f"{name} has non-finite entries")
-    scale = float(np.max(np.abs(P))) if P.size else 0.0
-    asym = float(np.max(np.abs(P - P.T))) if P.size else 0.0
-    if asym > _SYMMETRY_RTOL * max(scale, 1e-300) + 1e-300:
-        raise NotPositiveDefiniteError(
-            f"{name} is not symmetric (max |P − Pᵀ| = {asym:.3g}, max |P| = {scale:.3g})"
-        )
+    if P.shape == (3, 3):
+        # the pose filter's and most sensors' size: plain floats, no LAPACK call
+        return _check_covariance_3(name, P.tolist())
+    scale = float(np.abs(P).max()) if P.size else 0.0
+    asym = float(np.abs(P - P.T).max()) if P.size else 0.0
+    _check_symmetric(name, asym, scale)
     Ps = 0.5 * (P + P.T)
     try:
         np.linalg.cholesky(Ps)
@@ -102,6 +102,38 @@ def check_covariance(name: str, P: FloatArray) -> FloatArray:
             f"{name} is not positive definite (smallest eigenvalue {eig:.3g})"
         ) from None
     return Ps
+
+
+def _check_symmetric(name: str, asym: float, scale: float) -> None:
+    if asym > _SYMMETRY_RTOL * max(scale, 1e-300) + 1e-300:
+        raise NotPositiveDefiniteError(
+            f"{name} is not symmetric (max |P − Pᵀ| = {asym:.3g}, max |P| = {scale:.3g})"
+        )
+
+
+def _check_covariance_3(name: str, rows: list[list[float]]) -> FloatArray:
+    """:func:`check_covariance` of a finite 3 × 3 matrix given as rows of floats.
+
+    The same tests in scalars: the symmetry tolerance, then the pivots of the Cholesky
+    factorisation ``Ps = L Lᵀ`` (all positive exactly when ``Ps`` is positive definite)."""
+    (a, b, c), (d, e, f), (g, h, i) = rows
+    scale = max(abs(a), abs(b), abs(c), abs(d), abs(e), abs(f), abs(g), abs(h), abs(i))
+    _check_symmetric(name, max(abs(b - d), abs(c - g), abs(f - h)), scale)
+    b = d = 0.5 * (b + d)
+    c = g = 0.5 * (c + g)
+    f = h = 0.5 * (f + h)
+    Ps = np.array([[a, b, c], [d, e, f], [g, h, i]], dtype=np.float64)
+    # Cholesky pivots: a, e − l₁₀², i − l₂₀² − l₂₁²
+    if a > 0.0:
+        l10 = b / math.sqrt(a)
+        l20 = c / math.sqrt(a)
+        p1 = e - l10 * l10
+        if p1 > 0.0 and i - l20 * l20 - ((f - l20 * l10) / math.sqrt(p1)) ** 2 > 0.0:
+            return Ps
+    eig = float(np.linalg.eigvalsh(Ps).min())
+    raise NotPositiveDefiniteError(
+        f"{name} is not positive definite (smallest eigenvalue {eig:.3g})"
+    )
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -118,7 +150,7 @@ class GaussianState:
     def __post_init__(self) -> None:
         x = _as_vector("x", self.x).copy()
         P = _as_matrix("P", self.P, (x.size, x.size))
-        P = check_covariance("P", P).copy()
+        P = check_covariance("P", P)  # a new array: the symmetrised copy
         x.flags.writeable = False
         P.flags.writeable = False
         object.__setattr__(self, "x", x)

@@ -454,6 +454,8 @@ def simulate(
 
     plant = _HeldPlant(sim) if definition.hold_still else sim
     warm_up()  # load the compiled kernels outside the measured loop
+    if writer is not None:
+        writer.prepare()  # and generate the log's serialisers
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     try:
