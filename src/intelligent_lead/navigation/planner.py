@@ -8,28 +8,16 @@ exact start and goal replace the first and last cell centres.
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead.errors import InvalidInputError, NoPathError
+from intelligent_lead.navigation._astar_kernel import astar
 from intelligent_lead.navigation.occupancy import OccupancyGrid, inflate
 
 __all__ = ["astar_cells", "line_of_sight", "plan_path", "simplify_cells"]
-
-_SQRT2 = math.sqrt(2.0)
-_MOVES = (
-    (1, 0, 1.0),
-    (-1, 0, 1.0),
-    (0, 1, 1.0),
-    (0, -1, 1.0),
-    (1, 1, _SQRT2),
-    (1, -1, _SQRT2),
-    (-1, 1, _SQRT2),
-    (-1, -1, _SQRT2),
-)
 
 
 def astar_cells(
@@ -42,49 +30,26 @@ def astar_cells(
 
     A step into cell ``n`` costs its length (1 or √2 cells) times ``1 + cost[n]``;
     ``cost`` (≥ 0, the grid's shape) defaults to 0: the shortest path. The heuristic
-    never overestimates, so the path is optimal for the cost.
+    never overestimates, so the path is optimal for the cost. Ties between equally cheap
+    paths go the same way on every run (the search is :mod:`._astar_kernel`'s).
     """
-    rows, cols = blocked.shape
-    if cost is not None and (cost.shape != blocked.shape or bool(np.any(cost < 0))):
-        raise InvalidInputError("cost must be ≥ 0 with the grid's shape")
-    extra = cost.tolist() if cost is not None else None
+    occupied = np.array(blocked, dtype=np.bool_, order="C")  # own copy: one compiled layout
+    rows, cols = occupied.shape
+    if cost is None:
+        extra = np.zeros((rows, cols))
+    else:
+        extra = np.array(cost, dtype=np.float64, order="C")
+        if extra.shape != occupied.shape or not bool((extra >= 0).all()):
+            raise InvalidInputError("cost must be ≥ 0 with the grid's shape")
     for name, (r, c) in (("start", start), ("goal", goal)):
         if not (0 <= r < rows and 0 <= c < cols):
             raise InvalidInputError(f"{name} cell {(r, c)} is outside the grid")
-        if blocked[r, c]:
+        if occupied[r, c]:
             raise NoPathError(f"{name} cell {(r, c)} is inside an (inflated) obstacle")
-
-    def h(r: int, c: int) -> float:
-        dr, dc = abs(r - goal[0]), abs(c - goal[1])
-        return (dr + dc) + (_SQRT2 - 2.0) * min(dr, dc)
-
-    g = {start: 0.0}
-    parent: dict[tuple[int, int], tuple[int, int]] = {}
-    heap = [(h(*start), 0.0, start)]
-    closed: set[tuple[int, int]] = set()
-    while heap:
-        _, g_cost, node = heapq.heappop(heap)
-        if node in closed:
-            continue
-        if node == goal:
-            path = [node]
-            while path[-1] in parent:
-                path.append(parent[path[-1]])
-            return path[::-1]
-        closed.add(node)
-        r, c = node
-        for dr, dc, step in _MOVES:
-            nr, nc = r + dr, c + dc
-            if not (0 <= nr < rows and 0 <= nc < cols) or blocked[nr, nc]:
-                continue
-            if dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]):
-                continue  # no corner cutting
-            new = g_cost + step * (1.0 + extra[nr][nc]) if extra is not None else g_cost + step
-            if new < g.get((nr, nc), math.inf):
-                g[(nr, nc)] = new
-                parent[(nr, nc)] = node
-                heapq.heappush(heap, (new + h(nr, nc), new, (nr, nc)))
-    raise NoPathError(f"no path from cell {start} to cell {goal}")
+    path = astar(occupied, int(start[0]), int(start[1]), int(goal[0]), int(goal[1]), extra)
+    if not path.shape[0]:
+        raise NoPathError(f"no path from cell {start} to cell {goal}")
+    return [(r, c) for r, c in path.tolist()]
 
 
 def line_of_sight(blocked: NDArray[np.bool_], a: tuple[int, int], b: tuple[int, int]) -> bool:
