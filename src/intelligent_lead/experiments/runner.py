@@ -453,6 +453,8 @@ def simulate(
         return bool(fired_at) and record.t >= fired_at[0] + definition.settle - 1e-9
 
     plant = _HeldPlant(sim) if definition.hold_still else sim
+    if progress is not None:
+        progress(0.0, duration, options.label)  # shown while a cold cache compiles
     warm_up()  # load the compiled kernels outside the measured loop
     if writer is not None:
         writer.prepare()  # and generate the log's serialisers
