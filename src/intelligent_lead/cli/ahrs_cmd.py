@@ -9,7 +9,9 @@ Input columns: ``t`` (s), ``gyr_x gyr_y gyr_z`` (body; ``--gyro-unit`` rad/s or 
 ``acc_x acc_y acc_z`` (specific force; ``--acc-unit`` m/s2 or g), optional
 ``mag_x mag_y mag_z`` (any unit). The sampling rate comes from ``t``. Output columns
 exactly ``t qw qx qy qz roll pitch yaw`` (attitude of the body in the chosen navigation
-frame, rad), one row per valid input sample. Rows with a NaN/inf are skipped and counted.
+frame, rad), one row per valid input sample. Rows with a NaN/inf (or a cell that is not a
+number) are skipped and counted. UTF-8 (with or without a byte-order mark) or UTF-16 text,
+any line ending, quoted cells, blank lines and ``#`` comment lines are read as such.
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ def ahrs(
     import numpy as np
 
     from intelligent_lead.cli.validate import check_columns_unique, describe_missing_input
-    from intelligent_lead.errors import IntelligentLeadError
+    from intelligent_lead.errors import IntelligentLeadError, InvalidInputError
     from intelligent_lead.estimation.ahrs import AHRSConfig
     from intelligent_lead.estimation.ahrs_robust import RobustAHRSConfig
     from intelligent_lead.estimation.ahrs_sim import simulate_imu_csv
@@ -124,21 +126,24 @@ def ahrs(
         raise _fail("give an input CSV (or --demo IMU.csv)")
     if not input_csv.is_file():
         raise _fail(describe_missing_input(input_csv))
-    with input_csv.open() as fh:
-        header = [c.strip() for c in fh.readline().strip().split(",")]
+    from intelligent_lead.input_files import check_sample_interval, csv_rows
+
+    rows = csv_rows(input_csv, "IMU CSV")
+    if not rows:
+        raise _fail(f"{input_csv}: no header row")
+    header = [c.strip() for c in rows[0][1]]
     check_columns_unique(input_csv, header)
     missing = [c for c in _REQUIRED if c not in header]
     if missing:
         raise _fail(f"{input_csv}: missing column(s) {', '.join(missing)}")
     has_mag = all(c in header for c in _MAG) and not no_mag
-    try:
-        data = np.genfromtxt(input_csv, delimiter=",", skip_header=1, dtype=np.float64, ndmin=2)
-    except ValueError as exc:
-        raise _fail(f"{input_csv}: unreadable ({exc})") from None
-    if data.size == 0:
+    if len(rows) < 2:
         raise _fail(f"{input_csv}: no data rows")
-    if data.shape[1] != len(header):
-        raise _fail(f"{input_csv}: {data.shape[1]} columns, header names {len(header)}")
+    for line, row in rows[1:]:
+        if len(row) != len(header):
+            raise _fail(f"{input_csv}:{line}: {len(row)} fields, header names {len(header)}")
+    # A cell that is not a number reads as NaN: its row is skipped and counted below.
+    data = np.array([[_number(c) for c in row] for _, row in rows[1:]], dtype=np.float64)
     cols = [header.index(c) for c in _REQUIRED + (_MAG if has_mag else ())]
     used = data[:, cols]
     from intelligent_lead.cli.validate import imu_rows_in_range
@@ -155,6 +160,7 @@ def ahrs(
     if np.any(np.diff(used[:, 0]) <= 0):
         bad = int(np.argmax(np.diff(used[:, 0]) <= 0)) + 1
         raise _fail(f"{input_csv}: time is not strictly increasing at valid row {bad + 1}")
+    check_sample_interval(input_csv, used[:, 0].tolist(), error=InvalidInputError)
     if used.shape[0] < align_samples:
         raise _fail(
             f"{input_csv}: {used.shape[0]} valid row(s), fewer than --align-samples "
@@ -186,6 +192,13 @@ def ahrs(
         f"NaN/inf skipped; {summary}",
         err=True,
     )
+
+
+def _number(cell: str) -> float:
+    try:
+        return float(cell)
+    except ValueError:
+        return float("nan")
 
 
 def _run_robust(used: Any, mag: Any, config: Any) -> tuple[Any, str]:

@@ -11,7 +11,6 @@ exits with code 2 and names the file and line.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -70,22 +69,14 @@ def _read_table(
     """
     from intelligent_lead.cli.validate import check_columns_unique
     from intelligent_lead.errors import InvalidInputError, LogFormatError
-    from intelligent_lead.input_files import refuse_special_file
+    from intelligent_lead.input_files import csv_rows
 
-    refuse_special_file(path, "CSV file", LogFormatError)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise LogFormatError(f"{path}: cannot read ({exc.strerror})") from None
-    reader = csv.reader(text.splitlines())
     header: list[str] | None = None
     rows: list[tuple[int, list[float]]] = []
     index: dict[str, int] = {}
     columns: list[str] = []
     last_t = -math.inf
-    for line_no, row in enumerate(reader, start=1):
-        if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
-            continue
+    for line_no, row in csv_rows(path, "CSV file", LogFormatError):
         if header is None:
             header = [c.strip() for c in row]
             check_columns_unique(path, header)
@@ -151,6 +142,7 @@ def read_imu_csv(
 
     from intelligent_lead.cli.validate import imu_rows_in_range
     from intelligent_lead.errors import InvalidInputError
+    from intelligent_lead.input_files import check_sample_interval
 
     skipped = bad if bad is not None else []
     already = len(skipped)
@@ -166,6 +158,7 @@ def read_imu_csv(
     if not np.any(usable):
         raise InvalidInputError(f"{skipped[already]} (every one of the {total} IMU row(s) is bad)")
     data = data[usable]
+    check_sample_interval(path, data[:, 0].tolist())
     mag = data[:, 7:10] if all(c in columns for c in MAG_COLUMNS) else None
     return data[:, 0], data[:, 1:4], data[:, 4:7], mag
 

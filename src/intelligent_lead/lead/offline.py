@@ -15,7 +15,9 @@ Two input forms, told apart by the header:
 A missing joint is an empty cell. A row that cannot be read (bad number, half a group,
 wrong cell count, time out of order beyond the reorder window) is reported with its line
 number in :attr:`OfflineResult.errors` and produces no messages: nothing is dropped
-silently.
+silently. Blank lines and ``#`` comment lines are not rows; the text may be UTF-8 (with or
+without a byte-order mark) or UTF-16, with any line ending
+(:func:`~intelligent_lead.input_files.csv_rows`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from intelligent_lead.errors import IntelligentLeadError, LogFormatError
+from intelligent_lead.input_files import check_sample_interval, csv_rows
 from intelligent_lead.lead.outputs import ArmLengths, OutputConfig, OutputValues, compute_outputs
 from intelligent_lead.lead.pipeline import LeadPipeline, LeadPipelineConfig
 from intelligent_lead.messages import (
@@ -174,7 +177,9 @@ _COORDINATE_GROUPS = frozenset({*_SKELETON_NAMES, "wrist"})
 def _check_header(path: Path, header: list[str], form: CsvForm) -> None:
     """Refuse a header with unknown names or an incomplete column group (misspelt names
     would otherwise read as "no skeleton" on every row)."""
-    names = [c.strip() for c in header]
+    # An unnamed column (a trailing comma on every line, as spreadsheets export) is not
+    # read, as in the other CSV readers.
+    names = [c.strip() for c in header if c.strip()]
     unknown = [c for c in names if c not in _KNOWN]
     if unknown:
         raise LogFormatError(f"{path}: unknown column(s) {', '.join(unknown)}")
@@ -372,6 +377,19 @@ def _sensor_rows(
     return out, errors, n, pipe.stats.total_late_dropped
 
 
+def _times(body: Iterable[tuple[int, list[str]]], reader: _RowReader) -> list[float]:
+    """The finite ``t`` cells of the rows, in file order (others are left out)."""
+    times = []
+    for _, row in body:
+        try:
+            t = float(reader.cell(row, "t")) if len(row) == reader.width else math.nan
+        except ValueError:
+            continue
+        if math.isfinite(t):
+            times.append(t)
+    return times
+
+
 def process_csv(
     path: Path,
     config: LeadPipelineConfig | None = None,
@@ -391,25 +409,25 @@ def process_csv(
     cfg = config if config is not None else LeadPipelineConfig()
     if not (math.isfinite(rate) and rate > 0):
         raise LogFormatError(f"output rate must be positive, got {rate}")
-    try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            lines = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise LogFormatError(f"cannot read {path}: {exc}") from exc
+    lines = csv_rows(path, "lead CSV", LogFormatError)
     if not lines:
         raise LogFormatError(f"{path} is empty (no header)")
-    reader = _RowReader(lines[0])
+    header = lines[0][1]
+    reader = _RowReader(header)
     if not reader.has("t"):
         raise LogFormatError(f"{path}: header has no 't' column")
-    body = [(k + 2, row) for k, row in enumerate(lines[1:]) if any(c.strip() for c in row)]
+    body = lines[1:]
     if not body:
         raise LogFormatError(f"{path}: no data rows")
     if reader.has("wrist_x"):
-        _check_header(path, lines[0], CsvForm.WRIST)
+        _check_header(path, header, CsvForm.WRIST)
         rows, errors, n = _wrist_rows(body, reader, cfg.arms, cfg.output)
         result = OfflineResult(CsvForm.WRIST, tuple(rows), tuple(errors), n)
     elif reader.has("enc_1"):
-        _check_header(path, lines[0], CsvForm.SENSORS)
+        _check_header(path, header, CsvForm.SENSORS)
+        # Outputs are generated at ``rate`` across the rows' time span: a clock in ms read
+        # as seconds would mean ``rate`` × 1000 outputs per second of recording.
+        check_sample_interval(path, _times(body, reader), error=LogFormatError)
         srows, errors, n, late = _sensor_rows(body, reader, cfg, rate)
         result = OfflineResult(CsvForm.SENSORS, tuple(srows), tuple(errors), n, late)
     else:

@@ -10,7 +10,6 @@ that host time, so a recorded session drives ``ilead live`` as the tracker did.
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -20,6 +19,7 @@ from types import TracebackType
 import numpy as np
 
 from intelligent_lead.errors import DeviceError, LogFormatError
+from intelligent_lead.input_files import csv_rows
 from intelligent_lead.io.drivers._common import Clock, DecoderStats, MonotonicClock
 from intelligent_lead.io.drivers.skeleton import (
     SkeletonConverter,
@@ -50,24 +50,19 @@ def read_skeleton_csv(path: Path) -> list[TrackerFrame]:
         LogFormatError: unreadable file, no ``t`` or ``torso_x`` column, a bad cell, half
             a group, or time going backwards (with the line number).
     """
-    try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            lines = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise LogFormatError(f"cannot read {path}: {exc}") from exc
-    if not lines:
+    rows = csv_rows(path, "skeleton CSV", LogFormatError)
+    if not rows:
         raise LogFormatError(f"{path} is empty (no header)")
-    index = {name.strip(): k for k, name in enumerate(lines[0])}
+    header = rows[0][1]
+    index = {name.strip(): k for k, name in enumerate(header)}
     if "t" not in index or "torso_x" not in index:
         raise LogFormatError(f"{path}: a skeleton CSV needs 't' and 'torso_x' columns")
     groups = [j for j in _GROUPS if f"{j.value}_x" in index]
     frames: list[TrackerFrame] = []
     last = -math.inf
-    for line, row in enumerate(lines[1:], start=2):
-        if not any(c.strip() for c in row):
-            continue
-        if len(row) != len(lines[0]):
-            raise LogFormatError(f"{path}:{line}: {len(row)} cells, header has {len(lines[0])}")
+    for line, row in rows[1:]:
+        if len(row) != len(header):
+            raise LogFormatError(f"{path}:{line}: {len(row)} cells, header has {len(header)}")
         try:
             t = float(row[index["t"]])
             if not math.isfinite(t) or t < last:
