@@ -246,3 +246,37 @@ def test_barn_world_json_without_its_keys(meta: str, named: str, tmp_path: Path)
     (tmp_path / "world_0.yaml").write_text("x: 1\n", encoding="utf-8")
     argv = ["navigate-benchmark", "--dev", str(tmp_path), "--no-family", "--workers", "1"]
     expect_bad_input(argv, [tmp_path], names=["world_0.json", named])
+
+
+def _dev_world(folder: Path) -> Path:
+    import json
+
+    from intelligent_lead.navigation.maps import corridor_map, write_map_server
+
+    write_map_server(corridor_map(), folder / "world_0.yaml")
+    meta = {"start_pose": [1.0, 0.8, 0.0], "goal": [8.0, 0.8], "path_length_m": 7.0,
+            "checks": {"field_fill_fraction": 0.1}}  # fmt: skip
+    (folder / "world_0.json").write_text(json.dumps(meta), encoding="utf-8")
+    return folder
+
+
+@pytest.mark.parametrize("option", ["--json", "--markdown"])
+@pytest.mark.parametrize("which", ["json", "yaml", "image"])
+def test_benchmark_output_onto_a_world_file(option: str, which: str, tmp_path: Path) -> None:
+    """``--json DEV/world_0.json`` replaced the world after the whole benchmark had run."""
+    dev = _dev_world(tmp_path)
+    image = next(p for p in tmp_path.iterdir() if p.suffix in (".pgm", ".png"))
+    target = {"json": dev / "world_0.json", "yaml": dev / "world_0.yaml", "image": image}[which]
+    argv = ["navigate-benchmark", "--dev", str(dev), "--no-family", "--workers", "1"]
+    expect_bad_input([*argv, option, str(target)], [dev], names=[str(target)], seconds=10)
+
+
+def test_a_results_file_beside_the_worlds_is_no_world(tmp_path: Path) -> None:
+    """``world_0.results.json`` in the folder made the sort key int('0.results') fail
+    with a message naming no file."""
+    from intelligent_lead.experiments.navigate_bench import dev_cases
+
+    dev = _dev_world(tmp_path)
+    (dev / "world_0.results.json").write_text("[]", encoding="utf-8")
+    (dev / "world_notes.json").write_text("{}", encoding="utf-8")
+    assert [case.name for case in dev_cases(dev)] == ["world_0"]

@@ -117,3 +117,56 @@ def test_log_whose_metadata_is_a_fifo(tmp_path: Path, good: dict[str, Path]) -> 
     result: object = _invoke(["log", "info", str(log)])
     assert getattr(result, "exit_code", None) == 0, getattr(result, "output", "")
     assert "metadata.yaml is a FIFO" in getattr(result, "output", "")
+
+
+def _loop(path: Path) -> Path:
+    os.symlink(path.with_name("loop_b"), path)
+    os.symlink(path, path.with_name("loop_b"))
+    return path
+
+
+@pytest.mark.parametrize("below", [False, True], ids=["the_loop", "below_the_loop"])
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_symlink_loop_as_input(
+    command: str, below: bool, tmp_path: Path, good: dict[str, Path]
+) -> None:
+    """``replay LOOP`` raised RuntimeError (a traceback) while resolving the output."""
+    loop = _loop(tmp_path / "input.csv")
+    bad = loop / "x.csv" if below else loop
+    (tmp_path / "out").mkdir()
+    argv = _argv(COMMANDS[command], {**good, "X": bad, "out": tmp_path / "out"})
+    expect_bad_input(argv, list(good.values()), names=["loop of symbolic links"])
+
+
+@pytest.mark.parametrize("command", sorted(OUTPUT_COMMANDS))
+def test_symlink_loop_as_output(command: str, tmp_path: Path, good: dict[str, Path]) -> None:
+    loop = _loop(tmp_path / "node")
+    expect_bad_input(
+        _argv(OUTPUT_COMMANDS[command], {**good, "O": loop}),
+        list(good.values()),
+        names=["loop of symbolic links"],
+    )
+    assert loop.is_symlink(), "the link was replaced"
+
+
+@pytest.mark.parametrize("image", ["folder", "loop", "no_suffix"])
+def test_map_image_of_no_image_type_is_named(image: str, tmp_path: Path) -> None:
+    """A map image that was a folder or a link loop gave "unsupported map image type ''"
+    without naming the image."""
+    make = {"folder": _mkdir, "loop": _loop, "no_suffix": _text}[image]
+    yaml = _map_with_image(tmp_path, make, "image")
+    expect_bad_input(
+        ["navigate", str(yaml), "--start", "1,0.8,0", "--goal", "8,0.8"],
+        [yaml],
+        names=[str(tmp_path / "image")],
+    )
+
+
+def _mkdir(path: Path) -> Path:
+    path.mkdir()
+    return path
+
+
+def _text(path: Path) -> Path:
+    path.write_text("P2\n1 1\n255\n0\n", encoding="ascii")
+    return path

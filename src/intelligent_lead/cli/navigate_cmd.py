@@ -147,6 +147,8 @@ def navigate_benchmark(
     """Run ilead navigate (--robot-radius 0.2 --max-speed 1.0 --timeout 100) on BARN worlds."""
     from dataclasses import asdict
 
+    from intelligent_lead.atomic import refuse_overwriting_inputs
+    from intelligent_lead.cli.validate import refuse_overwriting_map
     from intelligent_lead.errors import IntelligentLeadError
     from intelligent_lead.experiments.navigate_bench import (
         BenchmarkRow,
@@ -168,6 +170,15 @@ def navigate_benchmark(
             cases += list(members[:: max(1, sample)])
         if not cases:
             raise _fail("nothing to run: give --dev or --family")
+        # A world's JSON, YAML and image are inputs, refused as outputs before the runs
+        # (--json DEV/world_3.json replaced the world after the whole benchmark).
+        for case in cases:
+            if case.map_yaml is None:
+                continue
+            for target in (json_out, markdown_out):
+                if target is not None:
+                    refuse_overwriting_map(target, case.map_yaml)
+                    refuse_overwriting_inputs([target], [case.map_yaml.with_suffix(".json")])
 
         def show(r: BenchmarkRow) -> None:
             typer.echo(

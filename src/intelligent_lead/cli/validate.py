@@ -189,20 +189,27 @@ _PATH_STRINGS = ("scenario", "robot", "target")
 
 
 def check_inputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
-    """Refuse a path parameter naming a FIFO, a device or a socket, before any work.
+    """Refuse a path parameter naming a FIFO, a device or a socket, or (inputs and
+    outputs) a loop of symbolic links, before any work.
 
     Reading one would block for ever (a FIFO) or never end (``/dev/zero``); writing the
-    ``--demo`` file there would block too.
+    ``--demo`` file there would block too. A symbolic-link loop cannot be opened, and
+    resolving it raised ``RuntimeError`` (a traceback) in the output checks.
 
     Raises:
         InvalidInputError: naming the option and what the path is.
     """
-    from intelligent_lead.input_files import special_file_kind
+    from intelligent_lead.input_files import special_file_kind, symlink_loop
 
     for name, value in values.items():
-        if name in OUTPUT_PARAMETERS:
-            continue
         if not isinstance(value, Path) and not (name in _PATH_STRINGS and isinstance(value, str)):
+            continue
+        if str(value) and symlink_loop(value):
+            raise InvalidInputError(
+                f"{option_label(name, opts)} {value}: is a loop of symbolic links "
+                "(or lies below one), not a file or folder"
+            )
+        if name in OUTPUT_PARAMETERS:
             continue
         kind = special_file_kind(value) if str(value) else None
         if kind is not None:

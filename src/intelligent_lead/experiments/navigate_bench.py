@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Sequence
@@ -186,7 +187,9 @@ def dev_cases(folder: str | Path) -> tuple[BenchmarkCase, ...]:
     """
     root = Path(folder)
     out = []
-    for meta in sorted(root.glob("world_*.json"), key=lambda p: int(p.stem.split("_")[1])):
+    # world_N.json only: a results file saved beside them (world_3.results.json) is no world
+    worlds = [p for p in root.glob("world_*.json") if re.fullmatch(r"world_\d+", p.stem)]
+    for meta in sorted(worlds, key=lambda p: int(p.stem.split("_")[1])):
         try:
             data = json.loads(meta.read_text(encoding="utf-8"))
             sx, sy, syaw = (float(v) for v in data["start_pose"])

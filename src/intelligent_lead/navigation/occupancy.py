@@ -327,7 +327,7 @@ def _read_image(path: Path) -> NDArray[np.uint8]:
     """Grey levels 0..255, rows top first; colour images averaged like map_server."""
     suffix = path.suffix.lower()
     if suffix not in (".pgm", ".png"):
-        raise ScenarioError(f"unsupported map image type {path.suffix!r} (PGM or PNG)")
+        raise ScenarioError(f"map image {path}: unsupported type {path.suffix!r} (PGM or PNG)")
     _check_image_size(path)
     if suffix == ".pgm":
         return read_pgm(path)
