@@ -280,3 +280,22 @@ def test_a_results_file_beside_the_worlds_is_no_world(tmp_path: Path) -> None:
     (dev / "world_0.results.json").write_text("[]", encoding="utf-8")
     (dev / "world_notes.json").write_text("{}", encoding="utf-8")
     assert [case.name for case in dev_cases(dev)] == ["world_0"]
+
+
+@pytest.mark.parametrize(("where", "line"), [("repeated", 13), ("backwards", 13)])
+def test_ahrs_time_going_back_names_the_file_line(where: str, line: int, tmp_path: Path) -> None:
+    """The message named a "valid row" index, not the line of the file (comment and
+    blank lines before it made the two differ)."""
+    rows = [f"{k * 0.01:.2f},0,0,0,0,0,-9.81" for k in range(30)]
+    rows[9] = rows[8] if where == "repeated" else "0.01,0,0,0,0,0,-9.81"
+    src = tmp_path / "imu.csv"
+    src.write_text("# logger\n" + IMU_HEADER + "\n\n" + "\n".join(rows) + "\n", encoding="utf-8")
+    argv = ["ahrs", str(src), "-o", str(tmp_path / "o.csv")]
+    expect_bad_input(argv, [src], names=[f"imu.csv:{line}:", "does not increase"])
+
+
+@pytest.mark.parametrize("yaw", ["1e308", "-1e10", "13"])
+def test_navigate_start_yaw_beyond_4pi(yaw: str, tmp_path: Path) -> None:
+    yaml = fixtures.map_yaml(tmp_path)
+    argv = ["navigate", str(yaml), "--start", f"1,0.8,{yaw}", "--goal", "8,0.8"]
+    expect_bad_input(argv, [yaml], names=["--start", "yaw"])

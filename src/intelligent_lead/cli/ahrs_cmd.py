@@ -159,7 +159,11 @@ def ahrs(
         raise _fail(f"{input_csv}: no valid rows (all {valid.size} non-finite or out of range)")
     if np.any(np.diff(used[:, 0]) <= 0):
         bad = int(np.argmax(np.diff(used[:, 0]) <= 0)) + 1
-        raise _fail(f"{input_csv}: time is not strictly increasing at valid row {bad + 1}")
+        line = np.array([n for n, _ in rows[1:]])[valid][bad]
+        raise _fail(
+            f"{input_csv}:{line}: t = {used[bad, 0]:g} does not increase (time must be "
+            "strictly increasing)"
+        )
     check_sample_interval(input_csv, used[:, 0].tolist(), error=InvalidInputError)
     if used.shape[0] < align_samples:
         raise _fail(

@@ -26,6 +26,10 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+MAX_START_YAW_RAD = 4 * math.pi
+"""Largest |yaw| of ``--start``, rad (the bound of a map origin's yaw)."""
+
+
 def parse_numbers(text: str, count: int, name: str) -> tuple[float, ...]:
     """``"1.0,2.5"`` → (1.0, 2.5); exactly ``count`` finite numbers or InvalidInputError."""
     from intelligent_lead.errors import InvalidInputError
@@ -79,6 +83,9 @@ def navigate(
 
     try:
         sx, sy, syaw = parse_numbers(start, 3, "--start")
+        if abs(syaw) > MAX_START_YAW_RAD:
+            # 1e308 rad is no heading: reduced modulo 2π it is rounding noise
+            raise _fail(f"--start yaw must be within ±4π rad, got {syaw:g}")
         gx, gy = parse_numbers(goal, 2, "--goal")
         if not (math.isfinite(timeout) and timeout > 0):
             raise _fail(f"--timeout must be positive, got {timeout}")
