@@ -22,7 +22,7 @@ import io
 import itertools
 import os
 import stat
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from intelligent_lead.errors import IntelligentLeadError, InvalidInputError
@@ -31,6 +31,7 @@ __all__ = [
     "MAX_MEDIAN_INTERVAL_S",
     "check_sample_interval",
     "csv_rows",
+    "iter_csv_rows",
     "read_text",
     "refuse_special_file",
     "special_file_kind",
@@ -151,17 +152,24 @@ def csv_rows(
     Raises:
         error: as :func:`read_text`, or a malformed quoted cell.
     """
+    return list(iter_csv_rows(path, what, error))
+
+
+def iter_csv_rows(
+    path: str | Path,
+    what: str = "CSV file",
+    error: type[IntelligentLeadError] = InvalidInputError,
+) -> Iterator[tuple[int, list[str]]]:
+    """:func:`csv_rows` one row at a time (the file is read and decoded at the first)."""
     text = read_text(path, what, error)
     reader = csv.reader(io.StringIO(text, newline=""))
-    rows: list[tuple[int, list[str]]] = []
     try:
         for row in reader:
             if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
                 continue
-            rows.append((reader.line_num, row))
+            yield reader.line_num, row
     except csv.Error as exc:
         raise error(f"{what} {path}:{reader.line_num}: {exc}") from None
-    return rows
 
 
 def check_sample_interval(

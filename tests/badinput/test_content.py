@@ -291,7 +291,7 @@ def test_ahrs_time_going_back_names_the_file_line(where: str, line: int, tmp_pat
     src = tmp_path / "imu.csv"
     src.write_text("# logger\n" + IMU_HEADER + "\n\n" + "\n".join(rows) + "\n", encoding="utf-8")
     argv = ["ahrs", str(src), "-o", str(tmp_path / "o.csv")]
-    expect_bad_input(argv, [src], names=[f"imu.csv:{line}:", "does not increase"])
+    expect_bad_input(argv, [src], names=[f"imu.csv:{line}:", "not strictly increasing"])
 
 
 @pytest.mark.parametrize("yaw", ["1e308", "-1e10", "13"])

@@ -16,6 +16,7 @@ any line ending, quoted cells, blank lines and ``#`` comment lines are read as s
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -126,24 +127,22 @@ def ahrs(
         raise _fail("give an input CSV (or --demo IMU.csv)")
     if not input_csv.is_file():
         raise _fail(describe_missing_input(input_csv))
-    from intelligent_lead.input_files import check_sample_interval, csv_rows
+    from intelligent_lead.input_files import check_sample_interval, iter_csv_rows
 
-    rows = csv_rows(input_csv, "IMU CSV")
-    if not rows:
+    rows = iter_csv_rows(input_csv, "IMU CSV")
+    first = next(rows, None)
+    if first is None:
         raise _fail(f"{input_csv}: no header row")
-    header = [c.strip() for c in rows[0][1]]
+    header = [c.strip() for c in first[1]]
     check_columns_unique(input_csv, header)
     missing = [c for c in _REQUIRED if c not in header]
     if missing:
         raise _fail(f"{input_csv}: missing column(s) {', '.join(missing)}")
     has_mag = all(c in header for c in _MAG) and not no_mag
-    if len(rows) < 2:
+    lines, values = _read_rows(input_csv, rows, len(header))
+    if not lines:
         raise _fail(f"{input_csv}: no data rows")
-    for line, row in rows[1:]:
-        if len(row) != len(header):
-            raise _fail(f"{input_csv}:{line}: {len(row)} fields, header names {len(header)}")
-    # A cell that is not a number reads as NaN: its row is skipped and counted below.
-    data = np.array([[_number(c) for c in row] for _, row in rows[1:]], dtype=np.float64)
+    data = np.frombuffer(values, dtype=np.float64).reshape(len(lines), len(header))
     cols = [header.index(c) for c in _REQUIRED + (_MAG if has_mag else ())]
     used = data[:, cols]
     from intelligent_lead.cli.validate import imu_rows_in_range
@@ -159,10 +158,10 @@ def ahrs(
         raise _fail(f"{input_csv}: no valid rows (all {valid.size} non-finite or out of range)")
     if np.any(np.diff(used[:, 0]) <= 0):
         bad = int(np.argmax(np.diff(used[:, 0]) <= 0)) + 1
-        line = np.array([n for n, _ in rows[1:]])[valid][bad]
+        line = np.frombuffer(lines, dtype=np.int64)[valid][bad]
         raise _fail(
-            f"{input_csv}:{line}: t = {used[bad, 0]:g} does not increase (time must be "
-            "strictly increasing)"
+            f"{input_csv}:{line}: time is not strictly increasing (t = {used[bad, 0]:g} "
+            f"after t = {used[bad - 1, 0]:g})"
         )
     check_sample_interval(input_csv, used[:, 0].tolist(), error=InvalidInputError)
     if used.shape[0] < align_samples:
@@ -196,6 +195,27 @@ def ahrs(
         f"NaN/inf skipped; {summary}",
         err=True,
     )
+
+
+def _read_rows(path: Path, rows: Iterator[tuple[int, list[str]]], width: int) -> tuple[Any, Any]:
+    """The data rows as flat ``array('d')`` values and ``array('q')`` line numbers (8 bytes
+    a cell: a list of lists of floats would take several times the memory).
+
+    A cell that is not a number reads as NaN: its row is skipped and counted later.
+    """
+    from array import array
+
+    lines, values = array("q"), array("d")
+    for line, row in rows:
+        if len(row) != width:
+            raise _fail(f"{path}:{line}: {len(row)} fields, header names {width}")
+        try:
+            values.extend(map(float, row))
+        except ValueError:
+            del values[len(lines) * width :]
+            values.extend(_number(c) for c in row)
+        lines.append(line)
+    return lines, values
 
 
 def _number(cell: str) -> float:
