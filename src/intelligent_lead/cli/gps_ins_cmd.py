@@ -69,14 +69,14 @@ def _read_table(
     """
     from intelligent_lead.cli.validate import check_columns_unique
     from intelligent_lead.errors import InvalidInputError, LogFormatError
-    from intelligent_lead.input_files import csv_rows
+    from intelligent_lead.input_files import iter_csv_rows
 
     header: list[str] | None = None
     rows: list[tuple[int, list[float]]] = []
     index: dict[str, int] = {}
     columns: list[str] = []
     last_t = -math.inf
-    for line_no, row in csv_rows(path, "CSV file", LogFormatError):
+    for line_no, row in iter_csv_rows(path, "CSV file", LogFormatError):
         if header is None:
             header = [c.strip() for c in row]
             check_columns_unique(path, header)
