@@ -7,8 +7,9 @@ with one message naming the path and what it is.
 
 Text files come from spreadsheets and loggers as well as from scripts: :func:`read_text`
 accepts UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8" writes one) and
-UTF-16 with its mark (Excel's "Unicode text"), any line ending (LF, CRLF, CR), and names
-the file and the problem for anything else (a compressed file, another encoding).
+UTF-16 with its mark (Excel's "Unicode text") or, for ASCII text, without it, any line
+ending (LF, CRLF, CR), and names the file and the problem for anything else (a
+compressed file, another encoding).
 :func:`csv_rows` gives the non-blank, non-comment rows of a CSV file with their line
 numbers, quoted cells unquoted. :func:`check_sample_interval` refuses a time column whose
 typical step is not that of a sensor sampled in seconds (milliseconds given as seconds).
@@ -43,6 +44,9 @@ MAX_MEDIAN_INTERVAL_S = 1.0
 logs come from sample at 10 Hz to 1 kHz; a median step of a second or more is a clock in
 milliseconds (or finer) read as seconds, and integrating or resampling it as seconds
 gives wrong answers or, at a fixed output rate, thousands of outputs per row."""
+
+_SNIFF_BYTES = 64
+"""Bytes looked at to recognise UTF-16 text written without a byte-order mark."""
 
 _MIN_STEPS = 3
 """Fewest steps whose median says what the time unit is."""
@@ -109,8 +113,9 @@ def read_text(
     what: str = "input",
     error: type[IntelligentLeadError] = InvalidInputError,
 ) -> str:
-    """The text of ``path``: UTF-8 (a leading byte-order mark dropped) or UTF-16 with its
-    byte-order mark; line endings as in the file.
+    """The text of ``path``: UTF-8 (a leading byte-order mark dropped) or UTF-16 (with its
+    byte-order mark, or without it when the text starts with ASCII); line endings as in
+    the file.
 
     Raises:
         error: a special file, an unreadable file, a compressed file or archive, or bytes
@@ -130,6 +135,8 @@ def read_text(
         encoding = "utf-16"  # the codec reads the mark and drops it
     elif data.startswith(b"\xef\xbb\xbf"):
         skip = 3
+    else:
+        encoding = _utf16_without_mark(data[:_SNIFF_BYTES]) or encoding
     try:
         return data[skip:].decode(encoding)
     except UnicodeDecodeError as exc:
@@ -137,6 +144,19 @@ def read_text(
             f"{what} {path}: not {encoding.upper()} text (byte 0x{exc.object[exc.start]:02x} "
             f"at offset {exc.start + skip}); save it as UTF-8"
         ) from None
+
+
+def _utf16_without_mark(head: bytes) -> str | None:
+    """``"utf-16-le"``/``"utf-16-be"`` when ``head`` is ASCII text in UTF-16 without a
+    byte-order mark (every other byte zero, the others not), else None."""
+    even, odd = head[0::2], head[1::2]
+    if len(odd) < 2:
+        return None
+    if not any(odd) and all(even):
+        return "utf-16-le"
+    if not any(even) and all(odd):
+        return "utf-16-be"
+    return None
 
 
 def csv_rows(

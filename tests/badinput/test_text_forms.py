@@ -1,7 +1,7 @@
 """CSV inputs as spreadsheets and loggers write them, and clocks in the wrong unit.
 
 The same rows saved with CRLF or CR line endings, a UTF-8 byte-order mark (Excel's "CSV
-UTF-8"), as UTF-16 with its mark, with quoted cells, ``#`` comment lines before the
+UTF-8"), as UTF-16 with or without its mark, with quoted cells, ``#`` comment lines before the
 header or a trailing comma on every line are the same recording: each command must give
 byte for byte the output it gives for the plain file (before, a byte-order mark read as
 part of the first column's name, ``ahrs`` read quoted numbers as NaN and a comment line
@@ -43,6 +43,8 @@ FORMS: dict[str, Callable[[str], bytes]] = {
     "utf8_bom_crlf": lambda s: b"\xef\xbb\xbf" + s.replace("\n", "\r\n").encode(),
     "utf16": lambda s: s.encode("utf-16"),
     "utf16_be_crlf": lambda s: b"\xfe\xff" + s.replace("\n", "\r\n").encode("utf-16-be"),
+    "utf16_le_no_mark": lambda s: s.encode("utf-16-le"),
+    "utf16_be_no_mark": lambda s: s.encode("utf-16-be"),
     "quoted_cells": lambda s: ("\n".join(_quote_cells(ln) for ln in _lines(s)) + "\n").encode(),
     "comments_first": lambda s: ("# logger v2\n# rate 100 Hz\n" + s).encode(),
     "trailing_comma": lambda s: ("\n".join(ln + "," for ln in _lines(s)) + "\n").encode(),
