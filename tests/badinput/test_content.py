@@ -299,3 +299,11 @@ def test_navigate_start_yaw_beyond_4pi(yaw: str, tmp_path: Path) -> None:
     yaml = fixtures.map_yaml(tmp_path)
     argv = ["navigate", str(yaml), "--start", f"1,0.8,{yaw}", "--goal", "8,0.8"]
     expect_bad_input(argv, [yaml], names=["--start", "yaw"])
+
+
+def test_run_out_that_is_a_file_is_named_as_one(tmp_path: Path) -> None:
+    """The message said the file was a non-empty directory."""
+    target = tmp_path / "notes.txt"
+    target.write_text("mine", encoding="utf-8")
+    argv = ["run", "sensor-outputs", "--out", str(target), "--no-log", "--max-duration", "0.5"]
+    expect_bad_input(argv, [target], names=[str(target), "is a file"], seconds=60)

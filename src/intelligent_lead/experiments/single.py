@@ -52,7 +52,9 @@ def prepare_out_dir(path: Path) -> Path:
     Raises:
         ConfigurationError: ``path`` is a file or a non-empty directory.
     """
-    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+    if path.exists() and not path.is_dir():
+        raise ConfigurationError(f"output directory {path} exists and is a file, not a folder")
+    if path.is_dir() and any(path.iterdir()):
         raise ConfigurationError(f"output directory {path} exists and is not empty")
     path.mkdir(parents=True, exist_ok=True)
     return path
