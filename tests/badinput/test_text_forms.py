@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import gzip
 import io
+import re
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -145,3 +146,35 @@ def test_the_same_recording_in_seconds_is_read(command: str, tmp_path: Path) -> 
     res: Any = _invoke(_argv(command, src, gps, tmp_path / "o.csv"))
     assert res.exit_code == 0, res.output
     assert (tmp_path / "o.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    ("loader", "shipped"),
+    [
+        ("scenario", "src/intelligent_lead/sim/scenarios/guide_dog.toml"),
+        ("robot", "src/intelligent_lead/sim/scenarios/robots/guide_robot.toml"),
+        ("spec", "src/intelligent_lead/studies/specs/smoke.toml"),
+    ],
+)
+def test_toml_files_with_a_byte_order_mark_read_as_without(
+    loader: str, shipped: str, tmp_path: Path
+) -> None:
+    """Windows editors save TOML with a UTF-8 byte-order mark; the scenario, robot and
+    sweep-spec loaders read it as the same file (before: "invalid TOML … line 1")."""
+    from intelligent_lead.sim.robot import load_robot_config
+    from intelligent_lead.sim.scenario import load_scenario
+    from intelligent_lead.studies.spec import load_spec
+
+    load: dict[str, Callable[[Path], Any]] = {
+        "scenario": load_scenario,
+        "robot": load_robot_config,
+        "spec": load_spec,
+    }
+    source = Path(__file__).parents[2] / shipped
+    marked = tmp_path / source.name
+    marked.write_bytes(b"\xef\xbb\xbf" + source.read_bytes().replace(b"\n", b"\r\n"))
+
+    def described(path: Path) -> str:  # the values, without the path and object addresses
+        return re.sub(r" at 0x[0-9a-f]+", "", repr(load[loader](path)).replace(str(path), "P"))
+
+    assert described(marked) == described(source)

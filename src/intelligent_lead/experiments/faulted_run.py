@@ -109,7 +109,7 @@ def scenario_with_cylinders(name_or_path: str, cylinders: Sequence[Cylinder]) ->
         return base
     if base.path is None:
         raise ScenarioError(f"scenario {name_or_path!r} has no file to extend")
-    raw: dict[str, Any] = tomllib.loads(base.path.read_text(encoding="utf-8"))
+    raw: dict[str, Any] = tomllib.loads(base.path.read_text(encoding="utf-8-sig"))
     extra = [{"x": x, "y": y, "radius": r} for x, y, r in cylinders]
     raw["cylinders"] = list(raw.get("cylinders", [])) + extra
     return parse_scenario(raw, base.path)

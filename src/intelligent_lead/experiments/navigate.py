@@ -743,7 +743,7 @@ def load_manifest(path: str | Path | None = None) -> tuple[MapRun, ...]:
     """
     file = Path(path) if path is not None else maps_dir() / "manifest.toml"
     try:
-        raw = tomllib.loads(file.read_text(encoding="utf-8"))
+        raw = tomllib.loads(file.read_text(encoding="utf-8-sig"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ScenarioError(f"cannot read manifest {file}: {exc}") from exc
     runs = []

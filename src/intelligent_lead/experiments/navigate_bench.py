@@ -158,7 +158,7 @@ def family_cases(path: str | Path | None = None) -> tuple[BenchmarkCase, ...]:
     """
     file = Path(path) if path is not None else family_manifest_path()
     try:
-        raw = tomllib.loads(file.read_text(encoding="utf-8"))
+        raw = tomllib.loads(file.read_text(encoding="utf-8-sig"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ScenarioError(f"cannot read family manifest {file}: {exc}") from exc
     out = []

@@ -202,7 +202,7 @@ def load_robot_config(name_or_path: str | Path) -> RobotConfig:
     if not path.is_file():
         raise ScenarioError(f"no robot description {name_or_path!r} (shipped: {list_robots()})")
     try:
-        raw: dict[str, Any] = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw: dict[str, Any] = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: invalid TOML: {exc}") from exc
     unknown = set(raw) - _ROBOT_KEYS

@@ -513,7 +513,7 @@ def load_spec(path: Path) -> SweepSpec:
         path = _SPEC_DIR / f"{path}.toml"
     refuse_special_file(path, "spec", ConfigurationError)
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except OSError as exc:
         raise ConfigurationError(f"cannot read spec {path}: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
