@@ -21,8 +21,9 @@ matrix is thesis (3.32) ``F = [[F_rr, F_rv, 0], [F_vr, F_vv, −S(f^n)], [F_ρr,
 −S(ω_in^n)]]`` extended by the bias columns, derived from (3.21)–(3.30) including the
 derivatives of the radii of curvature (the source's blocks are garbled; docs/errata.md E6) and
 checked against finite differences in the tests. Time update: ``Φ = I + F dt + ½(F dt)²``
-(docs/errata.md E7: never ``A P Aᵀ``), ``P = Φ P Φᵀ + Q_d`` via
-:func:`intelligent_lead.estimation.ekf.predict`; measurement update in Joseph form via
+(docs/errata.md E7: never ``A P Aᵀ``), ``P = Φ P Φᵀ + Q_d``, with the mechanisation in one
+compiled call per IMU sample (:mod:`._gps_ins_kernel`; its numpy twin is built from this
+module's functions); measurement update in Joseph form via
 :func:`intelligent_lead.estimation.ekf.update` (with its optional chi-square gate). After
 each accepted GPS update the error is added to the nominal state and reset to zero.
 
@@ -42,7 +43,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from intelligent_lead.errors import InvalidInputError, TimestampError
+from intelligent_lead._checks import all_finite
+from intelligent_lead._jit import Kernel
+from intelligent_lead.errors import InvalidInputError, NotPositiveDefiniteError, TimestampError
+from intelligent_lead.estimation._gps_ins_kernel import HELPERS, predict_step_loops
 from intelligent_lead.estimation.ekf import (
     FilterStats,
     Gate,
@@ -50,7 +54,6 @@ from intelligent_lead.estimation.ekf import (
     UpdateCounter,
     UpdateReason,
     UpdateReport,
-    predict,
     update,
 )
 from intelligent_lead.estimation.quality import QualityIndex, QualityPolicy, Sense
@@ -106,7 +109,7 @@ def _skew(v: FloatArray) -> FloatArray:
 
 def _vec3(name: str, value: ArrayLike) -> FloatArray:
     arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (3,) or not all_finite(arr):
         raise InvalidInputError(f"{name} must be a finite (3,) vector, got {arr!r}")
     return arr
 
@@ -134,11 +137,12 @@ class InsState:
         if abs(llh[0]) >= math.pi / 2:
             raise InvalidInputError(f"latitude must be inside (−π/2, π/2), got {llh[0]}")
         q = np.asarray(self.attitude, dtype=np.float64)
-        if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+        norm = math.sqrt(float(q @ q)) if q.shape == (4,) and all_finite(q) else 0.0
+        if not norm >= 1e-9:
             raise InvalidInputError(f"attitude must be a finite non-zero (4,) quaternion: {q}")
         object.__setattr__(self, "llh", llh)
         object.__setattr__(self, "velocity", _vec3("velocity", self.velocity))
-        object.__setattr__(self, "attitude", quat_normalize(q))
+        object.__setattr__(self, "attitude", q / norm)  # as quat_normalize
         object.__setattr__(self, "accel_bias", _vec3("accel_bias", self.accel_bias))
         object.__setattr__(self, "gyro_bias", _vec3("gyro_bias", self.gyro_bias))
 
@@ -251,6 +255,11 @@ def mechanise(
 
 def _gravity_partials(lat: float, h: float, ellipsoid: Ellipsoid) -> tuple[float, float]:
     # ∂γ/∂φ and ∂γ/∂h of the Somigliana + free-air form (geodesy.somigliana_gravity).
+    return _somigliana(lat, h, ellipsoid)[1:]
+
+
+def _somigliana(lat: float, h: float, ellipsoid: Ellipsoid) -> tuple[float, float, float]:
+    """γ, ∂γ/∂φ and ∂γ/∂h of geodesy.somigliana_gravity at one point, in scalars."""
     a, b, f = ellipsoid.semimajor_axis, ellipsoid.semiminor_axis, ellipsoid.flattening
     e2, m = ellipsoid.eccentricity_squared, ellipsoid.gravity_ratio
     ge, gp = ellipsoid.equatorial_gravity, ellipsoid.polar_gravity
@@ -263,7 +272,7 @@ def _gravity_partials(lat: float, h: float, ellipsoid: Ellipsoid) -> tuple[float
     factor = 1.0 - 2.0 / a * (1.0 + f + m - 2.0 * f * s2) * h + 3.0 / (a * a) * h * h
     dfactor_dlat = 4.0 * f / a * h * ds2
     dfactor_dh = -2.0 / a * (1.0 + f + m - 2.0 * f * s2) + 6.0 * h / (a * a)
-    return dg0 * factor + g0 * dfactor_dlat, g0 * dfactor_dh
+    return g0 * factor, dg0 * factor + g0 * dfactor_dlat, g0 * dfactor_dh
 
 
 def navigation_rate_jacobians(
@@ -372,6 +381,58 @@ def _noise_input(cbn: FloatArray) -> FloatArray:
     G[_BA, 6:9] = np.eye(3)
     G[_BG, 9:12] = np.eye(3)
     return G
+
+
+def _predict_step_np(
+    llh: FloatArray,
+    v: FloatArray,
+    q: FloatArray,
+    ba: FloatArray,
+    bg: FloatArray,
+    P: FloatArray,
+    Qc: FloatArray,
+    gyro: FloatArray,
+    accel: FloatArray,
+    dt: float,
+    a: float,
+    f: float,
+    gm: float,
+    om: float,
+    model: int,
+    gamma: float,
+    dg_dlat: float,
+    dg_dh: float,
+    llh_out: FloatArray,
+    v_out: FloatArray,
+    q_out: FloatArray,
+    P_out: FloatArray,
+) -> bool:
+    """The time update of one IMU sample from this module's functions (the compiled
+    loops' twin): the ellipsoid from its constants, gravity by ``model`` (an index into
+    :class:`GravityModel`) inside :func:`mechanise`, so ``gamma`` and ``dg_*`` (the loops'
+    gravity and :func:`_gravity_partials`) are recomputed here."""
+    ell = Ellipsoid(a, f, gm, om)
+    state = InsState(llh, v, q, ba, bg)
+    cbn = state.body_to_ned
+    F = _error_state_matrix(state, cbn, accel, ell)
+    G = _noise_input(cbn)
+    Fdt = F * dt
+    Phi = np.eye(ERROR_STATE_DIM) + Fdt + 0.5 * Fdt @ Fdt
+    GQG = G @ Qc @ G.T
+    Qd = 0.5 * (Phi @ GQG @ Phi.T + GQG) * dt
+    Pn = Phi @ P @ Phi.T + Qd
+    P_out[:] = 0.5 * (Pn + Pn.T)
+    new = mechanise(state, gyro, accel, dt, ell, list(GravityModel)[model])
+    llh_out[:] = new.llh
+    v_out[:] = new.velocity
+    q_out[:] = new.attitude
+    d = P_out.diagonal()
+    return bool(min(d.tolist()) > 0.0 and math.isfinite(float(P_out.sum())))
+
+
+_predict_step = Kernel(predict_step_loops, _predict_step_np, helpers=HELPERS)
+"""One IMU sample's mechanisation and covariance step (compiled on the first sample of
+a run: ``ilead gps-ins`` only, so no other command compiles it)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -539,9 +600,11 @@ class GpsInsFilter:
         self._state = initial
         self._t = float(t0)
         P = config.initial_covariance(initial.llh) if P0 is None else P0
-        self._belief = GaussianState(np.zeros(ERROR_STATE_DIM), np.asarray(P, dtype=np.float64))
+        belief = GaussianState(np.zeros(ERROR_STATE_DIM), np.asarray(P, dtype=np.float64))
+        self._P = np.array(belief.P)  # the time update's working copy
+        self._belief: GaussianState | None = belief  # built again only when asked for
         self._counter = UpdateCounter()
-        self._Qc = config.imu.spectral_density()
+        self._Qc = np.array(config.imu.spectral_density(), dtype=np.float64, order="C")
 
     @property
     def t(self) -> float:
@@ -556,13 +619,19 @@ class GpsInsFilter:
     @property
     def covariance(self) -> FloatArray:
         """Error covariance P (15, 15) in the error-state units."""
-        return self._belief.P
+        return self._gaussian().P
+
+    def _gaussian(self) -> GaussianState:
+        """The error belief (zero mean, P), checked symmetric positive definite."""
+        if self._belief is None:
+            self._belief = GaussianState(np.zeros(ERROR_STATE_DIM), self._P)
+        return self._belief
 
     @property
     def position_std(self) -> FloatArray:
         """Position standard deviations [north, east, down], m."""
         scale = np.diag(position_error_scale(self._state.llh, self._config.ellipsoid))
-        return np.sqrt(np.diag(self._belief.P)[_R]) * scale
+        return np.sqrt(self._P.diagonal()[_R]) * scale
 
     @property
     def stats(self) -> FilterStats:
@@ -581,15 +650,32 @@ class GpsInsFilter:
             raise TimestampError(f"IMU time {t} is not after the filter's time {self._t}")
         dt = t - self._t
         cfg = self._config
-        cbn = self._state.body_to_ned
-        F = _error_state_matrix(self._state, cbn, _vec3("accel", accel), cfg.ellipsoid)
-        G = _noise_input(cbn)
-        Fdt = F * dt
-        Phi = np.eye(ERROR_STATE_DIM) + Fdt + 0.5 * Fdt @ Fdt
-        GQG = G @ self._Qc @ G.T
-        Qd = 0.5 * (Phi @ GQG @ Phi.T + GQG) * dt
-        self._state = mechanise(self._state, gyro, accel, dt, cfg.ellipsoid, cfg.gravity_model)
-        self._belief = predict(self._belief, self._belief.x, Phi, Qd)
+        ell = cfg.ellipsoid
+        st = self._state
+        # own C-ordered float copies: one compiled signature, whatever the caller passes
+        w, f = np.array(_vec3("gyro", gyro)), np.array(_vec3("accel", accel))
+        lat, _, h = st.llh.tolist()
+        gamma, dg_dlat, dg_dh = _somigliana(lat, h, ell)
+        if cfg.gravity_model is not GravityModel.SOMIGLIANA:
+            gamma = float(normal_gravity(lat, h, ell, cfg.gravity_model))
+        llh, v, q = np.empty(3), np.empty(3), np.empty(4)
+        P = np.empty((ERROR_STATE_DIM, ERROR_STATE_DIM))
+        ok = _predict_step(
+            *(np.array(x, dtype=np.float64) for x in (st.llh, st.velocity, st.attitude)),
+            *(np.array(x, dtype=np.float64) for x in (st.accel_bias, st.gyro_bias)),
+            self._P, self._Qc, w, f, dt,
+            ell.semimajor_axis, ell.flattening, ell.gravitational_constant, ell.angular_rate,
+            list(GravityModel).index(cfg.gravity_model), gamma, dg_dlat, dg_dh, llh, v, q, P,
+        )  # fmt: skip
+        if not ok:  # the state is left at t
+            raise NotPositiveDefiniteError(
+                f"GPS/INS covariance lost positive definiteness at t = {t} "
+                f"(diagonal {np.array2string(P.diagonal(), precision=3)})"
+            )
+        llh[1] = math.remainder(llh[1], 2.0 * math.pi)
+        self._state = replace(st, llh=llh, velocity=v, attitude=q)
+        self._P = P
+        self._belief = None
         self._t = float(t)
         self._counter.predictions += 1
 
@@ -631,12 +717,13 @@ class GpsInsFilter:
             H[3:6, _V] = -np.eye(3)
             r_diag += [cfg.velocity_std**2] * 3
         new, report = update(
-            self._belief, z, np.zeros(m), H, r_scale * np.diag(r_diag), gate=cfg.gate, name=name
+            self._gaussian(), z, np.zeros(m), H, r_scale * np.diag(r_diag), gate=cfg.gate, name=name
         )
         self._counter.record(report)
         if report.accepted:
             self._state = _inject(st, new.x)
             self._belief = GaussianState(np.zeros(ERROR_STATE_DIM), new.P)
+            self._P = np.array(self._belief.P)
         return report
 
 

@@ -149,7 +149,8 @@ def run_gps_ins(
     pending = [fx for fx in fixes if fx.t > first.t]
     j = 0
     rows_t: list[float] = []
-    rows: list[FloatArray] = []
+    rows: list[FloatArray] = []  # llh, velocity, position std
+    quats: list[FloatArray] = []  # turned into Euler angles in one call at the end
     for kept, k in enumerate(np.nonzero(tt > first.t)[0]):
         tk = float(tt[k])
         while j < len(pending) and pending[j].t <= tk:
@@ -163,15 +164,14 @@ def run_gps_ins(
         if kept % decimate == 0:
             st = flt.state
             rows_t.append(tk)
-            rows.append(
-                np.concatenate([st.llh, st.velocity, quat_to_euler(st.attitude), flt.position_std])
-            )
-    data = np.array(rows).reshape(-1, 12)
+            rows.append(np.concatenate([st.llh, st.velocity, flt.position_std]))
+            quats.append(st.attitude)
+    data = np.array(rows).reshape(-1, 9)
     return GpsInsTrack(
         t=np.array(rows_t),
         llh=data[:, 0:3],
         velocity=data[:, 3:6],
-        euler=data[:, 6:9],
-        position_std=data[:, 9:12],
+        euler=quat_to_euler(np.array(quats).reshape(-1, 4)),
+        position_std=data[:, 6:9],
         stats=flt.stats,
     )
