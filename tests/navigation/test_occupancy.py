@@ -191,3 +191,23 @@ def test_thesis_room_has_its_cylinders() -> None:
     assert not grid.is_occupied(np.array([2.0, 3.0]))
     assert not grid.is_occupied(np.array([1.0, 1.5]))
     assert grid.is_occupied(np.array([0.01, 3.0]))  # wall
+
+
+def test_numbers_as_yaml_1_2_writes_them(tmp_path: Path) -> None:
+    """ROS reads map YAML as YAML 1.2, where ``5e-1`` is a number; PyYAML (YAML 1.1) gives
+    the string. Both spellings load the same map; a word, a bool or NaN is refused."""
+    _p2(tmp_path / "m.pgm")
+    plain = load_map_server(_yaml(tmp_path / "plain.yaml", "m.pgm"))
+    text = (tmp_path / "plain.yaml").read_text()
+    assert "resolution: 0.5" in text
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(text.replace("resolution: 0.5", "resolution: 5e-1").replace("[1.0,", "[1e0,"))
+    grid = load_map_server(exp)
+    assert grid.resolution == plain.resolution
+    assert grid.origin == plain.origin
+    np.testing.assert_array_equal(grid.data, plain.data)
+    for bad in ("resolution: fast", "resolution: true", "resolution: .nan"):
+        broken = tmp_path / "bad.yaml"
+        broken.write_text(text.replace("resolution: 0.5", bad))
+        with pytest.raises(ScenarioError, match="resolution must be"):
+            load_map_server(broken)

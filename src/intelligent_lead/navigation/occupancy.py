@@ -16,6 +16,7 @@ unknown otherwise (ROS ``map_server`` ``image_loader.cpp``).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
@@ -347,11 +348,27 @@ def _read_image(path: Path) -> NDArray[np.uint8]:
     return grey
 
 
+_YAML12_FLOAT = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?")
+"""A number as YAML 1.2 (ROS's yaml-cpp) reads it; PyYAML's YAML 1.1 leaves ``5e-2`` (no dot)
+a string."""
+
+
+def _as_number(value: object) -> float | None:
+    """``value`` as a float when YAML 1.2 reads it as a number, else None."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        return float(value)
+    if isinstance(value, str) and _YAML12_FLOAT.fullmatch(value.strip()):
+        return float(value)
+    return None
+
+
 def _number(meta: dict[str, object], key: str, path: Path) -> float:
     value = meta[key]
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    out = _as_number(value)
+    if out is None:
         raise ScenarioError(f"{path}: {key} must be a number, got {value!r}")
-    out = float(value)
     if not math.isfinite(out):
         raise ScenarioError(f"{path}: {key} must be finite, got {value!r}")
     return out
@@ -407,10 +424,10 @@ def load_map_server(yaml_path: str | Path) -> OccupancyGrid:
     origin = meta["origin"]
     if not isinstance(origin, list) or len(origin) != 3:
         raise ScenarioError(f"{path}: origin must be [x, y, yaw], got {origin!r}")
-    try:
-        ox, oy, oyaw = (float(v) for v in origin)
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"{path}: origin must be numbers, got {origin!r}") from exc
+    numbers = [_as_number(v) for v in origin]
+    if any(v is None for v in numbers):
+        raise ScenarioError(f"{path}: origin must be numbers, got {origin!r}")
+    ox, oy, oyaw = (float(v) for v in numbers if v is not None)
     if not all(math.isfinite(v) for v in (ox, oy, oyaw)):
         raise ScenarioError(f"{path}: origin must be finite, got {origin!r}")
     if max(abs(ox), abs(oy)) > MAX_ORIGIN_M or abs(oyaw) > 4 * math.pi:
