@@ -217,3 +217,45 @@ def test_markdown_helpers() -> None:
 
 def test_markdown_table_escapes_pipes() -> None:
     assert markdown_table(["∫|O_S| dt"], [["|x|"]]) == "| ∫\\|O_S\\| dt |\n|---|\n| \\|x\\| |"
+
+
+def _target(name: str, value: float, limit: float) -> dict[str, object]:
+    return {
+        "name": name,
+        "description": name,
+        "value": value,
+        "limit": limit,
+        "passed": value <= limit,
+    }
+
+
+def test_report_of_two_runs_judges_the_second_run_too(tmp_path: Path) -> None:
+    """5.2 runs twice (seeds s and s + 1): a target the second run misses must show in the
+    report's targets and notes, though the document's top level is the first run's."""
+    first = {
+        "experiment": "obstacle-avoidance",
+        "seed": 4,
+        "finished": True,
+        "targets": [_target("waypoints_reached", 0.08, 0.15), _target("no_stall", 3.5, 5.0)],
+    }
+    second = {
+        "experiment": "obstacle-avoidance",
+        "seed": 5,
+        "finished": True,
+        "targets": [_target("waypoints_reached", 0.09, 0.15), _target("no_stall", 9.25, 5.0)],
+    }
+    doc = {**first, "runs": [first, second]}
+    text = experiment_markdown("Obstacle avoidance", doc, None, [], [], base=tmp_path)
+    targets = text.split("## Targets", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in targets.splitlines() if line.startswith("| run ") and "seed" in line]
+    assert len(rows) == 4
+    failed = [row for row in rows if row.rstrip().endswith("| FAIL |")]
+    assert len(failed) == 1
+    assert "run 2 (seed 5)" in failed[0]
+    assert "no_stall" in failed[0]
+    assert "9.2500" in failed[0]
+    assert "Targets not met: no_stall (run 2)." in text
+    # a single run keeps the plain table
+    single = experiment_markdown("One run", first, None, [], [], base=tmp_path)
+    assert "| target | criterion | value | limit | result |" in single
+    assert "FAIL" not in single

@@ -298,6 +298,13 @@ def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> 
     )
     write_text_atomic(out / "report.md", text, encoding="utf-8")
     summary = summary_rows(runs[0])
+    if len(runs) > 1:
+        # the closing table's verdict covers every run, not only the first one's
+        failed = [
+            f"{c.name} (run {k + 1})" for k, r in enumerate(runs) for c in r.targets if not c.passed
+        ]
+        verdict = f"all met ({len(runs)} runs)" if not failed else "missed: " + ", ".join(failed)
+        summary = tuple((k, verdict if k == "targets" else v) for k, v in summary)
     if len(runs) > 1 and isinstance(doc.get("repeatability"), dict):
         rep = doc["repeatability"]
         assert isinstance(rep, dict)

@@ -156,12 +156,48 @@ def _waypoint_table(doc: Mapping[str, Any]) -> str:
     )
 
 
+def _run_documents(doc: Mapping[str, Any]) -> list[Mapping[str, Any]]:
+    """The documents of every run of the experiment (5.2 has two; most have one)."""
+    runs = doc.get("runs")
+    if isinstance(runs, Sequence) and len(runs) > 1:
+        return [r for r in runs if isinstance(r, Mapping)]
+    return [doc]
+
+
 def _targets_table(doc: Mapping[str, Any]) -> str:
-    rows = [
-        [c["name"], c["description"], c["value"], c["limit"], "PASS" if c["passed"] else "FAIL"]
-        for c in doc.get("targets") or []
+    headers = ["target", "criterion", "value", "limit", "result"]
+    runs = _run_documents(doc)
+    if len(runs) == 1:
+        rows = [
+            [c["name"], c["description"], c["value"], c["limit"], "PASS" if c["passed"] else "FAIL"]
+            for c in doc.get("targets") or []
+        ]
+        return markdown_table(headers, rows)
+    # every run is judged (a second run's miss must not hide behind the first's pass)
+    multi = [
+        [
+            f"run {k + 1} (seed {r.get('seed')})",
+            c["name"],
+            c["description"],
+            c["value"],
+            c["limit"],
+            "PASS" if c["passed"] else "FAIL",
+        ]
+        for k, r in enumerate(runs)
+        for c in r.get("targets") or []
     ]
-    return markdown_table(["target", "criterion", "value", "limit", "result"], rows)
+    return markdown_table(["run", *headers], multi)
+
+
+def _failed_targets(doc: Mapping[str, Any]) -> list[str]:
+    """Names of the targets missed, by run where the experiment has several."""
+    runs = _run_documents(doc)
+    failed: list[str] = []
+    for k, r in enumerate(runs):
+        for c in r.get("targets") or []:
+            if not c["passed"]:
+                failed.append(c["name"] if len(runs) == 1 else f"{c['name']} (run {k + 1})")
+    return failed
 
 
 def difference_notes(doc: Mapping[str, Any], reference: ThesisReference | None) -> list[str]:
@@ -193,7 +229,7 @@ def difference_notes(doc: Mapping[str, Any], reference: ThesisReference | None) 
             f"The run did not finish its goal: it stopped at the duration limit after "
             f"{float(doc.get('duration', 0.0)):.1f} s (stop reason '{doc.get('stop_reason')}')."
         )
-    failed = [c["name"] for c in doc.get("targets") or [] if not c["passed"]]
+    failed = _failed_targets(doc)
     if failed:
         notes.append("Targets not met: " + ", ".join(failed) + ".")
     return notes
