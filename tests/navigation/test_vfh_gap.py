@@ -155,3 +155,20 @@ def test_the_reversal_goes_ahead_once_the_scan_closes_the_way(
     assert vfh.holds == 0
     assert chosen is not None
     assert abs(chosen) > math.pi / 2
+
+
+def test_a_free_run_to_a_new_target_is_not_held_back() -> None:
+    """At a waypoint the route may turn by more than ``reversal``: with a straight run to
+    the new target free (an empty grid) the turn toward it is taken, though the scan keeps
+    the old direction open too (walls 1.5 m to either side)."""
+    vfh = GapAwareVFH(CONFIG)
+    vfh.update_grid(_scan(1.5, None), _POSE, (0.0, 0.0, 0.0))
+    vfh.set_certainty(np.zeros((W, W)), (C, C))
+    old_leg = math.radians(120.0)
+    first = vfh.evaluate(0.0, 0.0, old_leg, 0.0)
+    assert first.chosen is not None
+    assert abs(math.remainder(first.chosen - old_leg, 2.0 * math.pi)) < math.radians(5.0)
+    second = vfh.evaluate(0.1, 0.0, 0.0, 0.0)  # the next point lies east
+    assert vfh.holds == 0
+    assert second.chosen is not None
+    assert abs(second.chosen) < math.radians(5.0)

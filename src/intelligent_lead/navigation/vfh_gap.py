@@ -30,7 +30,10 @@ when the footprint grown by the safety distance (the disc of ``r_{r+s}``, exactl
 the robot's position) can still travel ``hold_distance`` along the previous direction —
 the ``hold_points``-th nearest end point decides, so stray noisy points do not — the
 previous direction is kept, slowed by VFH's distance factor on that corridor's clearance.
-The reversal goes ahead only once the way on is closed by the scan itself.
+The reversal goes ahead only once the way on is closed by the scan itself. A decision with
+a free straight run to the target (full enlargement) is never held back: it is the way on,
+and at a waypoint the route itself may turn by more than ``reversal`` (holding the old
+leg's direction there turned the robot away from the next point for seconds).
 
 **Down the middle of the gap.** A valley's direction is quantised to 5° and placed by
 cells, so in the gap the robot may run along one side, within the noise of the safety
@@ -181,8 +184,11 @@ class GapAwareVFH(VFHPlus):
         full = super().evaluate(t, heading, target_direction, speed, target_distance)
         full_previous = self._previous
         if _free_run_to_target(full):
+            # a straight run to the target is the way on itself: no earlier direction is
+            # kept against it (after a waypoint switch the route may turn by 90° or more)
             self._in_gap = False
-            return self._no_reversal(full, centre=False)
+            self._last_choice = full.chosen
+            return full
         full_binary = self._binary
         self.config, self.geometry, self._binary = (
             self._gap_config,
