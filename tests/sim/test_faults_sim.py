@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from intelligent_lead.messages import EncoderReading, SkeletonFrame
@@ -55,3 +57,20 @@ def test_lead_released_lets_go_of_the_handle() -> None:
     sim.advance(0.3)
     assert not sim.truth().user_holding
     assert np.isfinite(sim.truth().user_distance)
+
+
+def test_a_scenario_user_slower_than_the_default_pace_is_accepted() -> None:
+    """A scenario's [user] max_speed below the default comfortable pace (0.8 m/s) used to be
+    refused (comfortable_speed > max_speed); the user now keeps to its own top speed."""
+    scenario = load_scenario("guide_dog")
+    assert scenario.user is not None
+    slow = replace(scenario, user=replace(scenario.user, max_speed=0.7))
+    sim = Simulation(SimulationConfig(scenario=slow, seed=1))
+    assert sim.user is not None
+    cfg = sim.user._config
+    assert cfg.max_speed == 0.7
+    assert cfg.comfortable_speed == 0.7
+    # the thesis's user (1 m/s) keeps the default pace
+    fast = Simulation(SimulationConfig(scenario=scenario, seed=1))
+    assert fast.user is not None
+    assert fast.user._config.comfortable_speed == 0.8

@@ -241,7 +241,14 @@ class Simulation:
         with_user = cfg.with_user if cfg.with_user is not None else route is not None
         if not with_user:
             return None, None
-        user_cfg = cfg.user or UserConfig(max_speed=route.max_speed if route else 1.0)
+        if cfg.user is not None:
+            user_cfg = cfg.user
+        else:
+            # a scenario's user slower than the default pace keeps to its own top speed
+            top = route.max_speed if route else 1.0
+            user_cfg = UserConfig(
+                max_speed=top, comfortable_speed=min(UserConfig().comfortable_speed, top)
+            )
         behaviour = cfg.behaviour or UserBehaviour(route.behaviour if route else "follower")
         base = self.robot.lead_base_pose_world()
         yaw = cfg.scenario.start.yaw
