@@ -123,9 +123,13 @@ class Kernel:
         stats = getattr(self._fn, "stats", None)
         return bool(stats is not None and getattr(stats, "cache_misses", None))
 
-    def _cost(self) -> int:
-        """Compile-time weight: functions compiled (kernel and helpers) × signatures."""
-        return (1 + len(self._helpers)) * (len(self._examples()) if self._examples else 0)
+    def _functions(self) -> set[Callable[..., Any]]:
+        return {self._loops, *self._helpers}
+
+    def _extra_signatures_cost(self) -> int:
+        """Compile-time weight of the loops' signatures beyond the first (bytecode size)."""
+        n = len(self._examples()) if self._examples else 0
+        return max(n - 1, 0) * _bytecode_size(self._loops)
 
     def _resolve_examples(self) -> None:
         if self._examples is not None:
@@ -204,16 +208,21 @@ def _usable_cores() -> int:
 
 
 def _compile_in_helpers(kernels: Sequence[Kernel], workers: int) -> None:
-    """Compile ``kernels`` in ``workers`` processes, this one included (cost-balanced
-    shares: the heaviest kernel first to the least loaded process)."""
+    """Compile ``kernels`` in ``workers`` processes, this one included.
+
+    Kernels that share a compiled function (a helper, or one kernel's loops another's
+    helper) stay in one process, which compiles the function once and loads it from the
+    cache for the others; these groups are dealt out heaviest first to the least loaded
+    process."""
     if workers < 2 or not sys.executable:
         return
-    shares: list[list[Kernel]] = [[] for _ in range(min(workers, len(kernels)))]
+    groups = _sharing_groups(kernels)
+    shares: list[list[Kernel]] = [[] for _ in range(min(workers, len(groups)))]
     loads = [0] * len(shares)
-    for kernel in sorted(kernels, key=Kernel._cost, reverse=True):
+    for group in sorted(groups, key=_group_cost, reverse=True):
         i = loads.index(min(loads))
-        shares[i].append(kernel)
-        loads[i] += kernel._cost()
+        shares[i].extend(group)
+        loads[i] += _group_cost(group)
     # the helpers import the package from where this process found it
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     children = []
@@ -239,6 +248,32 @@ def _compile_in_helpers(kernels: Sequence[Kernel], workers: int) -> None:
         except subprocess.TimeoutExpired:
             child.kill()
             child.wait()
+
+
+def _bytecode_size(fn: Callable[..., Any]) -> int:
+    code = getattr(fn, "__code__", None)
+    return len(code.co_code) if code is not None else 1
+
+
+def _group_cost(group: Sequence[Kernel]) -> int:
+    """A group's compile-time weight: the bytecode it compiles (numba's typing and
+    lowering time grows with it), each shared function once."""
+    functions = set().union(*(k._functions() for k in group))
+    return sum(map(_bytecode_size, functions)) + sum(k._extra_signatures_cost() for k in group)
+
+
+def _sharing_groups(kernels: Sequence[Kernel]) -> list[list[Kernel]]:
+    """``kernels`` grouped by the functions they compile (connected components)."""
+    groups: list[tuple[set[Callable[..., Any]], list[Kernel]]] = []
+    for kernel in kernels:
+        functions = kernel._functions()
+        joined = [g for g in groups if g[0] & functions]
+        for g in joined:
+            groups.remove(g)
+            functions |= g[0]
+        members = [k for g in joined for k in g[1]] + [kernel]
+        groups.append((functions, members))
+    return [members for _, members in groups]
 
 
 def _compile_named(names: Sequence[str]) -> None:
