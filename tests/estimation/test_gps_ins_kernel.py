@@ -28,13 +28,13 @@ def _case(seed: int, model: GravityModel) -> tuple[object, ...]:
     q = rng.normal(size=4)
     A = rng.normal(size=(15, 15)) * 1e-2
     P = A @ A.T + 1e-6 * np.eye(15)
-    Qc = ImuNoise().spectral_density()
+    qc = ImuNoise().spectral_density().diagonal().copy()
     gamma, dg_dlat, dg_dh = _somigliana(llh[0], llh[2], WGS84)
     if model is not GravityModel.SOMIGLIANA:
         gamma = float(normal_gravity(llh[0], llh[2], WGS84, model))
     return (
         llh, rng.uniform(-30, 30, 3), q / np.linalg.norm(q),
-        rng.normal(scale=0.05, size=3), rng.normal(scale=1e-3, size=3), P, Qc,
+        rng.normal(scale=0.05, size=3), rng.normal(scale=1e-3, size=3), P, qc,
         rng.normal(scale=0.5, size=3), rng.normal(size=3) + np.array([0.0, 0.0, -9.8]),
         float(rng.uniform(1e-3, 0.05)),
         WGS84.semimajor_axis, WGS84.flattening, WGS84.gravitational_constant, WGS84.angular_rate,

@@ -4,8 +4,9 @@
 runs, per IMU sample, the strapdown step of :func:`~intelligent_lead.estimation.gps_ins.mechanise`
 (thesis (3.21)–(3.28)), the error-state matrix F of (3.32) at the state before it, the noise
 input G, ``Φ = I + F dt + ½ (F dt)²``, ``Q_d = ½ (Φ G Q_c Gᵀ Φᵀ + G Q_c Gᵀ) dt`` and
-``P⁺ = Φ P Φᵀ + Q_d``. Written with numpy's small-array calls that is about a millisecond a
-sample (a one-hour 100 Hz log took a quarter of an hour); these loops do the same
+``P⁺ = Φ P Φᵀ + Q_d`` (the last through the generic ``predict_covariance`` loops of
+:mod:`.ekf_kernels`). Written with numpy's small-array calls that is about a millisecond
+a sample (a one-hour 100 Hz log took a quarter of an hour); these loops do the same
 arithmetic on scalars. The numpy version (``gps_ins._predict_step_np``, built from the
 public functions) is the fallback and the reference the tests compare against.
 
@@ -20,6 +21,8 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
+
+from intelligent_lead.estimation.ekf_kernels import _covariance_ok, _predict_covariance
 
 __all__ = ["HELPERS", "predict_step_loops"]
 
@@ -92,7 +95,7 @@ def predict_step_loops(
     ba: FloatArray,
     bg: FloatArray,
     P: FloatArray,
-    Qc: FloatArray,
+    qc: FloatArray,
     gyro: FloatArray,
     accel: FloatArray,
     dt: float,
@@ -109,8 +112,9 @@ def predict_step_loops(
     q_out: FloatArray,
     P_out: FloatArray,
 ) -> bool:
-    """One IMU sample's time update; False when ``P⁺`` is not finite with a positive
-    diagonal (nothing else is checked per sample). ``gm`` (the ellipsoid's GM) and
+    """One IMU sample's time update, with the white-noise densities ``qc`` (12,) of
+    ``[w_a, w_g, w_ba, w_bg]`` (``Q_c`` = diag(qc)); False when ``P⁺`` is not finite with a
+    positive diagonal (nothing else is checked per sample). ``gm`` (the ellipsoid's GM) and
     ``model`` (the gravity model's index in ``GravityModel``) are the numpy twin's: here
     gravity comes in as ``gamma``."""
     e2 = f * (2.0 - f)
@@ -191,7 +195,7 @@ def predict_step_loops(
                 acc += F[i, k] * F[k, j]
             Phi[i, j] = F[i, j] * dt + 0.5 * acc * dt * dt
         Phi[i, i] += 1.0
-    # G Q_c Gᵀ: G maps [w_a, w_g, w_ba, w_bg] by −C_b^n, −C_b^n, I, I onto rows 3, 6, 9, 12
+    # G maps [w_a, w_g, w_ba, w_bg] by −C_b^n, −C_b^n, I, I onto rows 3, 6, 9, 12
     G = np.zeros((N, 12))
     for i in range(3):
         for j in range(3):
@@ -199,48 +203,19 @@ def predict_step_loops(
             G[6 + i, 3 + j] = -cbn[i, j]
         G[9 + i, 6 + i] = 1.0
         G[12 + i, 9 + i] = 1.0
-    GQ = np.empty((N, 12))
-    for i in range(N):
-        for j in range(12):
-            acc = 0.0
-            for k in range(12):
-                acc += G[i, k] * Qc[k, j]
-            GQ[i, j] = acc
-    GQG = np.empty((N, N))
-    for i in range(N):
-        for j in range(N):
-            acc = 0.0
-            for k in range(12):
-                acc += GQ[i, k] * G[j, k]
-            GQG[i, j] = acc
-    # P⁺ = Φ (P + ½ GQG dt) Φᵀ + ½ GQG dt = Φ P Φᵀ + Q_d
+    # P⁺ = Φ P Φᵀ + Q_d = Φ (P + ½ G Q_c Gᵀ dt) Φᵀ + ½ G Q_c Gᵀ dt
+    half = np.empty(12)
+    for k in range(12):
+        half[k] = 0.5 * qc[k]
     M = np.empty((N, N))
     for i in range(N):
         for j in range(N):
-            M[i, j] = P[i, j] + 0.5 * dt * GQG[i, j]
-    T = np.empty((N, N))
-    for i in range(N):
-        for j in range(N):
             acc = 0.0
-            for k in range(N):
-                acc += Phi[i, k] * M[k, j]
-            T[i, j] = acc
-    ok = True
-    for i in range(N):
-        for j in range(i, N):
-            acc = 0.0
-            for k in range(N):
-                acc += T[i, k] * Phi[j, k]
-            acc += 0.5 * dt * GQG[i, j]
-            P_out[i, j] = acc
-            P_out[j, i] = acc
-        d = P_out[i, i]
-        if not (d > 0.0 and math.isfinite(d)):
-            ok = False
-    for i in range(N):
-        for j in range(N):
-            if not math.isfinite(P_out[i, j]):
-                ok = False
+            for k in range(12):
+                acc += G[i, k] * half[k] * G[j, k]
+            M[i, j] = P[i, j] + acc * dt
+    P_out[:, :] = _predict_covariance(Phi, M, G, half, dt)
+    ok = _covariance_ok(P_out)
 
     # strapdown step (gps_ins.mechanise)
     wib0, wib1, wib2 = gyro[0] - bg[0], gyro[1] - bg[1], gyro[2] - bg[2]
@@ -280,5 +255,13 @@ def predict_step_loops(
     return ok
 
 
-HELPERS = (_dcm_bn, _rotation_quat, _quat_product, _radii, _set_skew)
+HELPERS = (
+    _dcm_bn,
+    _rotation_quat,
+    _quat_product,
+    _radii,
+    _set_skew,
+    _predict_covariance,
+    _covariance_ok,
+)
 """The functions :func:`predict_step_loops` calls, for :class:`~intelligent_lead._jit.Kernel`."""

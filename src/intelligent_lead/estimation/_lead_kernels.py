@@ -29,7 +29,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead._jit import Kernel, read_only
-from intelligent_lead.estimation.ekf_kernels import _innovation, innovation, joseph_covariance
+from intelligent_lead.estimation.ekf_kernels import (
+    _covariance_ok,
+    _innovation,
+    innovation,
+    joseph_covariance,
+)
 
 __all__ = [
     "ACCEPTED",
@@ -149,20 +154,6 @@ def _step_terms(
     dq = np.empty(4)
     dq[0], dq[1], dq[2], dq[3] = d0, d1, d2, d3
     return phi, G, x_new, dq
-
-
-def _covariance_ok(P: FloatArray) -> bool:
-    """The cheap per-step test of :func:`~intelligent_lead.estimation.ekf.
-    quick_check_covariance`: a positive diagonal and finite entries."""
-    n = P.shape[0]
-    total = 0.0
-    ok = True
-    for i in range(n):
-        if not P[i, i] > 0.0:
-            ok = False
-        for j in range(n):
-            total += P[i, j]
-    return ok and math.isfinite(total)
 
 
 def _propagate(

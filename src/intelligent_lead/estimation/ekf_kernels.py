@@ -32,6 +32,21 @@ __all__ = ["innovation", "joseph_covariance", "predict_covariance"]
 FloatArray = NDArray[np.float64]
 
 
+# ---------------------------------------------------------------- checks
+def _covariance_ok(P: FloatArray) -> bool:
+    """The cheap per-step test of :func:`~intelligent_lead.estimation.ekf.
+    quick_check_covariance`: a positive diagonal and finite entries."""
+    n = P.shape[0]
+    total = 0.0
+    ok = True
+    for i in range(n):
+        if not P[i, i] > 0.0:
+            ok = False
+        for j in range(n):
+            total += P[i, j]
+    return ok and math.isfinite(total)
+
+
 # ---------------------------------------------------------------- predict
 def _predict_covariance(
     Phi: FloatArray, P: FloatArray, G: FloatArray, qc: FloatArray, dt: float

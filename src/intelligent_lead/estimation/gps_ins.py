@@ -390,7 +390,7 @@ def _predict_step_np(
     ba: FloatArray,
     bg: FloatArray,
     P: FloatArray,
-    Qc: FloatArray,
+    qc: FloatArray,
     gyro: FloatArray,
     accel: FloatArray,
     dt: float,
@@ -418,7 +418,7 @@ def _predict_step_np(
     G = _noise_input(cbn)
     Fdt = F * dt
     Phi = np.eye(ERROR_STATE_DIM) + Fdt + 0.5 * Fdt @ Fdt
-    GQG = G @ Qc @ G.T
+    GQG = (G * qc) @ G.T  # G diag(q_c) Gᵀ
     Qd = 0.5 * (Phi @ GQG @ Phi.T + GQG) * dt
     Pn = Phi @ P @ Phi.T + Qd
     P_out[:] = 0.5 * (Pn + Pn.T)
@@ -604,7 +604,8 @@ class GpsInsFilter:
         self._P = np.array(belief.P)  # the time update's working copy
         self._belief: GaussianState | None = belief  # built again only when asked for
         self._counter = UpdateCounter()
-        self._Qc = np.array(config.imu.spectral_density(), dtype=np.float64, order="C")
+        # the white-noise densities (Q_c is diagonal): the time update's qc
+        self._qc = np.array(config.imu.spectral_density().diagonal(), dtype=np.float64)
 
     @property
     def t(self) -> float:
@@ -663,7 +664,7 @@ class GpsInsFilter:
         ok = _predict_step(
             *(np.array(x, dtype=np.float64) for x in (st.llh, st.velocity, st.attitude)),
             *(np.array(x, dtype=np.float64) for x in (st.accel_bias, st.gyro_bias)),
-            self._P, self._Qc, w, f, dt,
+            self._P, self._qc, w, f, dt,
             ell.semimajor_axis, ell.flattening, ell.gravitational_constant, ell.angular_rate,
             list(GravityModel).index(cfg.gravity_model), gamma, dg_dlat, dg_dh, llh, v, q, P,
         )  # fmt: skip
