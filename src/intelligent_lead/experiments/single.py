@@ -28,7 +28,12 @@ from intelligent_lead.experiments.runner import (
 )
 from intelligent_lead.kinematics.dh import joint_transforms
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
-from intelligent_lead.report.markdown import experiment_markdown, fmt, markdown_table
+from intelligent_lead.report.markdown import (
+    experiment_markdown,
+    failed_targets,
+    fmt,
+    markdown_table,
+)
 from intelligent_lead.report.metrics import TrackDifference, to_jsonable, track_difference
 from intelligent_lead.report.plots import (
     TrackSet,
@@ -300,9 +305,7 @@ def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> 
     summary = summary_rows(runs[0])
     if len(runs) > 1:
         # the closing table's verdict covers every run, not only the first one's
-        failed = [
-            f"{c.name} (run {k + 1})" for k, r in enumerate(runs) for c in r.targets if not c.passed
-        ]
+        failed = failed_targets(doc)
         verdict = f"all met ({len(runs)} runs)" if not failed else "missed: " + ", ".join(failed)
         summary = tuple((k, verdict if k == "targets" else v) for k, v in summary)
     if len(runs) > 1 and isinstance(doc.get("repeatability"), dict):

@@ -18,6 +18,7 @@ from intelligent_lead.report.reference import DESIRED_DISTANCE, ThesisReference
 __all__ = [
     "difference_notes",
     "experiment_markdown",
+    "failed_targets",
     "fmt",
     "markdown_table",
 ]
@@ -189,7 +190,7 @@ def _targets_table(doc: Mapping[str, Any]) -> str:
     return markdown_table(["run", *headers], multi)
 
 
-def _failed_targets(doc: Mapping[str, Any]) -> list[str]:
+def failed_targets(doc: Mapping[str, Any]) -> list[str]:
     """Names of the targets missed, by run where the experiment has several."""
     runs = _run_documents(doc)
     failed: list[str] = []
@@ -229,7 +230,7 @@ def difference_notes(doc: Mapping[str, Any], reference: ThesisReference | None) 
             f"The run did not finish its goal: it stopped at the duration limit after "
             f"{float(doc.get('duration', 0.0)):.1f} s (stop reason '{doc.get('stop_reason')}')."
         )
-    failed = _failed_targets(doc)
+    failed = failed_targets(doc)
     if failed:
         notes.append("Targets not met: " + ", ".join(failed) + ".")
     return notes
