@@ -10,9 +10,10 @@ accepts UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8" writes one)
 UTF-16 with its mark (Excel's "Unicode text") or, for ASCII text, without it, any line
 ending (LF, CRLF, CR), and names the file and the problem for anything else (a
 compressed file, another encoding).
-:func:`csv_rows` gives the non-blank, non-comment rows of a CSV file with their line
-numbers, quoted cells unquoted. :func:`check_sample_interval` refuses a time column whose
-typical step is not that of a sensor sampled in seconds (milliseconds given as seconds).
+:func:`read_toml` parses a TOML file so decoded. :func:`csv_rows` gives the non-blank,
+non-comment rows of a CSV file with their line numbers, quoted cells unquoted.
+:func:`check_sample_interval` refuses a time column whose typical step is not that of a
+sensor sampled in seconds (milliseconds given as seconds).
 """
 
 from __future__ import annotations
@@ -23,8 +24,10 @@ import io
 import itertools
 import os
 import stat
+import tomllib
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from intelligent_lead.errors import IntelligentLeadError, InvalidInputError
 
@@ -34,6 +37,7 @@ __all__ = [
     "csv_rows",
     "iter_csv_rows",
     "read_text",
+    "read_toml",
     "refuse_special_file",
     "special_file_kind",
     "symlink_loop",
@@ -144,6 +148,24 @@ def read_text(
             f"{what} {path}: not {encoding.upper()} text (byte 0x{exc.object[exc.start]:02x} "
             f"at offset {exc.start + skip}); save it as UTF-8"
         ) from None
+
+
+def read_toml(
+    path: str | Path,
+    what: str = "TOML file",
+    error: type[IntelligentLeadError] = InvalidInputError,
+) -> dict[str, Any]:
+    """The table of a TOML file, its text decoded as :func:`read_text` decodes it (a
+    byte-order mark, as Windows editors write one, is not part of the first key).
+
+    Raises:
+        error: as :func:`read_text`, or the text is not valid TOML.
+    """
+    text = read_text(path, what, error)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: invalid TOML: {exc}") from None
 
 
 def _utf16_without_mark(head: bytes) -> str | None:

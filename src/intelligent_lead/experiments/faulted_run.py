@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -24,6 +23,7 @@ import numpy as np
 
 from intelligent_lead.errors import ConfigurationError, ScenarioError
 from intelligent_lead.experiments.definitions import system_config_for_scenario
+from intelligent_lead.input_files import read_toml
 from intelligent_lead.messages import Source
 from intelligent_lead.report.robustness import Cylinder, FaultOutcome, GuideDogRunResult
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
@@ -109,7 +109,7 @@ def scenario_with_cylinders(name_or_path: str, cylinders: Sequence[Cylinder]) ->
         return base
     if base.path is None:
         raise ScenarioError(f"scenario {name_or_path!r} has no file to extend")
-    raw: dict[str, Any] = tomllib.loads(base.path.read_text(encoding="utf-8-sig"))
+    raw = read_toml(base.path, "scenario", ScenarioError)
     extra = [{"x": x, "y": y, "radius": r} for x, y, r in cylinders]
     raw["cylinders"] = list(raw.get("cylinders", [])) + extra
     return parse_scenario(raw, base.path)

@@ -35,7 +35,6 @@ Shipped test maps and their manifest live in ``sim/scenarios/maps/``
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -56,6 +55,7 @@ from intelligent_lead.experiments.navigate_plant import (
     RecoveringPlant,
     check_endpoints,
 )
+from intelligent_lead.input_files import read_toml
 from intelligent_lead.messages import (
     CONTROL_RATE_HZ,
     DriveMode,
@@ -742,10 +742,7 @@ def load_manifest(path: str | Path | None = None) -> tuple[MapRun, ...]:
         ScenarioError: unreadable file, unknown keys, bad values.
     """
     file = Path(path) if path is not None else maps_dir() / "manifest.toml"
-    try:
-        raw = tomllib.loads(file.read_text(encoding="utf-8-sig"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"cannot read manifest {file}: {exc}") from exc
+    raw = read_toml(file, "manifest", ScenarioError)
     runs = []
     for i, item in enumerate(raw.get("run", [])):
         where = f"{file} run[{i}]"

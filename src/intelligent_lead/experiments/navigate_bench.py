@@ -22,7 +22,6 @@ import json
 import math
 import re
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -31,6 +30,7 @@ from pathlib import Path
 
 from intelligent_lead.errors import ScenarioError
 from intelligent_lead.experiments.navigate import NavigationResult, make_config, navigate
+from intelligent_lead.input_files import read_toml
 from intelligent_lead.messages import Pose2D
 from intelligent_lead.navigation.barn_worlds import (
     BarnWorldSpec,
@@ -157,10 +157,7 @@ def family_cases(path: str | Path | None = None) -> tuple[BenchmarkCase, ...]:
         ScenarioError: unreadable manifest or bad entries.
     """
     file = Path(path) if path is not None else family_manifest_path()
-    try:
-        raw = tomllib.loads(file.read_text(encoding="utf-8-sig"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ScenarioError(f"cannot read family manifest {file}: {exc}") from exc
+    raw = read_toml(file, "family manifest", ScenarioError)
     out = []
     for i, item in enumerate(raw.get("world", [])):
         try:

@@ -26,19 +26,18 @@ rotations in the z-up frames.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from intelligent_lead.errors import ConfigurationError, InvalidInputError, ScenarioError
 from intelligent_lead.geometry.rotations import euler_to_dcm
+from intelligent_lead.input_files import read_toml
 from intelligent_lead.messages import LeadKind, Pose2D, WheelCommand
 from intelligent_lead.sim.terrain import GroundRoughness, TerrainConfig
 
@@ -201,10 +200,7 @@ def load_robot_config(name_or_path: str | Path) -> RobotConfig:
         path = _robots_dir() / f"{name_or_path}.toml"
     if not path.is_file():
         raise ScenarioError(f"no robot description {name_or_path!r} (shipped: {list_robots()})")
-    try:
-        raw: dict[str, Any] = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: invalid TOML: {exc}") from exc
+    raw = read_toml(path, "robot description", ScenarioError)
     unknown = set(raw) - _ROBOT_KEYS
     if unknown:
         raise ScenarioError(f"{path}: unknown robot keys {sorted(unknown)}")

@@ -43,7 +43,6 @@ fields at most ``MAX_TERRAIN_COMPONENTS``.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from enum import Enum
@@ -56,6 +55,7 @@ import numpy as np
 from scipy import ndimage
 
 from intelligent_lead.errors import ConfigurationError, IntelligentLeadError, ScenarioError
+from intelligent_lead.input_files import read_toml
 from intelligent_lead.messages import DriveMode, Pose2D
 from intelligent_lead.sim.robot import RobotConfig, load_robot_config
 from intelligent_lead.sim.sensors_landmark import Landmark, landmark_grid
@@ -201,13 +201,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = _scenario_dir() / f"{name_or_path}.toml"
     if not path.is_file():
         raise ScenarioError(f"no scenario {str(name_or_path)!r} (shipped: {list_scenarios()})")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: invalid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start})") from exc
-    return parse_scenario(raw, path=path)
+    return parse_scenario(read_toml(path, "scenario", ScenarioError), path=path)
 
 
 def _keys(where: str, table: object, allowed: set[str]) -> dict[str, Any]:

@@ -38,7 +38,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from enum import StrEnum
@@ -48,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from intelligent_lead.errors import ConfigurationError
-from intelligent_lead.input_files import refuse_special_file
+from intelligent_lead.input_files import read_toml
 from intelligent_lead.navigation.control import ControllerConfig
 from intelligent_lead.navigation.safety import SafetyConfig
 from intelligent_lead.sim.faults import FaultKind, FaultSpec
@@ -511,14 +510,7 @@ def load_spec(path: Path) -> SweepSpec:
     """Read and validate a spec file (or a shipped spec by name, e.g. ``smoke``)."""
     if not path.exists() and path.suffix == "" and (_SPEC_DIR / f"{path}.toml").is_file():
         path = _SPEC_DIR / f"{path}.toml"
-    refuse_special_file(path, "spec", ConfigurationError)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except OSError as exc:
-        raise ConfigurationError(f"cannot read spec {path}: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigurationError(f"{path}: invalid TOML: {exc}") from exc
-    return parse_spec(raw, name=path.stem)
+    return parse_spec(read_toml(path, "spec", ConfigurationError), name=path.stem)
 
 
 def expand(spec: SweepSpec) -> list[RunSpec]:
