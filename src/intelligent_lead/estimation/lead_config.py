@@ -84,6 +84,15 @@ class LeadEKFConfig:
         fk_reset_after: after this long (s) of continuous disagreement (or of every FK
             update rejected) the state is re-initialised from the FK and the reset counted
             (:attr:`LeadEKF.resets`); the encoders are absolute, the IMU only integrates.
+        gyro_bias_time: time constant (s) of the handle gyro's bias estimate, learnt from
+            the attitude corrections the FK updates make (0: none, the thesis's 10-state
+            model). Without it the prediction carries the gyro's bias between FK updates
+            and the attitude settles off the FK's by that bias times the filter's own
+            correction time.
+        gyro_bias_limit: largest bias estimate (rad/s, per axis): the gyro's turn-on bias
+            specification, with margin.
+        gyro_bias_settle: the bias is learnt only this long (s) after the state was
+            (re-)initialised, once the initial attitude error has been corrected.
         attachment_policy: the force sensor's index (§3.4, ``QualityIndex.ATTACHMENT``):
             while the last force reading is below its threshold the lead's base is taken as
             detached and the FK update is dropped (``QUALITY``).
@@ -118,6 +127,9 @@ class LeadEKFConfig:
     stuck_evidence: float = 6.0
     fk_reset_distance: float = 0.02
     fk_reset_after: float = 0.25
+    gyro_bias_time: float = 0.0
+    gyro_bias_limit: float = math.radians(2.0)
+    gyro_bias_settle: float = 2.0
     attachment_policy: QualityPolicy = field(
         default_factory=lambda: DEFAULT_POLICIES[QualityIndex.ATTACHMENT]
     )
@@ -144,6 +156,7 @@ class LeadEKFConfig:
             "stuck_evidence": self.stuck_evidence,
             "fk_reset_after": self.fk_reset_after,
             "gravity": self.gravity,
+            "gyro_bias_limit": self.gyro_bias_limit,
         }
         for key, value in positive.items():
             if not (math.isfinite(value) and value > 0):
@@ -155,6 +168,8 @@ class LeadEKFConfig:
             "base_accel_density": self.base_accel_density,
             "unknown_base_accel_density": self.unknown_base_accel_density,
             "unknown_base_rate_density": self.unknown_base_rate_density,
+            "gyro_bias_time": self.gyro_bias_time,
+            "gyro_bias_settle": self.gyro_bias_settle,
         }.items():
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigurationError(f"{key} must be non-negative and finite, got {value}")

@@ -102,6 +102,8 @@ _NAME_WRIST = "wrist_position"
 
 
 _EYE3 = np.eye(3)
+_BIAS_MAX_GAP = 0.5
+"""Longest interval (s) between FK updates whose correction the gyro bias learns from."""
 _ZERO3 = np.zeros(3)
 _NO_BASE = np.zeros((3, 6))
 
@@ -159,6 +161,9 @@ class LeadEKF(EncoderModel):
         self._n_still = 0  # joints whose reading did not change at the last reading
         self._disagree_since: float | None = None
         self._resets = 0
+        self._gyro_bias = np.zeros(3)  # handle gyro, lead_sensor, rad/s
+        self._initialised_at = -math.inf
+        self._bias_fk_t: float | None = None  # the last FK update the bias learnt from
         self._detached = False
         self._revolute = np.array(
             [link.joint_type is JointType.REVOLUTE for link in cfg.chain.links]
@@ -180,6 +185,7 @@ class LeadEKF(EncoderModel):
         other._turned = self._turned.copy()
         other._evidence = self._evidence.copy()
         other._marginalised = self._marginalised.copy()
+        other._gyro_bias = self._gyro_bias.copy()
         memo[id(self)] = other
         return other
 
@@ -251,6 +257,12 @@ class LeadEKF(EncoderModel):
         return self._faulty
 
     @property
+    def gyro_bias(self) -> FloatArray:
+        """The handle gyro's bias estimate, rad/s, ``lead_sensor`` (zero unless
+        :attr:`LeadEKFConfig.gyro_bias_time` is set)."""
+        return self._gyro_bias.copy()
+
+    @property
     def resets(self) -> int:
         """How often the state was re-initialised from FK after a long disagreement."""
         return self._resets
@@ -310,16 +322,20 @@ class LeadEKF(EncoderModel):
         if self._t is not None and t < self._t:
             self._counter.drop(_NAME_IMU, UpdateReason.OUT_OF_ORDER)
             return
+        gyro = sample.angular_velocity
+        if self._cfg.gyro_bias_time > 0.0:
+            gyro = gyro - self._gyro_bias
+            gyro.flags.writeable = False  # a message's layout: the kernels compiled for it
         if self._initialized and self._t is not None:
             dt = t - self._t
             if dt > 0:
                 if dt <= self._cfg.imu_timeout:
-                    self._propagate(sample.angular_velocity, sample.specific_force, dt, True)
+                    self._propagate(gyro, sample.specific_force, dt, True)
                 else:
                     self._propagate_blind(dt)
-                    self._propagate(sample.angular_velocity, sample.specific_force, 0.0, True)
+                    self._propagate(gyro, sample.specific_force, 0.0, True)
         if self._last_imu is not None and self._turned.size and t > self._last_imu.t:
-            w = sample.angular_velocity
+            w = gyro
             if self._base is not None and self._initialized:
                 # the handle turning with the robot needs no joint to move
                 w = w - _quat.dcm_nb(self._x[6:]) @ self._base.angular_velocity
@@ -447,6 +463,7 @@ class LeadEKF(EncoderModel):
             return self._initialise(tf, T[:3, 3], q_fk, R_p, J, m)
         if not self._advance(tf):
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
+        q_predicted = self._x[6:].copy()
         e, R, cols = self._fk_innovation(kin, r_scale)
         gate = cfg.fk_gate
         report: UpdateReport | None = None
@@ -477,9 +494,33 @@ class LeadEKF(EncoderModel):
                 self._marginalised[sorted(faulty)] = True
                 kin, e, R = self._marginalise(theta, sorted(faulty), r_scale, cols)
             report = self._apply(e, cols, None, R, _NAME_FK, gate, r_scale)
+        if report.accepted and m == 7:
+            self._learn_gyro_bias(tf, q_predicted)
         self._watch_disagreement(tf, report, e, kin.transform, kin.jacobian, m)
         self._last[Source.ENCODERS] = tf
         return report
+
+    def _learn_gyro_bias(self, t: float, q_predicted: FloatArray) -> None:
+        """Move the gyro-bias estimate against the attitude correction this FK update made.
+
+        A gyro bias ``b`` turns the prediction by ``b·Δt`` between two FK updates; once the
+        attitude has settled, the updates must on average turn it back by as much, whatever
+        their gain. So ``b̂ ← b̂ − δφ / τ`` (``δφ``: the update's attitude correction in
+        ``lead_sensor``, ``τ``: ``gyro_bias_time``) drives the mean correction, and with it
+        the attitude's lasting offset from the FK, to zero.
+        """
+        cfg = self._cfg
+        last, self._bias_fk_t = self._bias_fk_t, t
+        tau = cfg.gyro_bias_time
+        if tau <= 0.0 or last is None or t - self._initialised_at < cfg.gyro_bias_settle:
+            return
+        if not 0.0 < t - last <= _BIAS_MAX_GAP:
+            return  # after a gap the correction no longer measures one interval's drift
+        dq = self._x[6:] - q_predicted
+        G = half_xi_dcm(q_predicted)  # ½ Ξ C: a lead_base rotation → δq; Gᵀ G = ¼ I
+        delta_phi = _quat.dcm_nb(q_predicted) @ (4.0 * (G.T @ dq))  # in lead_sensor
+        limit = cfg.gyro_bias_limit
+        self._gyro_bias = np.clip(self._gyro_bias - delta_phi / tau, -limit, limit)
 
     def _watch_disagreement(
         self, t: float, report: UpdateReport, e: FloatArray, T: FloatArray, J: FloatArray, m: int
@@ -563,6 +604,8 @@ class LeadEKF(EncoderModel):
         self._P = 0.5 * (P + P.T)
         self._t = t if self._t is None else max(self._t, t)
         self._initialized = True
+        self._initialised_at = t
+        self._bias_fk_t = None
         self._last[Source.ENCODERS] = t
         report = UpdateReport(
             True, np.zeros(m), np.zeros((m, m)), 0.0, UpdateReason.ACCEPTED, _NAME_FK

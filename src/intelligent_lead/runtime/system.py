@@ -128,7 +128,10 @@ def default_lead_config() -> LeadPipelineConfig:
     frame) is violated whenever the robot turns or brakes, so an innovation gate would side
     with the drifting IMU. The unmodelled base motion enters as process noise. The
     encoders update the filter about once per control tick (every 40 ms, the IMU carrying
-    the state in between): the commands are computed at 20 Hz.
+    the state in between): the commands are computed at 20 Hz. The handle gyro's bias is
+    learnt from the FK's attitude corrections (``gyro_bias_time`` 5 s): an MTi's turn-on
+    bias of 0.2 °/s otherwise holds the attitude about 1° off the FK's, which also reads as
+    a stuck joint along the redundant chain's mostly rotational wrist joints.
     """
     return LeadPipelineConfig(
         skeleton_lost=5.0,
@@ -137,6 +140,7 @@ def default_lead_config() -> LeadPipelineConfig:
             manipulability_policy=WEIGHTED_MANIPULABILITY,
             fk_gate=None,
             accel_model_density=1.0,
+            gyro_bias_time=5.0,
         ),
     )
 
