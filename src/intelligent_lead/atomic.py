@@ -32,9 +32,12 @@ __all__ = [
 def check_output_path(path: str | Path) -> Path:
     """``path`` as a Path after checking that a file can be created there.
 
+    Missing parent folders are allowed: :func:`atomic_write` creates them (``mkdir -p``),
+    as every command's output folder is created.
+
     Raises:
-        OutputError: the folder does not exist or is not a folder, or ``path`` is a folder,
-            a FIFO, a device or a socket.
+        OutputError: a parent is not a folder (a file), or ``path`` is a folder, a FIFO,
+            a device or a socket.
     """
     target = Path(path)
     if target.is_dir():
@@ -45,10 +48,9 @@ def check_output_path(path: str | Path) -> Path:
         # itself (as root, ``-o /dev/null`` would turn /dev/null into a regular file).
         raise OutputError(f"{target}: is {kind}; outputs are written as regular files")
     parent = target.parent if str(target.parent) else Path(".")
-    if not parent.exists():
-        raise OutputError(f"{target}: folder {parent} does not exist")
-    if not parent.is_dir():
-        raise OutputError(f"{target}: {parent} is not a folder")
+    existing = next((p for p in (parent, *parent.parents) if p.exists()), Path("."))
+    if not existing.is_dir():
+        raise OutputError(f"{target}: {existing} is not a folder")
     return target
 
 
@@ -98,8 +100,9 @@ def atomic_write(
     its old content (or stays absent).
 
     Raises:
-        OutputError: the target's folder is missing, ``path`` is a folder, or the file
-            cannot be created or renamed (permissions, a full disk).
+        OutputError: a parent of ``path`` is a file, ``path`` is a folder, or the file
+            (or a missing parent folder) cannot be created or renamed (permissions, a
+            full disk).
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"mode must be 'w' or 'wb', not {mode!r}")
@@ -110,6 +113,7 @@ def atomic_write(
 def _atomic(target: Path, mode: str, encoding: str, newline: str | None) -> Iterator[IO[Any]]:
     parent = target.parent if str(target.parent) else Path(".")
     try:
+        parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent)
     except OSError as exc:
         raise OutputError(f"{target}: cannot write ({exc.strerror or exc})") from None

@@ -113,7 +113,7 @@ def _outputs(good: dict[str, Path], tmp: Path) -> dict[str, Path]:
         "map_yaml": good["map"],
         "map_image": good["map"].with_suffix(".pgm"),
         "directory": tmp,
-        "missing_folder": tmp / "no" / "such" / "o.csv",
+        "parent_is_file": good["imu"] / "no" / "o.csv",  # missing folders are created
         "proc": Path("/proc/ilead-no-such/o.csv"),
     }
 
@@ -121,7 +121,7 @@ def _outputs(good: dict[str, Path], tmp: Path) -> dict[str, Path]:
 @pytest.mark.parametrize(
     "where",
     ["same_as_input", "symlink_to_input", "dotted_input", "relative_input",
-     "hard_link_to_input", "map_yaml", "map_image", "directory", "missing_folder", "proc"],
+     "hard_link_to_input", "map_yaml", "map_image", "directory", "parent_is_file", "proc"],
 )  # fmt: skip
 @pytest.mark.parametrize("command", sorted(OUTPUT_COMMANDS))
 def test_unusable_output(command: str, where: str, tmp_path: Path, good: dict[str, Path]) -> None:

@@ -32,7 +32,14 @@ from typer.core import TyperGroup
 
 from intelligent_lead.errors import IntelligentLeadError
 
-__all__ = ["EXIT_BAD_INPUT", "GuardedGroup", "describe_input_error", "guard_app", "one_line"]
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "GuardedGroup",
+    "current_context",
+    "describe_input_error",
+    "guard_app",
+    "one_line",
+]
 
 EXIT_BAD_INPUT = 2
 F = TypeVar("F", bound=Callable[..., Any])
@@ -48,6 +55,11 @@ def _click_module(name: str) -> Any:
 
 _cx: Any = _click_module("exceptions")
 _globals: Any = _click_module("globals")
+
+
+def current_context() -> Any:
+    """The running command's click context (None outside a command)."""
+    return _globals.get_current_context(silent=True)
 
 
 def one_line(text: object) -> str:
@@ -120,12 +132,12 @@ def guard(func: F) -> F:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        ctx = _globals.get_current_context(silent=True)
+        ctx = current_context()
         try:
             opts = _opts(ctx)
             check_parameters(kwargs, opts)
             check_inputs(kwargs, opts)
-            check_outputs(kwargs, opts)
+            check_outputs(kwargs, opts, ctx)
             return func(*args, **kwargs)
         except (typer.Exit, typer.Abort, _cx.ClickException, KeyboardInterrupt):
             raise
@@ -150,7 +162,17 @@ def guard_app(app: typer.Typer) -> None:
 
 
 class GuardedGroup(TyperGroup):
-    """The root group: a usage error (bad option, bad value) is one ``error:`` line, exit 2."""
+    """The root group: a usage error (bad option, bad value) is one ``error:`` line, exit 2.
+
+    Built once per run with every command below it; each numeric or path parameter then
+    checks the text the user typed (:func:`intelligent_lead.cli.typed.install`).
+    """
+
+    def __init__(self, **attrs: Any) -> None:
+        super().__init__(**attrs)
+        from intelligent_lead.cli.typed import install
+
+        install(self, _cx.BadParameter)
 
     def invoke(self, ctx: Any) -> Any:
         try:

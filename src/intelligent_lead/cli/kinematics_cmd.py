@@ -7,8 +7,6 @@ encoders' quantisation (``J_v Σ_θ J_vᵀ``).
 
 from __future__ import annotations
 
-import math
-
 import typer
 
 _DEFAULT_JOINTS = "0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"
@@ -34,20 +32,9 @@ def _check_range(values: list[float], chain: object) -> None:
 
 
 def _parse_joints(text: str, n: int) -> list[float]:
-    from intelligent_lead.errors import InvalidInputError
+    from intelligent_lead.cli.typed import parse_numbers
 
-    try:
-        values = [float(part) for part in text.split(",") if part.strip()]
-    except ValueError as exc:
-        raise InvalidInputError(
-            f"--joints must be comma-separated numbers (rad): {text!r}"
-        ) from exc
-    if len(values) != n:
-        raise InvalidInputError(f"--joints needs {n} values (rad), got {len(values)}")
-    for k, v in enumerate(values, start=1):
-        if not math.isfinite(v):
-            raise InvalidInputError(f"--joints: joint {k} = {v} is not finite")
-    return values
+    return list(parse_numbers(text, n, "--joints", "rad"))
 
 
 def kinematics(

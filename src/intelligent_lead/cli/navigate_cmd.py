@@ -16,6 +16,8 @@ from pathlib import Path
 
 import typer
 
+from intelligent_lead.cli.typed import parse_numbers
+
 __all__ = ["parse_numbers", "register"]
 
 
@@ -28,22 +30,6 @@ def _fail(message: str) -> typer.Exit:
 
 MAX_START_YAW_RAD = 4 * math.pi
 """Largest |yaw| of ``--start``, rad (the bound of a map origin's yaw)."""
-
-
-def parse_numbers(text: str, count: int, name: str) -> tuple[float, ...]:
-    """``"1.0,2.5"`` → (1.0, 2.5); exactly ``count`` finite numbers or InvalidInputError."""
-    from intelligent_lead.errors import InvalidInputError
-
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise InvalidInputError(
-            f"{name} must be {count} comma-separated numbers, got {text!r}"
-        ) from None
-    if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise InvalidInputError(f"{name} must be {count} comma-separated numbers, got {text!r}")
-    return values
 
 
 def navigate(

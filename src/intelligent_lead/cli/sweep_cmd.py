@@ -90,9 +90,10 @@ def _run(
             f"--backend must be one of {[k.value for k in BackendKind]}"
         ) from None
     if out is not None:
-        from intelligent_lead.atomic import check_output_path
+        from intelligent_lead.cli.typed import written_as_folder
+        from intelligent_lead.cli.validate import check_output_file
 
-        check_output_path(out)  # the results file: not a folder, its folder exists
+        check_output_file(out, "--out", written_as_folder("out"))  # the results file
     spec = load_spec(spec_path)
     from intelligent_lead.sim.scenario import load_scenario
 

@@ -12,6 +12,7 @@ The limits bound the work a command can be asked to do (see docs/cli.md, "Limits
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,8 @@ __all__ = [
     "check_beam_count",
     "check_columns_unique",
     "check_inputs",
+    "check_output_file",
+    "check_outputs",
     "check_parameters",
 ]
 
@@ -183,7 +186,9 @@ def check_parameters(values: Mapping[str, object], opts: Mapping[str, str]) -> N
             raise InvalidInputError(f"{option_label(name, opts)} is out of range: {value}")
 
 
-_OUTPUT_FILES = ("output", "json_out", "markdown_out")  # "out" is a folder for some commands
+_OUTPUT_FILES = ("output", "json_out", "markdown_out", "demo")
+"""Parameters naming a file a command writes (``demo`` is written, then read); ``out`` is a
+folder for some commands and a file for ``ilead sweep SPEC``, which checks it itself."""
 _PATH_STRINGS = ("scenario", "robot", "target")
 """String parameters that may name a file (a shipped name otherwise)."""
 
@@ -218,15 +223,41 @@ def check_inputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
             )
 
 
-def check_outputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
-    """Refuse an output parameter that resolves to one of the command's input paths."""
-    from intelligent_lead.atomic import check_output_path, refuse_overwriting_inputs
+def check_output_file(path: Path, label: str, typed: str | None = None) -> None:
+    """Refuse, before any work, an output file that cannot be written where it is named.
+
+    ``typed`` is the option's text when the user wrote it as a folder (``newdir/``, which
+    ``Path`` reads as ``newdir``): an output file is named by its own name, never by the
+    folder it goes into. Missing parent folders are fine (the write creates them); a
+    parent that is a file, a target that is a folder, a FIFO or a device is not.
+
+    Raises:
+        OutputError: naming the option and the path.
+    """
+    from intelligent_lead.atomic import check_output_path
+    from intelligent_lead.errors import OutputError
+
+    if typed is not None:
+        example = os.path.join(os.path.normpath(typed), "NAME")
+        raise OutputError(
+            f"{label} {typed}: a name ending in '/' (or '/.', '/..') is a folder; {label} "
+            f"takes the name of the file to write (e.g. {example})"
+        )
+    check_output_path(path)
+
+
+def check_outputs(values: Mapping[str, object], opts: Mapping[str, str], ctx: Any = None) -> None:
+    """Refuse an output file that cannot be written (:func:`check_output_file`) or an
+    output parameter that resolves to one of the command's input paths."""
+    from intelligent_lead.atomic import refuse_overwriting_inputs
+    from intelligent_lead.cli.typed import written_as_folder
 
     outputs = [v for k, v in values.items() if k in OUTPUT_PARAMETERS and isinstance(v, Path)]
     for name in _OUTPUT_FILES:
         target = values.get(name)
-        if isinstance(target, Path):
-            check_output_path(target)  # before any work: the folder exists, not a folder
+        if isinstance(target, Path):  # before any work
+            typed = written_as_folder(name, ctx) if ctx is not None else None
+            check_output_file(target, option_label(name, opts), typed)
     inputs = [v for k, v in values.items() if k not in OUTPUT_PARAMETERS and isinstance(v, Path)]
     # A string naming an existing file is an input; "report", "guide_robot" are names.
     inputs += [
