@@ -136,7 +136,7 @@ def guard(func: F) -> F:
         try:
             opts = _opts(ctx)
             check_parameters(kwargs, opts)
-            check_inputs(kwargs, opts)
+            check_inputs(kwargs, opts, ctx)
             check_outputs(kwargs, opts, ctx)
             return func(*args, **kwargs)
         except (typer.Exit, typer.Abort, _cx.ClickException, KeyboardInterrupt):

@@ -160,6 +160,8 @@ def _wrap(param: Any, kind: type, bad_parameter: Callable[..., Exception]) -> No
                 continue  # a default, already a number or a Path
             if not item:
                 raise bad_parameter(_EMPTY, ctx=ctx, param=param)
+            if "\0" in item:  # only in-process: a real argv cannot hold one
+                raise bad_parameter(f"{item!r} holds a NUL byte", ctx=ctx, param=param)
             if kind is str:
                 continue
             if kind is Path:

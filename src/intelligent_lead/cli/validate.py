@@ -109,7 +109,8 @@ RULES: Mapping[str, Bound] = {
     "foxglove": _count(0, 65_535),  # a WebSocket port
     "sample": _count(0, 1_000_000),
     # rates, speeds, tolerances
-    "rate": _positive(MAX_CONTROL_RATE_HZ),
+    # at least one tick a day: a slower clock puts tick stamps beyond a log's 32-bit seconds
+    "rate": Bound(1.0 / MAX_DURATION_S, MAX_CONTROL_RATE_HZ),
     "speed": _positive(100.0),
     "tolerance": Bound(0.0, None),
     "max_speed": _positive(10.0),
@@ -193,22 +194,31 @@ _PATH_STRINGS = ("scenario", "robot", "target")
 """String parameters that may name a file (a shipped name otherwise)."""
 
 
-def check_inputs(values: Mapping[str, object], opts: Mapping[str, str]) -> None:
+def check_inputs(values: Mapping[str, object], opts: Mapping[str, str], ctx: Any = None) -> None:
     """Refuse a path parameter naming a FIFO, a device or a socket, or (inputs and
-    outputs) a loop of symbolic links, before any work.
+    outputs) a loop of symbolic links, or a file written as a folder, before any work.
 
     Reading one would block for ever (a FIFO) or never end (``/dev/zero``); writing the
     ``--demo`` file there would block too. A symbolic-link loop cannot be opened, and
-    resolving it raised ``RuntimeError`` (a traceback) in the output checks.
+    resolving it raised ``RuntimeError`` (a traceback) in the output checks. ``imu.csv/``
+    names a folder (``open`` refuses it: not a directory), though ``Path`` reads it as the
+    file ``imu.csv``.
 
     Raises:
         InvalidInputError: naming the option and what the path is.
     """
+    from intelligent_lead.cli.typed import written_as_folder
     from intelligent_lead.input_files import special_file_kind, symlink_loop
 
     for name, value in values.items():
         if not isinstance(value, Path) and not (name in _PATH_STRINGS and isinstance(value, str)):
             continue
+        typed = written_as_folder(name, ctx) if isinstance(value, Path) else None
+        if typed is not None and Path(value).is_file():
+            raise InvalidInputError(
+                f"{option_label(name, opts)} {typed}: ends with '/', which names a folder, "
+                f"but {value} is a file"
+            )
         if str(value) and symlink_loop(value):
             raise InvalidInputError(
                 f"{option_label(name, opts)} {value}: is a loop of symbolic links "
@@ -237,6 +247,10 @@ def check_output_file(path: Path, label: str, typed: str | None = None) -> None:
     from intelligent_lead.atomic import check_output_path
     from intelligent_lead.errors import OutputError
 
+    if str(path) == "-":
+        raise OutputError(
+            f"{label} -: the output is not written to standard output; give a file name"
+        )
     if typed is not None:
         example = os.path.join(os.path.normpath(typed), "NAME")
         raise OutputError(
@@ -256,7 +270,7 @@ def check_outputs(values: Mapping[str, object], opts: Mapping[str, str], ctx: An
     for name in _OUTPUT_FILES:
         target = values.get(name)
         if isinstance(target, Path):  # before any work
-            typed = written_as_folder(name, ctx) if ctx is not None else None
+            typed = written_as_folder(name, ctx)
             check_output_file(target, option_label(name, opts), typed)
     inputs = [v for k, v in values.items() if k not in OUTPUT_PARAMETERS and isinstance(v, Path)]
     # A string naming an existing file is an input; "report", "guide_robot" are names.

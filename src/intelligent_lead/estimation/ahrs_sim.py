@@ -134,10 +134,15 @@ def simulate_imu(
 def simulate_imu_csv(
     path: str | Path, seconds: float, rng: np.random.Generator, config: ImuSimConfig | None = None
 ) -> ImuSimulation:
-    """Write :func:`simulate_imu` data as CSV (columns :data:`CSV_COLUMNS`) and return it."""
+    """Write :func:`simulate_imu` data as CSV (columns :data:`CSV_COLUMNS`) and return it.
+
+    The file is written atomically (``ilead ahrs --demo`` names it), its missing parent
+    folders created.
+    """
+    from intelligent_lead.atomic import atomic_write
+
     sim = simulate_imu(seconds, rng, config)
     data = np.column_stack([sim.t, sim.gyro, sim.accel, sim.mag])
-    np.savetxt(
-        Path(path), data, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.10g"
-    )
+    with atomic_write(Path(path), "w") as fh:
+        np.savetxt(fh, data, delimiter=",", header=",".join(CSV_COLUMNS), comments="", fmt="%.10g")
     return sim

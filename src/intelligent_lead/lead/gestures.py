@@ -168,11 +168,14 @@ def write_gesture_csv(path: Path, trajectory: GestureTrajectory) -> None:
     """Write ``trajectory`` in the wrist-form CSV of ``ilead lead`` (docs/lead.md).
 
     Columns: ``t``, then ``head_x head_y head_z``, ``left_shoulder_*``, ``right_shoulder_*``,
-    ``torso_*``, ``wrist_*`` (m, lead_base).
+    ``torso_*``, ``wrist_*`` (m, lead_base). Written atomically (``ilead lead --demo``
+    names the file), its missing parent folders created.
     """
+    from intelligent_lead.atomic import atomic_write
+
     header = ["t"] + [f"{j}_{ax}" for j in GESTURE_CSV_JOINTS for ax in "xyz"]
     order = [Joint.HEAD, Joint.LEFT_SHOULDER, Joint.RIGHT_SHOULDER, Joint.TORSO]
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_write(path, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(header)
         for k, tk in enumerate(trajectory.t):
