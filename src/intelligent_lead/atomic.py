@@ -10,6 +10,7 @@ the target's own folder).
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -22,11 +23,33 @@ from intelligent_lead.input_files import special_file_kind
 __all__ = [
     "atomic_write",
     "check_output_path",
+    "protect_inputs",
     "refuse_overwriting_inputs",
     "save_figure_atomic",
     "write_bytes_atomic",
     "write_text_atomic",
 ]
+
+
+_PROTECTED: contextvars.ContextVar[tuple[Path, ...]] = contextvars.ContextVar(
+    "intelligent_lead_protected_inputs", default=()
+)
+
+
+@contextlib.contextmanager
+def protect_inputs(paths: Iterable[str | Path]) -> Iterator[None]:
+    """Inside the block, no :func:`atomic_write` may replace one of ``paths``.
+
+    A command's output folder may hold its input (``sweep report R --out DIR`` with
+    ``DIR/summary.json`` the results file): the guard of every ``ilead`` command protects
+    its input files here, so the write that would replace one is refused, whichever file
+    name the command chose.
+    """
+    token = _PROTECTED.set(_PROTECTED.get() + tuple(Path(p) for p in paths))
+    try:
+        yield
+    finally:
+        _PROTECTED.reset(token)
 
 
 def check_output_path(path: str | Path) -> Path:
@@ -37,7 +60,7 @@ def check_output_path(path: str | Path) -> Path:
 
     Raises:
         OutputError: a parent is not a folder (a file), or ``path`` is a folder, a FIFO,
-            a device or a socket.
+            a device, a socket or an input protected by :func:`protect_inputs`.
     """
     target = Path(path)
     if target.is_dir():
@@ -51,6 +74,9 @@ def check_output_path(path: str | Path) -> Path:
     existing = next((p for p in (parent, *parent.parents) if p.exists()), Path("."))
     if not existing.is_dir():
         raise OutputError(f"{target}: {existing} is not a folder")
+    protected = _PROTECTED.get()
+    if protected and target.exists():
+        refuse_overwriting_inputs([target], protected)
     return target
 
 

@@ -271,3 +271,37 @@ def test_rate_slower_than_a_tick_a_day_refused(command: str, tmp_path: Path) -> 
     expect_bad_input(
         [*_argv(command, tmp_path), "--rate", "1e-100"], names=["--rate", "1e-100"], seconds=5
     )
+
+
+# ---- inputs inside an output folder ----------------------------------------------------
+
+
+def test_output_folder_holding_the_input_never_replaces_it(tmp_path: Path) -> None:
+    from intelligent_lead.studies.store import ResultStore
+
+    results = tmp_path / "summary.json"  # the name of a file the report writes
+    with ResultStore(results):
+        pass
+    line = expect_bad_input(
+        ["sweep", "report", str(results), "--out", str(tmp_path)], [results], seconds=10
+    )
+    assert "is the input" in line, line
+
+
+def test_protected_input_is_refused_by_every_atomic_write(tmp_path: Path) -> None:
+    from intelligent_lead.atomic import protect_inputs, write_text_atomic
+    from intelligent_lead.errors import OutputError
+
+    source = tmp_path / "in.csv"
+    source.write_text("t\n1\n")
+    (tmp_path / "other").mkdir()
+    alias = tmp_path / "other" / "alias.csv"
+    alias.hardlink_to(source)
+    with protect_inputs([source]):
+        for target in (source, alias, tmp_path / "other" / ".." / "in.csv"):
+            with pytest.raises(OutputError, match="is the input"):
+                write_text_atomic(target, "replaced\n")
+        write_text_atomic(tmp_path / "new.csv", "fine\n")
+    assert source.read_text() == "t\n1\n"
+    write_text_atomic(alias, "outside the block\n")  # allowed again: the rename replaces
+    assert alias.read_text() == "outside the block\n"  # the link, never the source's bytes

@@ -2,9 +2,10 @@
 
 :func:`guard_app` wraps each registered command so that, before its body runs, its
 options are checked (:func:`intelligent_lead.cli.validate.check_parameters`; input paths
-that are FIFOs or devices, and outputs that would overwrite an input, refused) and, while
-it runs, an error caused by the input is printed as one ``error: …`` line with exit
-status 2:
+that are FIFOs or devices, and outputs that would overwrite an input, refused), its input
+files are protected from every atomic write it makes
+(:func:`intelligent_lead.atomic.protect_inputs`) and, while it runs, an error caused by
+the input is printed as one ``error: …`` line with exit status 2:
 
 * the package's own errors (:class:`~intelligent_lead.errors.IntelligentLeadError`);
 * ``OSError`` (a file that cannot be read or written), named by its file;
@@ -128,7 +129,13 @@ def _fail(message: str) -> typer.Exit:
 
 def guard(func: F) -> F:
     """Wrap one command callback with the checks and the error mapping above."""
-    from intelligent_lead.cli.validate import check_inputs, check_outputs, check_parameters
+    from intelligent_lead.atomic import protect_inputs
+    from intelligent_lead.cli.validate import (
+        check_inputs,
+        check_outputs,
+        check_parameters,
+        protected_files,
+    )
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -138,7 +145,8 @@ def guard(func: F) -> F:
             check_parameters(kwargs, opts)
             check_inputs(kwargs, opts, ctx)
             check_outputs(kwargs, opts, ctx)
-            return func(*args, **kwargs)
+            with protect_inputs(protected_files(kwargs)):
+                return func(*args, **kwargs)
         except (typer.Exit, typer.Abort, _cx.ClickException, KeyboardInterrupt):
             raise
         except Exception as exc:

@@ -233,6 +233,41 @@ def check_inputs(values: Mapping[str, object], opts: Mapping[str, str], ctx: Any
             )
 
 
+MAX_PROTECTED_FILES = 10_000
+"""Most files of one input folder protected from being overwritten (a bound on the work)."""
+
+
+def input_paths(values: Mapping[str, object]) -> list[Path]:
+    """The path parameters of a command that name inputs (not its outputs)."""
+    written = OUTPUT_PARAMETERS | set(_OUTPUT_FILES)
+    found = [v for k, v in values.items() if k not in written and isinstance(v, Path)]
+    # A string naming an existing file is an input; "report", "guide_robot" are names.
+    found += [
+        Path(v)
+        for k, v in values.items()
+        if k in _PATH_STRINGS and isinstance(v, str) and v and Path(v).is_file()
+    ]
+    return found
+
+
+def protected_files(values: Mapping[str, object]) -> list[Path]:
+    """The files no output of the command may replace: its input files, and the files
+    directly inside its input folders (a log's ``.mcap`` and ``metadata.yaml``)."""
+    import itertools
+
+    files: list[Path] = []
+    for path in input_paths(values):
+        try:
+            if path.is_file():
+                files.append(path)
+            elif path.is_dir():
+                entries = itertools.islice(path.iterdir(), MAX_PROTECTED_FILES)
+                files += [p for p in entries if p.is_file()]
+        except (OSError, ValueError):
+            continue  # reported by the command when it reads the input
+    return files
+
+
 def check_output_file(path: Path, label: str, typed: str | None = None) -> None:
     """Refuse, before any work, an output file that cannot be written where it is named.
 
@@ -272,13 +307,9 @@ def check_outputs(values: Mapping[str, object], opts: Mapping[str, str], ctx: An
         if isinstance(target, Path):  # before any work
             typed = written_as_folder(name, ctx)
             check_output_file(target, option_label(name, opts), typed)
-    inputs = [v for k, v in values.items() if k not in OUTPUT_PARAMETERS and isinstance(v, Path)]
-    # A string naming an existing file is an input; "report", "guide_robot" are names.
-    inputs += [
-        Path(v)
-        for k, v in values.items()
-        if k in _PATH_STRINGS and isinstance(v, str) and v and Path(v).is_file()
-    ]
+    # --demo is written, then read: it must not be the output either.
+    demo = values.get("demo")
+    inputs = input_paths(values) + ([demo] if isinstance(demo, Path) else [])
     if outputs and inputs:
         refuse_overwriting_inputs(outputs, inputs)
     # Two different outputs that are one file would let the second clobber the first.
