@@ -305,3 +305,24 @@ def test_protected_input_is_refused_by_every_atomic_write(tmp_path: Path) -> Non
     assert source.read_text() == "t\n1\n"
     write_text_atomic(alias, "outside the block\n")  # allowed again: the rename replaces
     assert alias.read_text() == "outside the block\n"  # the link, never the source's bytes
+
+
+# ---- replay of a .mcap file: outputs beside the bag, not refused below its folder -----
+
+
+def test_replay_of_a_bags_mcap_file_writes_beside_the_bag(tmp_path: Path) -> None:
+    log = fixtures.small_log(tmp_path)
+    mcap = next(log.glob("*.mcap"))
+    result: Any = _invoke(["replay", str(mcap)])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / f"{log.name}_replay" / "outputs.csv").is_file()
+    expect_bad_input(["replay", str(mcap), "--out", str(log / "x")], [log], names=["inside"])
+
+
+def test_replay_of_a_bare_mcap_file_may_write_in_its_folder(tmp_path: Path) -> None:
+    log = fixtures.small_log(tmp_path / "bag")
+    bare = tmp_path / "rec.mcap"
+    bare.write_bytes(next(log.glob("*.mcap")).read_bytes())
+    result: Any = _invoke(["replay", str(bare), "--out", str(tmp_path / "replayed")])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "replayed" / "outputs.csv").is_file()

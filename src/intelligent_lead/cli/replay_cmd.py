@@ -64,9 +64,31 @@ def _check_target(target: Path, log: Path) -> None:
         raise _fail(f"output {target}: a parent of it is a file, not a folder")
     if target.is_dir() and any(target.iterdir()):
         raise _fail(f"output directory {target} exists already and is not empty")
-    bag_dir = log.resolve() if log.is_dir() else log.resolve().parent
+    bag = _bag_folder(log)
+    if bag is None:
+        return  # a bare .mcap file: only the file itself is the log (refused above)
+    bag_dir = bag.resolve()
     if target.resolve() == bag_dir or bag_dir in target.resolve().parents:
         raise _fail(f"output {target} lies inside the log {bag_dir}; the log is never changed")
+
+
+def _bag_folder(log: Path) -> Path | None:
+    """The bag folder ``log`` names or whose ``.mcap`` it is; None for a bare file.
+
+    A ``.mcap`` file is in a bag folder when ``metadata.yaml`` lies beside it; a file in
+    any other folder is no reason to refuse outputs anywhere below that folder.
+    """
+    if log.is_dir():
+        return log
+    return log.parent if (log.parent / "metadata.yaml").is_file() else None
+
+
+def _default_target(log: Path) -> Path:
+    """``LOG_replay`` beside the log (beside its bag folder for a bag's ``.mcap`` file)."""
+    bag = _bag_folder(log)
+    if bag is not None and bag != log:
+        return bag.parent / f"{bag.name}_replay"
+    return log.parent / f"{log.name.removesuffix('.mcap')}_replay"
 
 
 def replay(
@@ -111,7 +133,7 @@ def replay(
     except ValueError:
         known = ", ".join(m.value for m in DriveMode)
         raise _fail(f"unknown mode {mode!r}; known: {known}") from None
-    target = out if out is not None else log.parent / f"{log.name.removesuffix('.mcap')}_replay"
+    target = out if out is not None else _default_target(log)
     _check_target(target, log)
     try:
         if topics:
