@@ -87,8 +87,9 @@ def parse_numbers(text: str, count: int, label: str, unit: str = "") -> tuple[fl
     what = f"{count} comma-separated numbers" + (f" ({unit})" if unit else "")
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != count:
-        needs = f"{count} values" + (f" ({unit})" if unit else "")
-        raise InvalidInputError(f"{label} needs {needs}, got {len(parts)} in {text!r}")
+        raise InvalidInputError(
+            f"{label} must be {what}: it needs {count} values, got {len(parts)} in {text!r}"
+        )
     values = []
     for k, part in enumerate(parts, start=1):
         problem = number_problem(part)
