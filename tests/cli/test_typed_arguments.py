@@ -326,3 +326,37 @@ def test_replay_of_a_bare_mcap_file_may_write_in_its_folder(tmp_path: Path) -> N
     result: Any = _invoke(["replay", str(bare), "--out", str(tmp_path / "replayed")])
     assert result.exit_code == 0, result.output
     assert (tmp_path / "replayed" / "outputs.csv").is_file()
+
+
+# ---- the console entry point: the same checks in a real process ----------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["ahrs", "IN.csv", "-o", "{tmp}/newdir/"], "is a folder"),
+        (["ahrs", "IN.csv", "-o", "{tmp}/o.csv", "--tau-acc", "1_0"], "'1_0'"),
+    ],
+)
+def test_real_process_gives_one_error_line(argv: list[str], expected: str, tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    imu = fixtures.imu_csv(tmp_path / "imu.csv")
+    args = [str(imu) if a == "IN.csv" else a.replace("{tmp}", str(tmp_path)) for a in argv]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[2] / "src")}
+    proc = subprocess.run(
+        [sys.executable, "-m", "intelligent_lead", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+        check=False,
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error: ")
+    assert expected in lines[0], lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["imu.csv"]

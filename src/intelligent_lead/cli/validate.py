@@ -233,10 +233,6 @@ def check_inputs(values: Mapping[str, object], opts: Mapping[str, str], ctx: Any
             )
 
 
-MAX_PROTECTED_FILES = 10_000
-"""Most files of one input folder protected from being overwritten (a bound on the work)."""
-
-
 def input_paths(values: Mapping[str, object]) -> list[Path]:
     """The path parameters of a command that name inputs (not its outputs)."""
     written = OUTPUT_PARAMETERS | set(_OUTPUT_FILES)
@@ -251,18 +247,17 @@ def input_paths(values: Mapping[str, object]) -> list[Path]:
 
 
 def protected_files(values: Mapping[str, object]) -> list[Path]:
-    """The files no output of the command may replace: its input files, and the files
-    directly inside its input folders (a log's ``.mcap`` and ``metadata.yaml``)."""
-    import itertools
+    """The files no output of the command may replace: its input files.
 
+    Input folders are not searched: a log's folder is refused as an output place as a
+    whole (``replay``), a BARN folder's worlds by name (``navigate-benchmark``), and a
+    file the user wrote there before (``--json DEV/summary.json``) may be written again.
+    """
     files: list[Path] = []
     for path in input_paths(values):
         try:
             if path.is_file():
                 files.append(path)
-            elif path.is_dir():
-                entries = itertools.islice(path.iterdir(), MAX_PROTECTED_FILES)
-                files += [p for p in entries if p.is_file()]
         except (OSError, ValueError):
             continue  # reported by the command when it reads the input
     return files
