@@ -190,6 +190,12 @@ corridor is predicted as the simulated user walks, straight toward the lead base
 arm's length (``UserPathModel.PURSUIT``): the TRACK model's corridor runs round the arc the
 lead base swept while the robot turned on the spot, which held the robot beside a cylinder
 for good."""
+_GUIDE_CREEP: Mapping[str, object] = {"safety.obstacle_creep_speed": 0.1}
+"""The guide dog steers itself, but a robot that ends a turn with a wall inside its stop
+zone beside it (an overshoot at a corridor's corner) is as stuck as one the user steers:
+only turning is allowed, and it already faces the way on. Creeping forward at 0.1 m/s
+while nothing of the zone lies ahead of its body moves it along or away from the
+obstacle, never toward it; VFH+ then steers it clear."""
 _GAP_VFH: Mapping[str, object] = {
     "vfh.gap_safety_distance": 0.05,
     "controller.obstacle_slowing": ObstacleSlowing.LIMIT,
@@ -313,7 +319,7 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         mode=DriveMode.GUIDE_DOG,
         behaviour=UserBehaviour.FOLLOWER,
         stop=StopRule.GOAL,
-        overrides=_GUIDE_OVERRIDES,
+        overrides=merge_overrides(_GUIDE_OVERRIDES, _GUIDE_CREEP),
         notes=(
             *_COMMON,
             "The thesis gives the points, not the walls: the room is placed so that the "

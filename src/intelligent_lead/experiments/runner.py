@@ -28,7 +28,7 @@ from typing import ClassVar
 import numpy as np
 
 from intelligent_lead._jit import warm_up
-from intelligent_lead.errors import ConfigurationError
+from intelligent_lead.errors import ConfigurationError, ScenarioError
 from intelligent_lead.experiments.definitions import (
     ExperimentDefinition,
     StopRule,
@@ -44,6 +44,7 @@ from intelligent_lead.messages import (
     InputMessage,
     Joint,
     SafetyEvent,
+    Source,
     WheelCommand,
 )
 from intelligent_lead.report.reference import REACH_TOLERANCE, THESIS
@@ -379,6 +380,15 @@ def simulate(
     )
     uses_pose = MODE_INPUTS[mode].pose
     system_config = run_system_config(definition, scenario, options)
+    if Source.LANDMARK in system_config.safety.required_sources.get(mode, {}) and not (
+        scenario.landmarks
+    ):
+        # the pose comes from the ceiling landmarks alone: without one in view the
+        # supervisor holds the robot (SENSOR_STALE) for the whole run
+        raise ScenarioError(
+            f"scenario {scenario.name!r}: mode {mode.value} localises on ceiling landmarks, "
+            "but the scenario has no [landmarks] grid"
+        )
     writer = LogWriter(options.log_dir) if options.log_dir is not None else None
     clock = ControlClock(_CONTROL_RATE_HZ)
     if writer is not None:

@@ -103,6 +103,11 @@ class VFHConfig:
         gap_safety_distance: d_s used for a second, gap-aware evaluation when the full
             enlargement closes the way on (None: plain VFH+; see
             :mod:`~intelligent_lead.navigation.vfh_gap`), m.
+        spot_turn_speed: at or below this forward speed the turning circles of the mask
+            (stage 5) are those of a turn on the spot (radius 0): a differential-drive
+            robot this slow stops within the safety distance and turns in place, so a
+            target beside an obstacle is not masked off in favour of a valley on the far
+            side (None: plain VFH+, radius ``v/ω_max`` at every speed), m/s.
     """
 
     window_cells: int = 33
@@ -127,6 +132,7 @@ class VFHConfig:
     slow_clearance: float = 1.0
     stop_clearance: float = 0.05
     gap_safety_distance: float | None = None
+    spot_turn_speed: float | None = None
 
     def __post_init__(self) -> None:
         if self.window_cells < 3 or self.window_cells % 2 == 0:
@@ -182,6 +188,9 @@ class VFHConfig:
             )
         if not self.slow_clearance > self.stop_clearance:
             raise ConfigurationError("slow_clearance must exceed stop_clearance")
+        spot = self.spot_turn_speed
+        if spot is not None and not (math.isfinite(spot) and spot >= 0.0):
+            raise ConfigurationError(f"spot_turn_speed must be non-negative, got {spot}")
 
     @property
     def enlargement_radius(self) -> float:
@@ -681,7 +690,8 @@ class VFHPlus:
         primary = primary_histogram(grid, geo, n)
         binary = binary_histogram(primary, self._binary, cfg.threshold_low, cfg.threshold_high)
         self._binary = binary
-        radius = abs(speed) / cfg.max_yaw_rate
+        spot = cfg.spot_turn_speed
+        radius = 0.0 if spot is not None and abs(speed) <= spot else abs(speed) / cfg.max_yaw_rate
         phi_r, phi_l = turning_limits(
             grid, geo, heading, radius, cfg.enlargement_radius, cfg.mask_threshold
         )

@@ -99,8 +99,15 @@ alone, which drifts quickly on a turning base (measured: the ``manipulability`` 
 def guide_vfh_config(robot_radius: float = 0.4) -> VFHConfig:
     """VFH+ as the guide robot runs it: thesis weights, a yaw-rate limit the user can follow,
     and the speed reduction starting 0.5 m (not 1 m) from obstacles, so the 0.8 m robot
-    keeps walking pace past the thesis's cylinders."""
-    return VFHConfig(robot_radius=robot_radius, slow_clearance=0.5, max_yaw_rate=0.8)
+    keeps walking pace past the thesis's cylinders. Below 0.2 m/s the mask's turning
+    circles are a turn on the spot (``spot_turn_speed``): braking from 0.2 m/s at the
+    guide modes' 0.4 m/s² takes 5 cm, inside the 0.1 m safety distance, and the
+    controller slows into sharp turns; with the circle of radius ``v/ω_max`` a slow robot
+    beside a cylinder had the side of its next waypoint masked and turned the long way
+    round, away from it, leading the user round in a loop."""
+    return VFHConfig(
+        robot_radius=robot_radius, slow_clearance=0.5, max_yaw_rate=0.8, spot_turn_speed=0.2
+    )
 
 
 def guide_controller_config(kinematics: DiffDriveKinematics | None = None) -> ControllerConfig:

@@ -57,10 +57,10 @@ from scipy import ndimage
 from intelligent_lead.errors import ConfigurationError, IntelligentLeadError, ScenarioError
 from intelligent_lead.input_files import read_toml
 from intelligent_lead.messages import DriveMode, Pose2D
-from intelligent_lead.sim.robot import RobotConfig, load_robot_config
+from intelligent_lead.sim.robot import MOUNT_LEAD_BASE, RobotConfig, load_robot_config
 from intelligent_lead.sim.sensors_landmark import Landmark, landmark_grid
 from intelligent_lead.sim.terrain import TerrainConfig
-from intelligent_lead.sim.user_config import UserBehaviour
+from intelligent_lead.sim.user_config import UserBehaviour, UserConfig
 from intelligent_lead.sim.world import (
     DEFAULT_BOX_HEIGHT,
     DEFAULT_CYLINDER_HEIGHT,
@@ -87,6 +87,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "parse_scenario",
+    "user_start",
 ]
 
 Point = tuple[float, float]
@@ -455,6 +456,8 @@ def _build(top: dict[str, Any], path: Path | None) -> Scenario:
     if enclosed:
         _inside(world.bounds, start, waypoints, user)
     _validate(world, robot, start, waypoints, user)
+    if user is not None:
+        _user_fits(world, robot, start, enclosed)
     return Scenario(
         name=_text("name", top.get("name", path.stem if path else "scenario")),
         description=_text("description", top.get("description", "")),
@@ -565,6 +568,39 @@ def _validate(
                 f"waypoint {i} ({wx}, {wy}) is unreachable from the start for a robot of "
                 f"radius {radius} m"
             )
+
+
+def user_start(robot: RobotConfig, start: Pose2D) -> Point:
+    """Where the simulated user stands at the start: ``follow_distance`` behind the lead
+    base along the robot's heading (as ``sim.simulation`` places the user), m, world."""
+    lead = robot.mounts[MOUNT_LEAD_BASE]
+    c, s = math.cos(start.yaw), math.sin(start.yaw)
+    back = UserConfig().follow_distance
+    bx = start.x + c * lead.x - s * lead.y
+    by = start.y + s * lead.x + c * lead.y
+    return (bx - back * c, by - back * s)
+
+
+def _user_fits(world: World, robot: RobotConfig, start: Pose2D, enclosed: bool) -> None:
+    """Refuse a start that leaves no floor for the user behind the robot.
+
+    The walls are thin segments (their clearance is never negative), so a user placed
+    beyond a room's wall would walk outside the room, unseen by the collision check:
+    the body's disc must lie inside the room or map as well as clear of every obstacle.
+    """
+    ux, uy = user_start(robot, start)
+    body = UserConfig().body_radius
+    x_min, y_min, x_max, y_max = world.bounds
+    short = -float(_clearance(world, np.array([[ux, uy]]))[0]) + body
+    if enclosed:
+        short = max(short, x_min + body - ux, ux + body - x_max, y_min + body - uy)
+        short = max(short, uy + body - y_max)
+    if short > 0:
+        raise ScenarioError(
+            f"start ({start.x:g}, {start.y:g}, yaw {start.yaw:g}) leaves no room for the user "
+            f"behind the robot: the user's body (radius {body:g} m) at ({ux:.2f}, {uy:.2f}) "
+            f"would overlap an obstacle or leave the room/map by {short:.2f} m"
+        )
 
 
 def _clearance(world: World, points: np.ndarray[Any, np.dtype[np.float64]]) -> np.ndarray[Any, Any]:
