@@ -310,3 +310,46 @@ def test_clearing_works_across_a_wide_scan() -> None:
     scan = _scan(np.full(n, np.inf), -3 * math.pi / 4, 1.5 * math.pi / (n - 1))
     vfh.update_grid(scan, Pose2D(0.0, 0.05, 0.05, 0.0), (0.0, 0.0, 0.0))
     assert vfh.certainty[row, col] == 10.0 - CFG.certainty_decrement
+
+
+def _beside_a_post() -> np.ndarray:
+    # a 0.3 m post 0.6–0.8 m north of the robot (cells of x ∈ ±0.1 m, y ∈ 0.6..0.8 m)
+    g = np.zeros((W, W))
+    g[C + 6 : C + 9, C - 1 : C + 2] = 15.0
+    return g
+
+
+@pytest.mark.parametrize(
+    ("spot", "speed", "turns_to_target"),
+    [(None, 0.16, False), (0.2, 0.16, True), (0.2, 0.3, False)],
+)
+def test_a_slow_robot_turns_on_the_spot_toward_a_target_beside_a_post(
+    spot: float | None, speed: float, turns_to_target: bool
+) -> None:
+    # Heading 128° with the target at 10° (a right turn of 118°). The post is at 90°,
+    # 0.6 m away: its cells (±0.1 m wide) enlarged by r_{r+s} = 0.5 m block
+    # 80.5° − asin(0.5/0.608) = 25° up to 155°, so the target's sector is free in the
+    # binary histogram. At 0.16 m/s the right
+    # turning circle (radius 0.16/0.8 = 0.2 m, centre 0.2 (sin θ, −cos θ) = (0.158, 0.123))
+    # passes 0.50 m < 0.2 + 0.5 m from the post's nearest cell (0, 0.6): VFH+ eq. 7–9 mask
+    # the whole right side beyond −38°, and plain VFH+ picks a valley on the far side.
+    # A turn on the spot (radius 0) keeps clear of a post 0.6 m away, so with
+    # spot_turn_speed ≥ the speed the target is the choice.
+    cfg = VFHConfig(max_yaw_rate=0.8, spot_turn_speed=spot)
+    vfh = VFHPlus(cfg)
+    vfh.set_certainty(_beside_a_post(), (25, 10))
+    heading, target = math.radians(128.0), math.radians(10.0)
+    res = vfh.evaluate(0.0, heading, target, speed)
+    assert res.chosen is not None
+    turn = math.remainder(res.chosen - heading, 2 * math.pi)
+    if turns_to_target:
+        # the valley 155°..25° is wide: VFH+'s candidate keeps S_max/2 = 40° from its
+        # border at 25°, i.e. −15°, turning right toward the target
+        assert res.turning_radius == 0.0
+        assert turn < 0
+        assert math.degrees(res.chosen) == pytest.approx(-15.0)
+    else:
+        assert res.turning_radius == pytest.approx(speed / 0.8)
+        assert turn > math.radians(90.0)  # left, the long way round
+    with pytest.raises(ConfigurationError, match="spot_turn_speed"):
+        VFHConfig(spot_turn_speed=-0.1)

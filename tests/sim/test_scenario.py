@@ -149,3 +149,44 @@ def test_map_file(tmp_path: Path) -> None:
     r = sc.world.ray_cast(np.array([1.0, 3.0]), np.array([0.0]), 30.0)[0]
     assert r == pytest.approx(3.0, abs=0.05)
     assert math.isfinite(r)
+
+
+# The guide robot's lead base sits 0.40 m behind and 0.15 m right of the axle centre
+# (sim/scenarios/robots/guide_robot.toml); the simulated user starts 0.69 m behind it
+# (UserConfig.follow_distance) with a 0.25 m body radius. Facing +x from (x, 1.0), the
+# body's back edge is at x − 0.40 − 0.69 − 0.25 = x − 1.34: the west wall (x = 0) needs
+# x ≥ 1.34.
+_USER = '[user]\nbehaviour = "follower"'
+
+
+def test_start_without_room_for_the_user_behind_is_refused() -> None:
+    start = "[start]\nx = {x}\ny = 1.0\nyaw = 0.0"
+
+    def parse(x: float, rest: str = _USER) -> object:
+        text = BASE.format(top="", rest="").replace("[start]\nx = 1.0\ny = 1.0\nyaw = 0.0", "")
+        return parse_scenario(tomllib.loads(text + start.format(x=x) + "\n" + rest))
+
+    with pytest.raises(ScenarioError, match=r"no room for the user .* by 0\.04 m"):
+        parse(1.30)
+    assert parse(1.36) is not None
+    # without a user the robot alone fits (its own radius is 0.4 m)
+    assert parse(0.5, rest="") is not None
+    # a cylinder where the user would stand is refused too
+    with pytest.raises(ScenarioError, match="no room for the user"):
+        parse(3.0, rest=_USER + "\n[[cylinders]]\nx = 1.91\ny = 0.85\nradius = 0.2")
+
+
+def test_user_start_is_where_the_simulation_puts_the_user() -> None:
+    from intelligent_lead.sim.scenario import user_start
+    from intelligent_lead.sim.simulation import Simulation, SimulationConfig
+
+    scenario = load_scenario("guide_dog")
+    sim = Simulation(SimulationConfig(scenario=scenario))
+    assert sim.user is not None
+    # the body's pose carries the gait's sway (≤ 0.015 m), a few µm at the first instant
+    assert user_start(scenario.robot, scenario.start) == pytest.approx(
+        (sim.user.pose.x, sim.user.pose.y), abs=1e-3
+    )
+    # closed form for the shipped start (1.5, 1.3) facing +y: lead base at
+    # (1.5 + 0.15, 1.3 − 0.40), the user 0.69 m further back
+    assert user_start(scenario.robot, scenario.start) == pytest.approx((1.65, 0.21), abs=1e-9)

@@ -208,6 +208,30 @@ def test_slides_along_a_wall_it_meets_at_an_angle() -> None:
     assert user.holding
 
 
+def test_the_body_keeps_out_of_what_body_world_adds_only() -> None:
+    # A disc of radius 0.4 m (the robot) centred at x = 2.3 stands in the walk along +x;
+    # only ``body_world`` holds it. The body (radius 0.25 m) stops at x ≤ 2.3 − 0.65.
+    y0 = _user(x=1.0).pose.y
+
+    def disc(p: np.ndarray) -> np.ndarray:
+        return np.asarray(np.hypot(p[:, 0] - 2.3, p[:, 1] - y0) - 0.4)
+
+    user = _user(x=1.0)
+    handle = user.wrist_world
+    t = user.t
+    for _ in range(round(6.0 / DT)):
+        t += DT
+        handle = handle + np.array([0.5 * DT, 0.0, 0.0])
+        user.step(t, DT, handle, None, body_world=disc)
+        user.grasp(handle, disc)
+    assert user.pose.x <= 2.3 - 0.65 + 1e-12
+    assert user.stats.collisions > 0
+    # without it the same pull walks on through x = 2.3
+    free = _user(x=1.0)
+    _drag(free, 0.5, 6.0)
+    assert free.pose.x > 2.3
+
+
 # ---------------------------------------------------------------- following
 def test_follower_keeps_pace_with_a_steady_pull() -> None:
     user = _user()

@@ -99,6 +99,9 @@ class ExperimentDefinition:
         skeleton: the skeleton camera (None: the default fixed camera); the user-steered
             experiments put it on a pan mount that keeps the user in view.
         notes: how this set-up differs from the thesis's (printed in the report).
+        layout_notes: notes on the shipped scenario's layout (where its walls and
+            obstacles were placed and why), printed only when that scenario runs: a
+            ``--scenario`` file has its own layout.
     """
 
     name: str
@@ -118,6 +121,7 @@ class ExperimentDefinition:
     user: UserConfig | None = None
     skeleton: SkeletonCameraConfig | None = None
     notes: tuple[str, ...] = ()
+    layout_notes: tuple[str, ...] = ()
 
     def sensor_suite(self) -> SensorSuite:
         """The simulated sensors of this experiment (the skeleton camera may differ)."""
@@ -265,9 +269,12 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         ),
         notes=(
             "Robot and sensors are simulated; no user takes part (as in the thesis).",
+            "Repeatability is measured between two runs with different seeds (sensor noise, "
+            "floor), where the thesis compares two real runs.",
+        ),
+        layout_notes=(
             "The clutter outside the waypoint square (desks, chairs) is placed here; the "
-            "thesis only says it is there. Repeatability is measured between two runs with "
-            "different seeds (sensor noise, floor), where the thesis compares two real runs.",
+            "thesis only says it is there.",
         ),
     ),
     "joystick": ExperimentDefinition(
@@ -320,8 +327,8 @@ DEFINITIONS: dict[str, ExperimentDefinition] = {
         behaviour=UserBehaviour.FOLLOWER,
         stop=StopRule.GOAL,
         overrides=merge_overrides(_GUIDE_OVERRIDES, _GUIDE_CREEP),
-        notes=(
-            *_COMMON,
+        notes=_COMMON,
+        layout_notes=(
             "The thesis gives the points, not the walls: the room is placed so that the "
             "user fits behind the start and the robot can pass O1 on its west side (see the "
             "comment in sim/scenarios/guide_dog.toml).",

@@ -46,6 +46,7 @@ from intelligent_lead.report.reference import THESIS
 from intelligent_lead.report.summary import run_document
 from intelligent_lead.report.trace import JointSnapshot
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord
+from intelligent_lead.sim.scenario import Scenario
 from intelligent_lead.sim.simulation import Truth
 
 __all__ = ["prepare_out_dir", "run_single", "summary_rows"]
@@ -203,6 +204,21 @@ class _SnapshotTaker:
         self.taken.append(JointSnapshot(record.t, label, np.asarray(lead), body))
 
 
+def _layout_notes(definition: ExperimentDefinition, scenario: Scenario) -> tuple[str, ...]:
+    """The definition's notes on its shipped layout, or what replaced that layout."""
+    shipped = load_definition_scenario(definition)
+    if (
+        scenario.path is not None
+        and shipped.path is not None
+        and (scenario.path.resolve() == shipped.path.resolve())
+    ):
+        return definition.layout_notes
+    return (
+        f"Scenario {scenario.name!r} ({scenario.path}) replaces the shipped "
+        f"{definition.scenario!r}: its room, obstacles and route are that file's.",
+    )
+
+
 def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> ExperimentResult:
     """Run ``definition`` (``definition.runs`` seeded runs) and write its files."""
     wall0 = time.perf_counter()
@@ -297,7 +313,7 @@ def run_single(definition: ExperimentDefinition, request: ExperimentRequest) -> 
         doc,
         ref,
         figures,
-        definition.notes,
+        definition.notes + _layout_notes(definition, scenario),
         base=out,
         extra_sections=extra_sections,
     )

@@ -286,6 +286,7 @@ def couple_user_and_lead(
     dt: float,
     lead_base_pose_world: FloatArray,
     world: SupportsClearance | ClearanceFn | None = None,
+    body_world: SupportsClearance | ClearanceFn | None = None,
 ) -> LeadArmSample:
     """One coupled tick of user and lead (see the module docstring).
 
@@ -300,6 +301,8 @@ def couple_user_and_lead(
         dt: tick length, s.
         lead_base_pose_world: ``T_world_B`` 4×4 at ``t``.
         world: obstacle clearance for the user.
+        body_world: what the user's body walks round (None: ``world``; see
+            ``WalkingUser.step``).
 
     Returns:
         The lead's state at ``t``.
@@ -312,8 +315,9 @@ def couple_user_and_lead(
         world,
         anchor_world=lead_base_pose_world[:3, 3],
         anchor_forward=lead_base_pose_world[:3, 1],  # lead_base y = the robot's forward
+        body_world=body_world,
     )
     sample = arm.track(t, lead_base_pose_world, user.desired_wrist_world)
     if user.holding and sample.holding:
-        user.grasp(sample.handle_position_world, world)
+        user.grasp(sample.handle_position_world, world if body_world is None else body_world)
     return sample

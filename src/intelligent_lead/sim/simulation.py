@@ -370,13 +370,23 @@ class Simulation:
         if self.user is not None and self.arm is not None:
             base = self.robot.lead_base_pose_world()
             self._sample = couple_user_and_lead(
-                self.user, self.arm, max(t, 1e-9), dt, base, self.world
+                self.user, self.arm, max(t, 1e-9), dt, base, self.world, self._user_body_clearance
             )
             self._sample_t = self.t
             if not self._sample.reached:
                 self.stats.lead_out_of_reach += 1
         self.stats.physics_steps += 1
         self._check_collisions()
+
+    def _user_body_clearance(self, points: FloatArray) -> FloatArray:
+        """Clearance for the user's body: the world's obstacles and the robot's footprint
+        (a person walks round the robot; the collision check counts touching it)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        pose = self.robot.pose
+        radius = self.config.scenario.robot.footprint_radius
+        to_robot = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) - radius
+        out: FloatArray = np.minimum(self.world.clearance(pts), to_robot)
+        return out
 
     def _check_collisions(self) -> None:
         st = self.stats

@@ -394,6 +394,7 @@ class WalkingUser:
         world: SupportsClearance | ClearanceFn | None = None,
         anchor_world: FloatArray | None = None,
         anchor_forward: FloatArray | None = None,
+        body_world: SupportsClearance | ClearanceFn | None = None,
     ) -> None:
         """Advance the user by ``dt`` to time ``t``.
 
@@ -413,6 +414,11 @@ class WalkingUser:
                 it (delayed by the reaction time) in the robot's track.
             anchor_forward: the robot's forward direction at the anchor (world, unit), as the
                 handle's orientation shows it (and a LEADER sees the robot's heading).
+            body_world: what the body itself walks round (None: ``world``). The
+                simulator adds the robot's footprint: a person following the lead base
+                round a sharp corner walks round the robot, not through it, while a
+                LEADER's steering looks at ``world`` alone (the robot's own footprint is
+                not an obstacle on the robot's way).
 
         Raises:
             InvalidInputError: non-finite input or dt ≤ 0.
@@ -430,7 +436,7 @@ class WalkingUser:
         gesture, bending, lowering = self._decide_gesture(t, clearance)
         self._gesture = gesture
         self._update_posture(t, dt, bending)
-        self._walk(t, dt, clearance)
+        self._walk(t, dt, clearance if body_world is None else clearance_of(body_world))
         self._t = t
         self._place_wrist(gesture + self._jerk, lowering)
 
