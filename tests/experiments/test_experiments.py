@@ -16,8 +16,7 @@ from intelligent_lead.io.bag import LogReader
 from intelligent_lead.report.reference import THESIS
 from intelligent_lead.runtime.system import MODE_INPUTS
 from intelligent_lead.sim.scenario import _scenario_dir, load_scenario
-from intelligent_lead.sim.simulation import Simulation, SimulationConfig
-from intelligent_lead.sim.user import UserBehaviour, experiment_5_1_script
+from intelligent_lead.sim.user import experiment_5_1_script
 
 
 def test_registry_names_and_scenarios() -> None:
@@ -114,14 +113,18 @@ def test_user_steered_runs_and_5_1_carry_the_thesis_figure_numbers(tmp_path: Pat
     assert (tmp_path / "s" / "fig_5_1_joints_3d.png").is_file()
 
 
-def _scenario_with_obstacle_on_user(tmp_path: Path) -> Path:
-    """sensor_outputs with a cylinder where the user stands: a user collision at t = 0."""
-    scenario = load_scenario("sensor_outputs")
-    config = SimulationConfig(scenario=scenario, seed=0, behaviour=UserBehaviour.GESTURES)
-    user = Simulation(config).truth().user_position
-    assert user is not None
-    text = (_scenario_dir() / "sensor_outputs.toml").read_text()
-    text += f"\n[[cylinders]]\nx = {user[0]}\ny = {user[1]}\nradius = 0.2\n"
+def _scenario_with_a_low_step(tmp_path: Path) -> Path:
+    """guide_dog with a 0.15 m high step 3 cm ahead of the robot's front: below the
+    laser's 0.35 m scan plane, so neither VFH+ nor the stop zone sees it, and the robot
+    drives into it within the first second (a robot collision). A cylinder where the user
+    stands is no longer a way to collide: the scenario loader refuses that start."""
+    scenario = load_scenario("guide_dog")
+    front = scenario.start.y + scenario.robot.footprint_radius + 0.03
+    text = (_scenario_dir() / "guide_dog.toml").read_text()
+    text += (
+        f"\n[[boxes]]\nx = {scenario.start.x - 0.05}\ny = {front + 0.1}\n"
+        "size_x = 0.2\nsize_y = 0.2\nheight = 0.15\n"
+    )
     path = tmp_path / "collide.toml"
     path.write_text(text)
     return path
@@ -129,24 +132,24 @@ def _scenario_with_obstacle_on_user(tmp_path: Path) -> Path:
 
 def test_cli_exit_status_on_collision_and_bad_input(tmp_path: Path, app: typer.Typer) -> None:
     runner = CliRunner()
-    scenario = _scenario_with_obstacle_on_user(tmp_path)
+    scenario = _scenario_with_a_low_step(tmp_path)
     res = runner.invoke(
         app,
         [
             "run",
-            "sensor-outputs",
+            "guide-dog",
             "--out",
             str(tmp_path / "o"),
             "--scenario",
             str(scenario),
             "--max-duration",
-            "0.3",
+            "1.5",
             "--no-log",
         ],
     )
     assert res.exit_code == 1, res.output
     doc = json.loads((tmp_path / "o" / "metrics.json").read_text())
-    assert doc["collisions"]["user"] >= 1
+    assert doc["collisions"]["robot"] >= 1
     res = runner.invoke(app, ["run", "no-such-experiment"])
     assert res.exit_code == 2
     assert "unknown experiment" in res.output
