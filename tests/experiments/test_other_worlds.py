@@ -132,3 +132,21 @@ def test_guide_dog_passes_a_cylinder_on_its_east_side(tmp_path: Path) -> None:
     waypoints = doc["waypoints"]
     assert isinstance(waypoints, list)
     assert all(w["reached"] for w in waypoints)
+
+
+def test_notes_on_the_shipped_layout_only_for_the_shipped_scenario(tmp_path: Path) -> None:
+    from intelligent_lead.experiments.definitions import DEFINITIONS
+    from intelligent_lead.experiments.single import _layout_notes
+    from intelligent_lead.sim.scenario import _scenario_dir, load_scenario
+
+    definition = DEFINITIONS["guide-dog"]
+    shipped = _layout_notes(definition, load_scenario("guide_dog"))
+    assert shipped == definition.layout_notes
+    assert any("O2" in note for note in shipped)
+    # the same file by path is the shipped layout; a copy elsewhere is another world
+    by_path = load_scenario(_scenario_dir() / "guide_dog.toml")
+    assert _layout_notes(definition, by_path) == definition.layout_notes
+    copy = tmp_path / "other.toml"
+    copy.write_text((_scenario_dir() / "guide_dog.toml").read_text())
+    (note,) = _layout_notes(definition, load_scenario(copy))
+    assert "replaces the shipped 'guide_dog'" in note
