@@ -64,23 +64,3 @@ def test_route_remaining_follows_the_reached_waypoints() -> None:
     np.testing.assert_allclose(r, [2.0 + 2.0, 1.0 + 2.0, 2.0, 1.0])
     done = route_remaining(t, x, y, wps, [1.0, 2.5])
     assert math.isnan(done[3])
-
-
-def test_sharpest_turn_is_the_largest_heading_change_at_one_point() -> None:
-    from intelligent_lead.report.progress import sharpest_turn
-
-    square = [(1.0, 4.5), (4.0, 4.5), (4.0, 1.5), (1.0, 1.5)]
-    # facing the first leg (+y), then three right-angle corners
-    assert sharpest_turn((1.0, 1.5), math.pi / 2, square) == pytest.approx(math.pi / 2)
-    # facing away from the first leg: a half turn before setting off
-    assert sharpest_turn((1.0, 1.5), -math.pi / 2, square) == pytest.approx(math.pi)
-    # a zigzag: +x, then back at 135° to the upper left (atan2(1, -1) = 135°)
-    zig = [(2.0, 0.0), (1.0, 1.0)]
-    assert sharpest_turn((0.0, 0.0), 0.0, zig) == pytest.approx(math.radians(135.0))
-    # a repeated point has no heading and changes nothing
-    assert sharpest_turn((0.0, 0.0), 0.0, [(2.0, 0.0), (2.0, 0.0), (1.0, 1.0)]) == (
-        pytest.approx(math.radians(135.0))
-    )
-    assert sharpest_turn((0.0, 0.0), 0.3, []) == 0.0
-    with pytest.raises(InvalidInputError):
-        sharpest_turn((0.0, 0.0), math.nan, zig)

@@ -259,21 +259,3 @@ def test_report_of_two_runs_judges_the_second_run_too(tmp_path: Path) -> None:
     single = experiment_markdown("One run", first, None, [], [], base=tmp_path)
     assert "| target | criterion | value | limit | result |" in single
     assert "FAIL" not in single
-
-
-def test_no_stall_allows_the_turn_of_the_sharpest_corner() -> None:
-    import dataclasses
-
-    from intelligent_lead.report.progress import StallSummary
-
-    def verdict(turn_time: float) -> tuple[bool, float]:
-        m = run_metrics(synthetic_trace(), context(turn_time=turn_time))
-        # an autonomous run (no user) whose longest stretch without progress is 6 s
-        m = dataclasses.replace(m, user_distance=None, stall=StallSummary(6.0, 6.0, 1))
-        checks = check_targets(m, THESIS["obstacle-avoidance"])
-        (check,) = [c for c in checks if c.name == "no_stall"]
-        return check.passed, check.limit
-
-    assert verdict(0.0) == (False, 5.0)
-    # a 150° corner at 0.6 rad/s takes 4.36 s on the spot: 6 s is within 5 + 4.36 s
-    assert verdict(math.radians(150.0) / 0.6) == (True, pytest.approx(5.0 + 4.3633, abs=1e-3))

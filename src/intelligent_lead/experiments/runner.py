@@ -47,7 +47,6 @@ from intelligent_lead.messages import (
     Source,
     WheelCommand,
 )
-from intelligent_lead.report.progress import sharpest_turn
 from intelligent_lead.report.reference import REACH_TOLERANCE, THESIS
 from intelligent_lead.report.summary import (
     RunContext,
@@ -510,10 +509,6 @@ def simulate(
         safety_events=events,
         messages=dict(st.messages),
         dropped={k: v for k, v in st.dropped_by_filter.items() if v},
-        turn_time=sharpest_turn((scenario.start.x, scenario.start.y), scenario.start.yaw, unrolled)
-        / system_config.controller.max_angular
-        if unrolled
-        else 0.0,
     )
     metrics = run_metrics(trace, context)
     lead_stats = system.lead.stats

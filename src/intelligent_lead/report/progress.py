@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from intelligent_lead.errors import InvalidInputError
 
-__all__ = ["StallSummary", "barn_score", "route_remaining", "sharpest_turn", "stalls"]
+__all__ = ["StallSummary", "barn_score", "route_remaining", "stalls"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,32 +130,6 @@ def route_remaining(
     k = target[live]
     out[live] = np.hypot(xa[live] - pts[k, 0], ya[live] - pts[k, 1]) + after[k]
     return out
-
-
-def sharpest_turn(
-    start: tuple[float, float], start_yaw: float, waypoints: Sequence[tuple[float, float]]
-) -> float:
-    """The largest heading change a waypoint route demands at one point, rad in [0, π].
-
-    The headings are those of the straight legs from ``start`` through ``waypoints``; the
-    first change is from ``start_yaw`` to the first leg. A robot slowing to reach each
-    point turns there nearly on the spot, and the distance still to go cannot fall while
-    it does: :func:`stalls` counts that turn as time without progress. Legs shorter than
-    1 mm (a repeated point) have no heading and are skipped.
-    """
-    heading = float(start_yaw)
-    if not math.isfinite(heading):
-        raise InvalidInputError(f"start_yaw must be finite, got {start_yaw}")
-    worst = 0.0
-    here = (float(start[0]), float(start[1]))
-    for point in waypoints:
-        dx, dy = float(point[0]) - here[0], float(point[1]) - here[1]
-        if math.hypot(dx, dy) < 1e-3:
-            continue
-        leg = math.atan2(dy, dx)
-        worst = max(worst, abs(math.remainder(leg - heading, 2.0 * math.pi)))
-        heading, here = leg, (float(point[0]), float(point[1]))
-    return worst
 
 
 def barn_score(success: bool, time: float, optimal_time: float) -> float:

@@ -79,10 +79,6 @@ class RunContext:
         safety_events: stop conditions raised.
         messages: sensor messages produced, by stream.
         dropped: messages removed by the fault-injection filter, by stream.
-        turn_time: the turn on the spot the route's sharpest corner (or the start's
-            heading to the first leg) takes at the controller's yaw-rate limit, s
-            (:func:`~intelligent_lead.report.progress.sharpest_turn` / ω_max); the
-            ``no_stall`` target allows it on top of ``STALL_LIMIT``.
     """
 
     experiment: str
@@ -106,7 +102,6 @@ class RunContext:
     dropped: dict[str, int] = field(default_factory=dict)
     desired_distance: float = DESIRED_DISTANCE
     cpu_time: float = math.nan
-    turn_time: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -306,18 +301,13 @@ def check_targets(metrics: RunMetrics, reference: ThesisReference | None) -> lis
         )
     if metrics.stall is not None and metrics.user_distance is None:
         longest = metrics.stall.longest
-        # turning through the sharpest corner is progress the distance to go cannot show
-        limit = STALL_LIMIT + ctx.turn_time
-        described = f"{STALL_LIMIT:g} s" + (
-            f" + {ctx.turn_time:.2f} s to turn the sharpest corner" if ctx.turn_time > 0 else ""
-        )
         checks.append(
             TargetCheck(
                 "no_stall",
-                f"no stretch over {described} without progress along the route",
+                f"no stretch over {STALL_LIMIT:g} s without progress along the route",
                 longest,
-                limit,
-                bool(longest <= limit),
+                STALL_LIMIT,
+                bool(longest <= STALL_LIMIT),
             )
         )
     if metrics.gate is not None and ctx.gestures:
