@@ -9,7 +9,7 @@ ahrs.Madgwick figures of ``../shared/data/README.md``. Speed of the batch path t
 implementation called per sample from Python (its per-call cost includes the binding's
 overhead, so the pure C update is cheaper than the figure shown).
 
-Run: ``.venv/bin/python -m benchmarks ahrs``. Data (issue #3): 200 s at 100 Hz of slow
+Run: ``.venv/bin/python -m benchmarks ahrs``. Data: 200 s at 100 Hz of slow
 rotation about all axes (``estimation.ahrs_sim``, NED), gyro white noise 0.01 rad/s,
 accelerometer 0.05 m/s², normalised magnetometer 0.01, constant gyro bias
 (0.01, −0.01, 0.01) rad/s. Accuracy: RMS attitude error (deg, angle of the rotation

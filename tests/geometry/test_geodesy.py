@@ -6,7 +6,7 @@ Sources of the reference values:
   rounding of k; we allow 1e-10). The 50° values 9.810702135603085 (h = 0) and
   9.810393625316983 (h = 100 m) are the closed-form Somigliana with γ_e, γ_p from the
   defining constants and the TR8350.2 (4-3) series with γ(φ) as the common factor, given
-  in the task brief (issue #4).
+  as published with the task.
 - Thesis (3.23) series check values from the digest §6: 9.780327, 9.806200, 9.832187.
 - ECEF / NED / ENU values: pymap3d 3.2.0 (geodetic2ecef, geodetic2ned, geodetic2enu) at the
   SNU campus (37.4563° N, 126.9520° E, 40 m), printed with repr.

@@ -2,7 +2,7 @@
 
 Reference values of the thesis lead (Table 2.4) from Robotics Toolbox for Python 1.5.0
 (``DHRobot`` of ``RevoluteDH``/``RevoluteMDH`` links, lengths in mm, the S row as a
-fixed tool), as quoted in issue #2; the Jacobian against central finite differences of
+fixed tool), as quoted with the task; the Jacobian against central finite differences of
 the forward kinematics; the link matrices against products of elementary transforms.
 """
 
@@ -36,7 +36,7 @@ from tests.strategies import joint_vectors
 
 Q = np.arange(1, 9) * 0.1
 
-# Robotics Toolbox for Python 1.5.0, standard DH, mm (issue #2).
+# Robotics Toolbox for Python 1.5.0, standard DH, mm (quoted with the task).
 RTB_ROTATION = np.array(
     [
         [-0.810315083, -0.315473948, -0.493827556],

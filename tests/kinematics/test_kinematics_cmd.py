@@ -1,4 +1,4 @@
-"""``ilead kinematics`` prints the reference pose of issue #2 and refuses bad input."""
+"""``ilead kinematics`` prints the thesis lead's reference pose and refuses bad input."""
 
 from __future__ import annotations
 
