@@ -30,7 +30,8 @@ BASE: dict[str, Any] = {
     "laps": 1,
     "waypoints": [[1.0, 4.5], [4.0, 4.5]],
     "room": {"width": 6.0, "depth": 6.0, "wall_height": 2.0, "x0": 0.0, "y0": 0.0},
-    "start": {"x": 1.0, "y": 1.5, "yaw": 0.0},
+    # facing north: the user the scenario declares stands behind the robot, inside the room
+    "start": {"x": 1.0, "y": 1.5, "yaw": 1.5707963267948966},
     "walls": [{"x0": 5.0, "y0": 0.5, "x1": 5.0, "y1": 1.5, "height": 1.0, "label": "w"}],
     "cylinders": [{"x": 2.0, "y": 2.5, "radius": 0.25, "height": 1.0, "label": "C1"}],
     "boxes": [
