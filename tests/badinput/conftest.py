@@ -29,6 +29,28 @@ SECONDS = 20.0
 MEGABYTES = 200.0
 
 
+COMMAND_ARGV: dict[str, list[str]] = {
+    "ahrs": ["ahrs", "IN.csv", "-o", "OUT.csv"],
+    "gps-ins": ["gps-ins", "IMU.csv", "GPS.csv", "-o", "OUT.csv"],
+    "kinematics": ["kinematics"],
+    "lead": ["lead", "IN.csv", "-o", "OUT.csv"],
+    "live": ["live", "--mode", "autonomous"],
+    "monitor": ["monitor"],
+    "navigate": ["navigate", "MAP.yaml", "--start", "0,0,0", "--goal", "1,1"],
+    "navigate-benchmark": ["navigate-benchmark", "--no-family"],
+    "replay": ["replay", "LOG"],
+    "run": ["run", "sensor-outputs"],
+    "sweep": ["sweep", "robustness"],
+}
+"""For each command, argv that parses and reaches its checks (an option under test is
+appended); file-like words (upper case or with a dot) become paths under a test folder."""
+
+
+def command_argv(command: str, folder: Path) -> list[str]:
+    """:data:`COMMAND_ARGV` of ``command`` with its file-like words placed in ``folder``."""
+    return [str(folder / a) if a.isupper() or "." in a else a for a in COMMAND_ARGV[command]]
+
+
 def app() -> typer.Typer:
     from intelligent_lead.cli.main import app as ilead
 

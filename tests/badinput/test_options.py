@@ -14,20 +14,7 @@ import pytest
 import typer
 
 from intelligent_lead.cli.validate import RULES, Bound
-from tests.badinput.conftest import app, expect_bad_input
-
-# argv that parses; the option under test is appended (validation runs before any work).
-BASE = {
-    "ahrs": ["ahrs", "IN.csv", "-o", "OUT.csv"],
-    "gps-ins": ["gps-ins", "IMU.csv", "GPS.csv", "-o", "OUT.csv"],
-    "lead": ["lead", "IN.csv", "-o", "OUT.csv"],
-    "live": ["live", "--mode", "autonomous"],
-    "monitor": ["monitor"],
-    "navigate": ["navigate", "MAP.yaml", "--start", "0,0,0", "--goal", "1,1"],
-    "replay": ["replay", "LOG"],
-    "run": ["run", "sensor-outputs"],
-    "sweep": ["sweep", "robustness"],
-}
+from tests.badinput.conftest import COMMAND_ARGV, app, command_argv, expect_bad_input
 
 
 def _bad_values(rule: Bound) -> list[str]:
@@ -56,7 +43,7 @@ def _bad_values(rule: Bound) -> list[str]:
 def _cases() -> list[tuple[str, str, str]]:
     group = typer.main.get_command(app())
     cases = []
-    for name in BASE:
+    for name in COMMAND_ARGV:
         command = group.commands[name]  # type: ignore[attr-defined]
         for param in command.params:
             rule = RULES.get(param.name or "")
@@ -71,12 +58,13 @@ CASES = _cases()
 
 
 def test_the_corpus_covers_every_command() -> None:
-    assert {c[0] for c in CASES} == set(BASE)
+    # kinematics has no option with a range rule; every other command has some
+    assert {c[0] for c in CASES} == set(COMMAND_ARGV) - {"kinematics"}
     assert len(CASES) >= 200
 
 
 @pytest.mark.parametrize(("command", "option", "value"), CASES)
 def test_out_of_range_option(command: str, option: str, value: str, tmp_path: Path) -> None:
-    argv = [str(tmp_path / a) if a.isupper() or "." in a else a for a in BASE[command]]
+    argv = command_argv(command, tmp_path)
     line = expect_bad_input([*argv, option, value], names=[option.lstrip("-").split("-")[0]])
     assert "error:" in line

@@ -20,23 +20,9 @@ from hypothesis import strategies as st
 from intelligent_lead.cli.typed import NUMBER, _annotations, _kind, parse_number, parse_numbers
 from intelligent_lead.errors import InvalidInputError
 from tests.badinput import fixtures
-from tests.badinput.conftest import _invoke, app, expect_bad_input
+from tests.badinput.conftest import COMMAND_ARGV, _invoke, app, command_argv, expect_bad_input
 
-# argv that parses and reaches the checks; the option under test is appended.
-BASE = {
-    "ahrs": ["ahrs", "IN.csv", "-o", "OUT.csv"],
-    "gps-ins": ["gps-ins", "IMU.csv", "GPS.csv", "-o", "OUT.csv"],
-    "kinematics": ["kinematics"],
-    "lead": ["lead", "IN.csv", "-o", "OUT.csv"],
-    "live": ["live", "--mode", "autonomous"],
-    "monitor": ["monitor"],
-    "navigate": ["navigate", "MAP.yaml", "--start", "0,0,0", "--goal", "1,1"],
-    "navigate-benchmark": ["navigate-benchmark", "--no-family"],
-    "replay": ["replay", "LOG"],
-    "run": ["run", "sensor-outputs"],
-    "sweep": ["sweep", "robustness"],
-}
-# Where the value sits for an argument rather than an option: replaced in BASE.
+# Where the value sits for an argument rather than an option: replaced in COMMAND_ARGV.
 ARGUMENT_SLOT = {
     ("ahrs", "input_csv"): 1,
     ("gps-ins", "imu_csv"): 1,
@@ -49,15 +35,11 @@ ARGUMENT_SLOT = {
 }
 
 
-def _argv(command: str, tmp: Path) -> list[str]:
-    return [str(tmp / a) if a.isupper() or "." in a else a for a in BASE[command]]
-
-
 def _params(kinds: tuple[type, ...]) -> list[tuple[str, str, type]]:
     """(command, option or argument name, kind) for every parameter of those kinds."""
     group: Any = typer.main.get_command(app())
     found = []
-    for name in BASE:
+    for name in COMMAND_ARGV:
         command = group.commands[name]
         hints = _annotations(command)
         for param in command.params:
@@ -72,7 +54,7 @@ def _params(kinds: tuple[type, ...]) -> list[tuple[str, str, type]]:
 
 
 def _with_value(command: str, option: str, value: str, tmp: Path) -> list[str]:
-    argv = _argv(command, tmp)
+    argv = command_argv(command, tmp)
     if option.startswith("-"):
         return [*argv, option, value]
     argv[ARGUMENT_SLOT[(command, option)]] = value
@@ -85,7 +67,7 @@ EVERY = _params((int, float, str, Path))
 
 def test_the_options_are_found() -> None:
     assert len(NUMERIC) >= 40
-    assert {c for c, _, _ in NUMERIC} == set(BASE) - {"kinematics"}
+    assert {c for c, _, _ in NUMERIC} == set(COMMAND_ARGV) - {"kinematics"}
     assert ("ahrs", "--output", Path) in EVERY
     assert ("sweep", "target", str) in EVERY
 
@@ -269,7 +251,9 @@ def test_parent_that_is_a_file_refused(tmp_path: Path) -> None:
 @pytest.mark.parametrize("command", ["lead", "live", "replay"])
 def test_rate_slower_than_a_tick_a_day_refused(command: str, tmp_path: Path) -> None:
     expect_bad_input(
-        [*_argv(command, tmp_path), "--rate", "1e-100"], names=["--rate", "1e-100"], seconds=5
+        [*command_argv(command, tmp_path), "--rate", "1e-100"],
+        names=["--rate", "1e-100"],
+        seconds=5,
     )
 
 
