@@ -463,7 +463,9 @@ class LeadEKF(EncoderModel):
             return self._initialise(tf, T[:3, 3], q_fk, R_p, J, m)
         if not self._advance(tf):
             return self._dropped(_NAME_FK, UpdateReason.OUT_OF_ORDER, m)
-        q_predicted = self._x[6:].copy()
+        # the bias learns from the attitude correction: only a 7-dimensional update makes one
+        learn_bias = cfg.gyro_bias_time > 0.0 and m == 7
+        q_predicted = self._x[6:].copy() if learn_bias else None
         e, R, cols = self._fk_innovation(kin, r_scale)
         gate = cfg.fk_gate
         report: UpdateReport | None = None
@@ -494,7 +496,7 @@ class LeadEKF(EncoderModel):
                 self._marginalised[sorted(faulty)] = True
                 kin, e, R = self._marginalise(theta, sorted(faulty), r_scale, cols)
             report = self._apply(e, cols, None, R, _NAME_FK, gate, r_scale)
-        if report.accepted and m == 7:
+        if q_predicted is not None and report.accepted:
             self._learn_gyro_bias(tf, q_predicted)
         self._watch_disagreement(tf, report, e, kin.transform, kin.jacobian, m)
         self._last[Source.ENCODERS] = tf
@@ -511,15 +513,14 @@ class LeadEKF(EncoderModel):
         """
         cfg = self._cfg
         last, self._bias_fk_t = self._bias_fk_t, t
-        tau = cfg.gyro_bias_time
-        if tau <= 0.0 or last is None or t - self._initialised_at < cfg.gyro_bias_settle:
+        if last is None or t - self._initialised_at < cfg.gyro_bias_settle:
             return
         if not 0.0 < t - last <= _BIAS_MAX_GAP:
             return  # after a gap the correction no longer measures one interval's drift
         dq = self._x[6:] - q_predicted
         G = half_xi_dcm(q_predicted)  # ½ Ξ C: a lead_base rotation → δq; Gᵀ G = ¼ I
         delta_phi = _quat.dcm_nb(q_predicted) @ (4.0 * (G.T @ dq))  # in lead_sensor
-        limit = cfg.gyro_bias_limit
+        tau, limit = cfg.gyro_bias_time, cfg.gyro_bias_limit
         self._gyro_bias = np.clip(self._gyro_bias - delta_phi / tau, -limit, limit)
 
     def _watch_disagreement(
