@@ -9,8 +9,6 @@ import pytest
 from typer.testing import CliRunner
 
 from intelligent_lead.cli.main import app
-from intelligent_lead.cli.navigate_cmd import parse_numbers
-from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.experiments.navigate import maps_dir
 from intelligent_lead.navigation import maps
 
@@ -105,10 +103,3 @@ def test_invalid_map_exits_2(tmp_path: Path) -> None:
     )
     assert result.exit_code == 2
     assert "cannot read map file" in result.output
-
-
-def test_parse_numbers() -> None:
-    assert parse_numbers(" 1, -2.5 ,3e-1", 3, "--start") == (1.0, -2.5, 0.3)
-    for text in ("1,2", "1,2,nan", "a,b,c", "1,2,3,4"):
-        with pytest.raises(InvalidInputError, match="--start"):
-            parse_numbers(text, 3, "--start")

@@ -135,6 +135,9 @@ def test_parse_numbers_allows_spaces_around_commas() -> None:
     assert parse_numbers(" 1, -2.5 ,3e-1", 3, "--start") == (1.0, -2.5, 0.3)
     with pytest.raises(InvalidInputError, match="got 4"):
         parse_numbers("1,,2,3", 3, "--start")
+    for text in ("1,2", "1,2,nan", "a,b,c", "1,2,3,4"):
+        with pytest.raises(InvalidInputError, match="--start"):
+            parse_numbers(text, 3, "--start")
 
 
 # ---- empty values ----------------------------------------------------------------------

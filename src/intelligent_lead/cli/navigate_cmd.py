@@ -18,7 +18,7 @@ import typer
 
 from intelligent_lead.cli.typed import parse_numbers
 
-__all__ = ["parse_numbers", "register"]
+__all__ = ["register"]
 
 
 def _fail(message: str) -> typer.Exit:
