@@ -46,7 +46,7 @@ from intelligent_lead.report.reference import THESIS
 from intelligent_lead.report.summary import run_document
 from intelligent_lead.report.trace import JointSnapshot
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord
-from intelligent_lead.sim.scenario import Scenario
+from intelligent_lead.sim.scenario import Scenario, scenario_path
 from intelligent_lead.sim.simulation import Truth
 
 __all__ = ["prepare_out_dir", "run_single", "summary_rows"]
@@ -206,12 +206,8 @@ class _SnapshotTaker:
 
 def _layout_notes(definition: ExperimentDefinition, scenario: Scenario) -> tuple[str, ...]:
     """The definition's notes on its shipped layout, or what replaced that layout."""
-    shipped = load_definition_scenario(definition)
-    if (
-        scenario.path is not None
-        and shipped.path is not None
-        and (scenario.path.resolve() == shipped.path.resolve())
-    ):
+    shipped = scenario_path(definition.scenario)
+    if scenario.path is not None and scenario.path.resolve() == shipped.resolve():
         return definition.layout_notes
     return (
         f"Scenario {scenario.name!r} ({scenario.path}) replaces the shipped "

@@ -87,6 +87,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "parse_scenario",
+    "scenario_path",
     "user_start",
 ]
 
@@ -191,17 +192,27 @@ def list_scenarios() -> list[str]:
     return sorted(p.stem for p in _scenario_dir().glob("*.toml"))
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load and validate a shipped scenario by name or a TOML file by path.
+def scenario_path(name_or_path: str | Path) -> Path:
+    """The TOML file of a shipped scenario's name, or ``name_or_path`` itself (a ``.toml``).
 
     Raises:
-        ScenarioError: unknown name, invalid TOML, or a failed validation.
+        ScenarioError: no such file.
     """
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = _scenario_dir() / f"{name_or_path}.toml"
     if not path.is_file():
         raise ScenarioError(f"no scenario {str(name_or_path)!r} (shipped: {list_scenarios()})")
+    return path
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate a shipped scenario by name or a TOML file by path.
+
+    Raises:
+        ScenarioError: unknown name, invalid TOML, or a failed validation.
+    """
+    path = scenario_path(name_or_path)
     return parse_scenario(read_toml(path, "scenario", ScenarioError), path=path)
 
 
