@@ -165,25 +165,24 @@ def _run_documents(doc: Mapping[str, Any]) -> list[Mapping[str, Any]]:
     return [doc]
 
 
+def _target_cells(check: Mapping[str, Any]) -> list[Any]:
+    return [
+        check["name"],
+        check["description"],
+        check["value"],
+        check["limit"],
+        "PASS" if check["passed"] else "FAIL",
+    ]
+
+
 def _targets_table(doc: Mapping[str, Any]) -> str:
     headers = ["target", "criterion", "value", "limit", "result"]
     runs = _run_documents(doc)
     if len(runs) == 1:
-        rows = [
-            [c["name"], c["description"], c["value"], c["limit"], "PASS" if c["passed"] else "FAIL"]
-            for c in doc.get("targets") or []
-        ]
-        return markdown_table(headers, rows)
+        return markdown_table(headers, [_target_cells(c) for c in doc.get("targets") or []])
     # every run is judged (a second run's miss must not hide behind the first's pass)
     multi = [
-        [
-            f"run {k + 1} (seed {r.get('seed')})",
-            c["name"],
-            c["description"],
-            c["value"],
-            c["limit"],
-            "PASS" if c["passed"] else "FAIL",
-        ]
+        [f"run {k + 1} (seed {r.get('seed')})", *_target_cells(c)]
         for k, r in enumerate(runs)
         for c in r.get("targets") or []
     ]
