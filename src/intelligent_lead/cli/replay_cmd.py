@@ -125,7 +125,7 @@ def replay(
     from intelligent_lead.errors import IntelligentLeadError
     from intelligent_lead.experiments.definitions import system_config_for_scenario
     from intelligent_lead.messages import DriveMode
-    from intelligent_lead.runtime.replay import replay_log, write_replay
+    from intelligent_lead.runtime.replay import replay_to
 
     topics = _parse_remap(remap)
     try:
@@ -143,8 +143,7 @@ def replay(
             from intelligent_lead.sim.scenario import load_scenario
 
             config = system_config_for_scenario(load_scenario(scenario), drive_mode)
-        result = replay_log(log, config, topics, rate, mode=drive_mode)
-        bag, table = write_replay(result, target)
+        result = replay_to(log, target, config, topics, rate, mode=drive_mode)
     except IntelligentLeadError as exc:
         raise _fail(str(exc)) from None
     except OSError as exc:
@@ -153,7 +152,7 @@ def replay(
     if result.truncated:
         typer.echo(f"note: the log was cut short ({result.problem}); replayed up to the cut")
     typer.echo(
-        f"replayed {result.inputs} inputs over {len(result.steps)} control ticks at "
+        f"replayed {result.inputs} inputs over {result.ticks} control ticks at "
         f"{result.control_rate_hz:g} Hz, mode {result.config.mode.value}"
     )
     if not result.compared:
@@ -163,7 +162,7 @@ def replay(
     worst = result.max_difference
     if result.compared:
         typer.echo(f"max difference: {worst:.3g}")
-    typer.echo(f"wrote {bag} and {table}")
+    typer.echo(f"wrote {result.bag} and {result.table}")
     if tolerance is not None and worst > tolerance:
         typer.echo(f"replay differs by {worst:.3g} > tolerance {tolerance:g}", err=True)
         raise typer.Exit(code=1)

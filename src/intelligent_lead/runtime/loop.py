@@ -91,11 +91,14 @@ def run_closed_loop(
     clock: ControlClock | None = None,
     hooks: LoopHooks | None = None,
     ticks: Iterable[float] | None = None,
+    *,
+    keep_records: bool = True,
 ) -> list[StepRecord]:
     """Drive ``plant`` with ``system`` for up to ``duration`` seconds; the tick records.
 
     ``ticks`` (increasing times, s) replaces ``clock``'s ticks: a live plant's, which skip
-    ticks the loop fell behind on, and a log's, which repeat them.
+    ticks the loop fell behind on, and a log's, which repeat them. ``keep_records=False``
+    returns an empty list (a long replay hands the records to ``hooks.on_step`` only).
     """
     clock = clock or ControlClock()
     hooks = hooks or LoopHooks()
@@ -109,7 +112,8 @@ def run_closed_loop(
             system.handle(msg)
         record = system.step(t)
         plant.apply(record.control.wheels)
-        records.append(record)
+        if keep_records:
+            records.append(record)
         if hooks.on_step is not None:
             hooks.on_step(record)
         if hooks.should_stop is not None and hooks.should_stop(record):

@@ -17,7 +17,13 @@ late (the simulated handle IMU lags one sample) would then reach a tick earlier 
 live. Every input field survives the ROS types exactly (integer-nanosecond stamps, float64
 fields, float32 laser values the simulator and :class:`~intelligent_lead.runtime.live.
 LivePlant` already round to, encoder counts through radians and back). The replayed
-outputs are lined up with the recorded ones tick by tick (:class:`ReplayResult`).
+outputs are lined up with the recorded ones tick by tick.
+
+The log is read as the loop goes, never whole. :func:`replay_log` keeps what it lined up
+(:class:`ReplayResult`: every tick record and output, for analysis and tests of short
+logs); :func:`replay_to`, which ``ilead replay`` runs, writes the side-by-side bag and
+``outputs.csv`` as it goes and keeps only the differences (:class:`ReplaySummary`), so its
+memory does not grow with the log.
 
 A user's bag works too: ``remap`` renames its topics to ours (e.g.
 ``{"/my/imu": "/lead/imu"}``) and the standard types (``sensor_msgs/Imu``, ``LaserScan``,
@@ -27,13 +33,13 @@ then comes from the caller.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
+import heapq
 import json
 import math
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeVar
@@ -48,7 +54,6 @@ from intelligent_lead.io.ros_convert import DEFAULT_TOPICS
 from intelligent_lead.io.stamps import StampStats
 from intelligent_lead.messages import (
     CONTROL_RATE_HZ,
-    LEAD_OUTPUT_VALUES,
     DriveMode,
     EncoderReading,
     ForceReading,
@@ -70,6 +75,16 @@ from intelligent_lead.messages import (
 )
 from intelligent_lead.runtime.configure import scenario_system_config
 from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
+from intelligent_lead.runtime.replay_files import (
+    COMPARED_FIELDS,
+    COMPARED_NAMES,
+    REPLAY_PREFIX,
+    Differences,
+    ReplayFiles,
+    Row,
+    TickRows,
+    gap,
+)
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord, SystemConfig
 
 __all__ = [
@@ -80,6 +95,7 @@ __all__ = [
     "RUN_METADATA_KEY",
     "LogPlant",
     "ReplayResult",
+    "ReplaySummary",
     "RunMetadata",
     "RunRecorder",
     "config_from_json",
@@ -87,6 +103,7 @@ __all__ = [
     "dataclass_from_json",
     "read_run_metadata",
     "replay_log",
+    "replay_to",
     "scenario_system_config",
     "summarise_log",
     "write_replay",
@@ -97,9 +114,6 @@ T = TypeVar("T")
 
 RUN_METADATA_KEY = "intelligent_lead.run"
 """Key of the run metadata (JSON) in a log's custom data and ``/metadata`` topic."""
-
-REPLAY_PREFIX = "/replay"
-"""Replayed outputs are written under this prefix (``/replay/lead/output`` …)."""
 
 _INPUT_TYPES: tuple[type, ...] = (
     EncoderReading,
@@ -129,15 +143,6 @@ OUTPUT_TOPICS: Mapping[str, type] = types.MappingProxyType(
     {**{DEFAULT_TOPICS[k][0]: k for k in _OUTPUT_TYPES}, "/vfh": HistogramRecord}
 )
 """Topic → message class of every output the system emits."""
-
-COMPARED_FIELDS: tuple[tuple[str, type, str], ...] = (
-    *((name, LeadOutput, name) for name in LEAD_OUTPUT_VALUES[:5]),
-    ("linear", VelocityCommand, "linear"),
-    ("angular", VelocityCommand, "angular"),
-    ("wheel_left", WheelCommand, "left"),
-    ("wheel_right", WheelCommand, "right"),
-)
-"""(column name, output class, attribute) compared tick by tick."""
 
 
 # ---------------------------------------------------------------------------- JSON codec
@@ -276,39 +281,58 @@ class LogPlant:
 
     :meth:`advance` hands over the inputs whose bag (receive) time is at or before
     ``until``, in recorded order; :meth:`apply` keeps the commands (the log cannot move).
+    The inputs are read as the loop goes (one ahead), so a generator over a long log is
+    never held whole.
 
     Args:
         inputs: (bag time s, message) in bag order.
+        keep_commands: keep the applied commands in :attr:`commands` (False: a long
+            replay keeps nothing).
     """
 
-    def __init__(self, inputs: Iterable[tuple[float, InputMessage]]) -> None:
-        self._inputs = list(inputs)
-        self._next = 0
+    def __init__(
+        self, inputs: Iterable[tuple[float, InputMessage]], *, keep_commands: bool = True
+    ) -> None:
+        self._feed: _Ahead[InputMessage] = _Ahead(iter(inputs))
+        self._keep = keep_commands
         self.commands: list[WheelCommand] = []
+        self.last_time = 0.0
+        """Bag time of the last input handed over, s (0 if none)."""
 
     def advance(self, until: float) -> list[InputMessage]:
         """Inputs received up to ``until`` (s)."""
         out: list[InputMessage] = []
-        inputs = self._inputs
-        while self._next < len(inputs) and inputs[self._next][0] <= until:
-            out.append(inputs[self._next][1])
-            self._next += 1
+        while (item := self._feed.take_until(until)) is not None:
+            self.last_time = item[0]
+            out.append(item[1])
         return out
 
     def apply(self, command: WheelCommand) -> None:
         """Keep ``command`` (for inspection)."""
-        self.commands.append(command)
+        if self._keep:
+            self.commands.append(command)
 
-    @property
-    def last_time(self) -> float:
-        """Bag time of the last input, s (0 if none)."""
-        return self._inputs[-1][0] if self._inputs else 0.0
+
+class _Ahead(typing.Generic[T]):
+    """(bag time, item) pairs read one ahead, taken while their time is at most a bound."""
+
+    def __init__(self, items: Iterator[tuple[float, T]]) -> None:
+        self._items = items
+        self._next: tuple[float, T] | None = next(items, None)
+
+    def take_until(self, until: float) -> tuple[float, T] | None:
+        """The next pair if its time is at most ``until`` (s), else None."""
+        item = self._next
+        if item is None or item[0] > until:
+            return None
+        self._next = next(self._items, None)
+        return item
 
 
 # ---------------------------------------------------------------------------- replay
 @dataclass(frozen=True)
 class ReplayResult:
-    """Replayed outputs next to the recorded ones.
+    """Replayed outputs next to the recorded ones, everything kept (:func:`replay_log`).
 
     Attributes:
         log: the log replayed.
@@ -320,9 +344,11 @@ class ReplayResult:
         replayed: (topic, message) of every replayed output, in emission order.
         times: tick times compared, s (the replayed ticks).
         columns: ``recorded_<name>`` / ``replayed_<name>`` arrays over ``times`` for each
-            name of :data:`COMPARED_FIELDS` (NaN where the output is absent).
+            name of :data:`COMPARED_FIELDS` (NaN where the output is absent), and
+            ``has_recorded_<name>`` (1.0 where the recording has the value).
         truncated: the log was cut short.
         problem: where and why it was cut ("" if complete).
+        remap: the topic remapping the log was read with.
     """
 
     log: Path
@@ -336,6 +362,7 @@ class ReplayResult:
     columns: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
     truncated: bool = False
     problem: str = ""
+    remap: Mapping[str, str] = field(default_factory=dict)
 
     def difference(self, name: str) -> float:
         """Largest |recorded − replayed| of column ``name`` over the ticks both have.
@@ -345,12 +372,9 @@ class ReplayResult:
         """
         rec = self.columns[f"recorded_{name}"]
         rep = self.columns[f"replayed_{name}"]
-        both_nan = np.isnan(rec) & np.isnan(rep)
-        one_nan = np.isnan(rec) ^ np.isnan(rep)
-        with np.errstate(invalid="ignore"):
-            diff = np.where(both_nan, 0.0, np.abs(rec - rep))
-        diff = np.where(one_nan, math.inf, diff)[self._has_recorded(name)]
-        return float(diff.max()) if diff.size else 0.0
+        has = self._has_recorded(name)
+        pairs = zip(rec[has].tolist(), rep[has].tolist(), strict=True)
+        return max((gap(a, b) for a, b in pairs), default=0.0)
 
     def _has_recorded(self, name: str) -> NDArray[np.bool_]:
         return self.columns[f"has_recorded_{name}"] > 0.5
@@ -358,9 +382,7 @@ class ReplayResult:
     @property
     def compared(self) -> tuple[str, ...]:
         """Names of :data:`COMPARED_FIELDS` the recording has values of."""
-        return tuple(
-            name for name, _, _ in COMPARED_FIELDS if bool(np.any(self._has_recorded(name)))
-        )
+        return tuple(name for name in COMPARED_NAMES if bool(np.any(self._has_recorded(name))))
 
     @property
     def max_difference(self) -> float:
@@ -368,30 +390,105 @@ class ReplayResult:
         return max((self.difference(n) for n in self.compared), default=0.0)
 
 
-def replay_log(
+@dataclass(frozen=True)
+class ReplaySummary:
+    """What :func:`replay_to` found and wrote (the run itself is in the files).
+
+    Attributes:
+        log: the log replayed.
+        config: the system configuration used for the replay.
+        control_rate_hz: the control rate, Hz.
+        ticks: control ticks replayed.
+        inputs: input messages fed.
+        differences: largest difference per compared name (:data:`COMPARED_FIELDS`
+            order; only the names the recording has values of).
+        bag: ``OUT/log``.
+        table: ``OUT/outputs.csv``.
+        truncated: the log was cut short.
+        problem: where and why it was cut ("" if complete).
+    """
+
+    log: Path
+    config: SystemConfig
+    control_rate_hz: float
+    ticks: int
+    inputs: int
+    differences: Mapping[str, float]
+    bag: Path
+    table: Path
+    truncated: bool = False
+    problem: str = ""
+
+    @property
+    def compared(self) -> tuple[str, ...]:
+        """Names compared (those the recording has values of)."""
+        return tuple(self.differences)
+
+    def difference(self, name: str) -> float:
+        """Largest difference of ``name`` (0.0 when the recording has no value of it)."""
+        return self.differences.get(name, 0.0)
+
+    @property
+    def max_difference(self) -> float:
+        """Largest difference over every compared name (0.0 if none)."""
+        return max(self.differences.values(), default=0.0)
+
+
+class _RecordPlant:
+    """The log's records as the plant, read as the loop goes: each record passes
+    ``on_record`` when its bag time comes; the inputs among them go to the system."""
+
+    def __init__(self, records: Iterable[LogRecord], on_record: Callable[[LogRecord], None]):
+        self._feed: _Ahead[LogRecord] = _Ahead((rec.t, rec) for rec in records)
+        self._on_record = on_record
+        self.inputs = 0
+
+    def advance(self, until: float) -> list[InputMessage]:
+        out: list[InputMessage] = []
+        while (item := self._feed.take_until(until)) is not None:
+            rec = item[1]
+            self._on_record(rec)
+            cls = INPUT_TOPICS.get(rec.topic)
+            if cls is not None and isinstance(rec.value, cls):
+                out.append(typing.cast(InputMessage, rec.value))
+        self.inputs += len(out)
+        return out
+
+    def apply(self, command: WheelCommand) -> None:
+        """The log cannot move."""
+
+    def drain(self) -> None:
+        """Pass on the records after the last tick."""
+        self.advance(math.inf)
+
+
+@dataclass(frozen=True, slots=True)
+class _Replayed:
+    reader: LogReader
+    config: SystemConfig
+    rate_hz: float
+    steps: list[StepRecord]
+    inputs: int
+
+
+def _replay(
     log_path: str | Path,
-    system_config: SystemConfig | None = None,
-    remap: Mapping[str, str] | None = None,
-    control_rate_hz: float | None = None,
+    system_config: SystemConfig | None,
+    remap: Mapping[str, str] | None,
+    control_rate_hz: float | None,
+    mode: DriveMode | None,
     *,
-    mode: DriveMode | None = None,
-) -> ReplayResult:
-    """Run a fresh system on the inputs of a log and line its outputs up with the log's.
+    on_record: Callable[[LogRecord], None],
+    on_output: Callable[[str, object], None],
+    on_tick_done: Callable[[float], None],
+    keep_steps: bool,
+) -> _Replayed:
+    """The one replay behind :func:`replay_log` and :func:`replay_to`, streaming.
 
-    The inputs are delivered at their bag times (:class:`LogPlant`); the ticks run to the
-    last recorded wheel command, or for a bag without outputs to the first tick at or
-    after its last input.
-
-    Args:
-        log_path: the bag directory (or its ``.mcap``).
-        system_config: configuration to replay with; None = the one stored in the log.
-        remap: file topic → our topic (a user's bag).
-        control_rate_hz: control rate; None = the log's (20 Hz when it stores none).
-        mode: drive mode override (a what-if replay in another mode).
-
-    Raises:
-        LogFormatError: no log, not a log, or no configuration given nor stored.
-        ConfigurationError: the configuration is invalid for the mode.
+    ``on_record`` gets every record of :data:`INPUT_TOPICS` and :data:`OUTPUT_TOPICS` in
+    bag order as the loop passes it (a tick's records before its replayed outputs, those
+    after the last tick at the end), ``on_output`` every replayed output (topic,
+    message), ``on_tick_done`` each tick's time once its outputs are out.
     """
     reader = LogReader(log_path, remap)
     stored = read_run_metadata(reader)
@@ -406,49 +503,174 @@ def replay_log(
         system_config = dataclasses.replace(system_config, mode=mode)
     rate = control_rate_hz or (stored.control_rate_hz if stored is not None else CONTROL_RATE_HZ)
     clock = ControlClock(rate)
-
-    inputs: list[tuple[float, InputMessage]] = []
-    recorded: list[LogRecord] = []
-    for rec in reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS)):
-        if rec.topic in INPUT_TOPICS:
-            if isinstance(rec.value, INPUT_TOPICS[rec.topic]):
-                inputs.append((rec.t, typing.cast(InputMessage, rec.value)))
-        elif isinstance(rec.value, OUTPUT_TOPICS[rec.topic]):
-            recorded.append(rec)
-
-    replayed: list[tuple[str, object]] = []
-
-    def sink(msg: object) -> None:
-        replayed.append((_topic_of(msg), msg))
-
-    system = GuideRobotSystem(system_config, sink)
-    plant = LogPlant(inputs)
-    ticks = [r.t for r in recorded if isinstance(r.value, WheelCommand)]
-    if ticks:
-        duration = max(ticks)
-    else:  # a user's bag: up to the first tick at or after the last input
-        k = 1
-        while clock.tick(k) < plant.last_time:
-            k += 1
-        duration = clock.tick(k)
+    ticks = _recorded_ticks(reader)
+    plant = _RecordPlant(reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS)), on_record)
+    system = GuideRobotSystem(system_config, lambda msg: on_output(_topic_of(msg), msg))
+    hooks = LoopHooks(on_step=lambda record: on_tick_done(record.t))
     # a live run skips the ticks it fell behind on: replay at the ticks it ran
+    duration = ticks[-1] if ticks else _last_input_tick(reader, clock)
     steps = run_closed_loop(
-        plant, system, duration, clock, ticks=sorted(set(ticks)) if ticks else None
+        plant, system, duration, clock, hooks, ticks=ticks or None, keep_records=keep_steps
     )
-    times = np.array([s.t for s in steps], dtype=np.float64)
-    columns = _columns(times, recorded, replayed)
+    plant.drain()
+    return _Replayed(reader, system_config, rate, steps, plant.inputs)
+
+
+def _recorded_ticks(reader: LogReader) -> list[float]:
+    """Bag times of the recorded wheel commands (the ticks the run ran), increasing."""
+    topic = DEFAULT_TOPICS[WheelCommand][0]
+    return sorted(
+        {rec.t for rec in reader.messages({topic}) if isinstance(rec.value, WheelCommand)}
+    )
+
+
+def _last_input_tick(reader: LogReader, clock: ControlClock) -> float:
+    """The first tick at or after the log's last input (a user's bag records no ticks)."""
+    last = 0.0
+    for rec in reader.messages(set(INPUT_TOPICS)):
+        if isinstance(rec.value, INPUT_TOPICS[rec.topic]):
+            last = rec.t
+    k = 1
+    while clock.tick(k) < last:
+        k += 1
+    return clock.tick(k)
+
+
+def replay_log(
+    log_path: str | Path,
+    system_config: SystemConfig | None = None,
+    remap: Mapping[str, str] | None = None,
+    control_rate_hz: float | None = None,
+    *,
+    mode: DriveMode | None = None,
+) -> ReplayResult:
+    """Run a fresh system on the inputs of a log and line its outputs up with the log's.
+
+    Everything is kept in memory (about 0.75 MB per second of a guide-dog log): for a
+    long log use :func:`replay_to`, which writes as it goes. The inputs are delivered at
+    their bag times (:class:`LogPlant`); the ticks run to the last recorded wheel
+    command, or for a bag without outputs to the first tick at or after its last input.
+
+    Args:
+        log_path: the bag directory (or its ``.mcap``).
+        system_config: configuration to replay with; None = the one stored in the log.
+        remap: file topic → our topic (a user's bag).
+        control_rate_hz: control rate; None = the log's (20 Hz when it stores none).
+        mode: drive mode override (a what-if replay in another mode).
+
+    Raises:
+        LogFormatError: no log, not a log, or no configuration given nor stored.
+        ConfigurationError: the configuration is invalid for the mode.
+    """
+    recorded: list[LogRecord] = []
+    replayed: list[tuple[str, object]] = []
+    rows: list[Row] = []
+    lined_up = TickRows(rows.append)
+
+    def on_record(rec: LogRecord) -> None:
+        cls = OUTPUT_TOPICS.get(rec.topic)
+        if cls is not None and isinstance(rec.value, cls):
+            recorded.append(rec)
+            lined_up.recorded(rec.value)
+
+    def on_output(topic: str, msg: object) -> None:
+        replayed.append((topic, msg))
+        lined_up.replayed(msg)
+
+    run = _replay(
+        log_path,
+        system_config,
+        remap,
+        control_rate_hz,
+        mode,
+        on_record=on_record,
+        on_output=on_output,
+        on_tick_done=lined_up.tick,
+        keep_steps=True,
+    )
+    lined_up.close()
+    times = np.array([s.t for s in run.steps], dtype=np.float64)
     return ReplayResult(
-        log=reader.path,
-        config=system_config,
-        control_rate_hz=rate,
-        steps=tuple(steps),
-        inputs=len(inputs),
+        log=run.reader.path,
+        config=run.config,
+        control_rate_hz=run.rate_hz,
+        steps=tuple(run.steps),
+        inputs=run.inputs,
         recorded=tuple(recorded),
         replayed=tuple(replayed),
         times=times,
-        columns=columns,
-        truncated=reader.truncated,
-        problem=reader.problem,
+        columns=_columns(rows),
+        truncated=run.reader.truncated,
+        problem=run.reader.problem,
+        remap=dict(remap or {}),
+    )
+
+
+def replay_to(
+    log_path: str | Path,
+    out_dir: str | Path,
+    system_config: SystemConfig | None = None,
+    remap: Mapping[str, str] | None = None,
+    control_rate_hz: float | None = None,
+    *,
+    mode: DriveMode | None = None,
+) -> ReplaySummary:
+    """Replay a log as :func:`replay_log` does, writing ``OUT/log`` and ``OUT/outputs.csv``
+    as it goes (:class:`~intelligent_lead.runtime.replay_files.ReplayFiles`).
+
+    Memory does not grow with the log: records are copied, outputs written and ticks
+    compared as the loop passes them; what is kept is the tick times (8 bytes a tick)
+    and a window of :data:`~intelligent_lead.runtime.replay_files.ROW_WINDOW` rows.
+
+    Raises:
+        LogFormatError: as :func:`replay_log`, or ``OUT/log`` exists already.
+        ConfigurationError: the configuration is invalid for the mode.
+        OutputError: ``OUT`` cannot be written.
+    """
+    differences = Differences()
+    reader = LogReader(log_path, remap)
+    with ReplayFiles(out_dir, reader.metadata()) as files:
+
+        def write_row(row: Row) -> None:
+            differences.add(row)
+            files.row(row)
+
+        lined_up = TickRows(write_row)
+
+        def on_record(rec: LogRecord) -> None:
+            files.recorded(rec)
+            cls = OUTPUT_TOPICS.get(rec.topic)
+            if cls is not None and isinstance(rec.value, cls):
+                lined_up.recorded(rec.value)
+
+        def on_output(topic: str, msg: object) -> None:
+            files.replayed(topic, msg)
+            lined_up.replayed(msg)
+
+        run = _replay(
+            log_path,
+            system_config,
+            remap,
+            control_rate_hz,
+            mode,
+            on_record=on_record,
+            on_output=on_output,
+            on_tick_done=lined_up.tick,
+            keep_steps=False,
+        )
+        lined_up.close()
+        ticks = lined_up.ticks
+    return ReplaySummary(
+        log=run.reader.path,
+        config=run.config,
+        control_rate_hz=run.rate_hz,
+        ticks=ticks,
+        inputs=run.inputs,
+        differences={name: differences.difference(name) for name in differences.compared},
+        bag=files.bag,
+        table=files.table,
+        truncated=run.reader.truncated,
+        problem=run.reader.problem,
     )
 
 
@@ -460,44 +682,30 @@ def _topic_of(msg: object) -> str:
     return DEFAULT_TOPICS[type(msg)][0]
 
 
-def _tick_key(t: float) -> int:
-    return round(t * 1e9)
-
-
-def _columns(
-    times: NDArray[np.float64],
-    recorded: Iterable[LogRecord],
-    replayed: Iterable[tuple[str, object]],
-) -> dict[str, NDArray[np.float64]]:
-    index = {_tick_key(float(t)): i for i, t in enumerate(times)}
+def _columns(rows: Iterable[Row]) -> dict[str, NDArray[np.float64]]:
+    """The rows as ``recorded_<name>``, ``replayed_<name>``, ``has_recorded_<name>``."""
+    rows = list(rows)
     columns: dict[str, NDArray[np.float64]] = {}
-    for name, _, _ in COMPARED_FIELDS:
-        columns[f"recorded_{name}"] = np.full(times.size, np.nan)
-        columns[f"replayed_{name}"] = np.full(times.size, np.nan)
-        columns[f"has_recorded_{name}"] = np.zeros(times.size)
-    for which, values in (
-        ("recorded", [r.value for r in recorded]),
-        ("replayed", [m for _, m in replayed]),
-    ):
-        for msg in values:
-            for name, cls, attr in COMPARED_FIELDS:
-                if not isinstance(msg, cls):
-                    continue
-                i = index.get(_tick_key(float(msg.t)))  # type: ignore[attr-defined]
-                if i is None:
-                    continue
-                columns[f"{which}_{name}"][i] = float(getattr(msg, attr))
-                if which == "recorded":
-                    columns[f"has_recorded_{name}"][i] = 1.0
+    for name in COMPARED_NAMES:
+        columns[f"recorded_{name}"] = np.array(
+            [rec.get(name, math.nan) for _, rec, _ in rows], dtype=np.float64
+        )
+        columns[f"replayed_{name}"] = np.array(
+            [rep.get(name, math.nan) for _, _, rep in rows], dtype=np.float64
+        )
+        columns[f"has_recorded_{name}"] = np.array(
+            [1.0 if name in rec else 0.0 for _, rec, _ in rows], dtype=np.float64
+        )
     return columns
 
 
 def write_replay(result: ReplayResult, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write the replay next to the recording: ``OUT/log`` (bag) and ``OUT/outputs.csv``.
+    """Write a kept replay as :func:`replay_to` writes one: ``OUT/log`` and ``OUT/outputs.csv``.
 
     The bag holds the recorded inputs and outputs on their topics and the replayed
-    outputs under :data:`REPLAY_PREFIX`; the CSV has one row per tick with ``t`` and
-    ``recorded_<name>``, ``replayed_<name>`` for each name of :data:`COMPARED_FIELDS`.
+    outputs under :data:`REPLAY_PREFIX`, merged by time (recorded first at equal times);
+    the CSV has one row per tick with ``t`` and ``recorded_<name>``, ``replayed_<name>``
+    for each name of :data:`COMPARED_FIELDS`.
 
     Returns:
         (bag path, CSV path).
@@ -505,40 +713,31 @@ def write_replay(result: ReplayResult, out_dir: str | Path) -> tuple[Path, Path]
     Raises:
         LogFormatError: ``OUT/log`` exists already.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    bag = out / "log"
-    reader = LogReader(result.log)
-    metadata = reader.metadata()
-    # Both streams merged by bag time, recorded before replayed at equal times.
-    entries: list[tuple[float, int, int, str, object]] = []
-    for n, rec in enumerate(reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS))):
-        entries.append((rec.t, 0, n, rec.topic, rec.value))
-    for n, (topic, msg) in enumerate(result.replayed):
-        t = float(msg.t)  # type: ignore[attr-defined]  # every output has t
-        entries.append((t, 1, n, REPLAY_PREFIX + topic, msg))
-    entries.sort(key=lambda e: e[:3])
-    with LogWriter(bag) as writer:
-        for key, text in metadata.items():
-            writer.set_metadata(key, text)
-        for log_time, _, _, topic, value in entries:
-            writer.write(value, topic, log_time=log_time)
-    csv_path = out / "outputs.csv"
-    names = [name for name, _, _ in COMPARED_FIELDS]
-    header = ["t"] + [f"{which}_{col}" for col in names for which in ("recorded", "replayed")]
-    from intelligent_lead.atomic import atomic_write
-
-    with atomic_write(csv_path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for i, tick in enumerate(result.times):
-            row = [repr(float(tick))]
-            for col in names:
-                for which in ("recorded", "replayed"):
-                    v = float(result.columns[f"{which}_{col}"][i])
-                    row.append("" if math.isnan(v) else repr(v))
-            w.writerow(row)
-    return bag, csv_path
+    reader = LogReader(result.log, result.remap)
+    records = reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS))
+    with ReplayFiles(out_dir, reader.metadata()) as files:
+        merged = heapq.merge(
+            ((rec.t, 0, n, rec) for n, rec in enumerate(records)),
+            ((float(msg.t), 1, n, (topic, msg)) for n, (topic, msg) in enumerate(result.replayed)),  # type: ignore[attr-defined]
+            key=lambda entry: entry[:3],
+        )
+        for _, source, _, item in merged:
+            if source == 0:
+                files.recorded(typing.cast(LogRecord, item))
+            else:
+                topic, msg = typing.cast(tuple[str, object], item)
+                files.replayed(topic, msg)
+        for i, tick in enumerate(result.times.tolist()):
+            recorded = {}
+            replayed = {}
+            for name in COMPARED_NAMES:
+                if result.columns[f"has_recorded_{name}"][i] > 0.5:
+                    recorded[name] = float(result.columns[f"recorded_{name}"][i])
+                value = float(result.columns[f"replayed_{name}"][i])
+                if not math.isnan(value):
+                    replayed[name] = value
+            files.row((tick, recorded, replayed))
+    return files.bag, files.table
 
 
 def summarise_log(reader: LogReader) -> LogInfo:
