@@ -3,13 +3,15 @@
 Wrist form: ``t``, ``head_*``, ``left_shoulder_*``, ``right_shoulder_*``, ``torso_*``,
 ``wrist_*`` (``_x _y _z``, m, lead_base, z up; a missing joint is an empty cell). Sensor
 form: the skeleton groups plus ``enc_1..enc_8`` and ``gyr_* acc_*`` (and optional
-``attached``, ``trim``), run through the full fusion. Output columns exactly
+``attached``, ``trim``), run through the full fusion, configured as the robot runs it
+(``runtime.system.default_lead_config``). Output columns exactly
 ``t user_distance speed_command turn_command gate theta_v theta_h theta_e shoulder_wrist
 reason``. Bad rows are reported on stderr with their line number. See docs/lead.md.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import typer
@@ -46,15 +48,19 @@ def lead(
     from intelligent_lead.errors import IntelligentLeadError
     from intelligent_lead.lead.gestures import experiment_5_1_trajectory, write_gesture_csv
     from intelligent_lead.lead.offline import process_csv, write_output_csv
-    from intelligent_lead.lead.outputs import ArmLengths, Handedness, OutputConfig
-    from intelligent_lead.lead.pipeline import LeadPipelineConfig
+    from intelligent_lead.lead.outputs import ArmLengths, Handedness
+    from intelligent_lead.runtime.system import default_lead_config
 
     if output is None:
         raise _fail("an output file is required (-o OUT.csv)")
     hand = Handedness.LEFT if left_handed else Handedness.RIGHT
     try:
         arms = ArmLengths(upper_arm, forearm)
-        config = LeadPipelineConfig(arms=arms, output=OutputConfig(handedness=hand))
+        # the sensor form runs the lead pipeline as the robot runs it (ilead run, replay, live)
+        robot = default_lead_config()
+        config = dataclasses.replace(
+            robot, arms=arms, output=dataclasses.replace(robot.output, handedness=hand)
+        )
         if demo is not None and input_csv is not None:
             raise _fail(
                 f"give an input CSV or --demo, not both (--demo writes {demo}, it would "
