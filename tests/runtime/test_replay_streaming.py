@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import shutil
 import tracemalloc
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from intelligent_lead.errors import LogFormatError
 from intelligent_lead.io.bag import LogReader
 from intelligent_lead.messages import (
     GateReason,
@@ -132,9 +134,13 @@ def test_log_plant_reads_its_inputs_as_the_loop_goes() -> None:
     assert plant.last_time == 0.05
 
 
+@pytest.fixture(scope="module")
+def log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _record("guide_dog", 5, 3.0, tmp_path_factory.mktemp("run") / "log").log
+
+
 @pytest.mark.slow
-def test_replay_to_writes_what_the_kept_replay_writes(tmp_path: Path) -> None:
-    log = _record("guide_dog", 5, 3.0, tmp_path / "log").log
+def test_replay_to_writes_what_the_kept_replay_writes(log: Path, tmp_path: Path) -> None:
     kept = replay_log(log)
     bag, table = write_replay(kept, tmp_path / "kept")
     summary = replay_to(log, tmp_path / "streamed")
@@ -146,6 +152,25 @@ def test_replay_to_writes_what_the_kept_replay_writes(tmp_path: Path) -> None:
     assert summary.table.read_bytes() == table.read_bytes()
     assert list(LogReader(summary.bag).raw()) == list(LogReader(bag).raw())
     assert LogReader(summary.bag).metadata() == LogReader(log).metadata()
+
+
+@pytest.mark.slow
+def test_a_failed_replay_leaves_nothing(log: Path, tmp_path: Path) -> None:
+    damaged = tmp_path / "damaged"
+    shutil.copytree(log, damaged)
+    mcap = next(damaged.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    data[len(data) // 2 : len(data) // 2 + 64] = bytes(64)
+    mcap.write_bytes(bytes(data))
+    with pytest.raises(LogFormatError, match="corrupt"):
+        replay_to(damaged, tmp_path / "made" / "out")
+    assert not (tmp_path / "made").exists()  # the folders it made are gone too
+    kept = tmp_path / "given"
+    kept.mkdir()
+    with pytest.raises(LogFormatError, match="corrupt"):
+        replay_to(damaged, kept)
+    assert kept.is_dir()  # the caller's folder stays, empty
+    assert list(kept.iterdir()) == []
 
 
 def _peak_bytes(fn: object, *args: object) -> int:

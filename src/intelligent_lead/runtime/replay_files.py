@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import math
+import shutil
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
@@ -176,7 +177,9 @@ class ReplayFiles:
     replayed outputs under :data:`REPLAY_PREFIX` (at their stamps), in the order given;
     the CSV has one row per tick: ``t``, then ``recorded_<name>``, ``replayed_<name>``
     for each name of :data:`COMPARED_FIELDS` (empty where there is no value). The CSV
-    appears only when the replay completes; the bag is written record by record.
+    appears only when the replay completes; the bag is written record by record, and a
+    replay that fails removes it again (and ``OUT`` when it made it), so that a failed
+    replay leaves nothing that looks like a result.
 
     Args:
         out_dir: the output folder (created).
@@ -189,20 +192,28 @@ class ReplayFiles:
 
     def __init__(self, out_dir: str | Path, metadata: Mapping[str, str]) -> None:
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        self._made = [p for p in (out, *out.parents) if not p.exists()]
         self.bag = out / "log"
         self.table = out / "outputs.csv"
+        self._bag_made = False
         self._stack = contextlib.ExitStack()
-        with self._stack as stack:
-            self._writer = stack.enter_context(LogWriter(self.bag))
-            for key, text in metadata.items():
-                self._writer.set_metadata(key, text)
-            self._csv = csv.writer(stack.enter_context(atomic_write(self.table, "w", newline="")))
-            self._csv.writerow(
-                ["t"]
-                + [f"{which}_{n}" for n in COMPARED_NAMES for which in ("recorded", "replayed")]
-            )
-            self._stack = stack.pop_all()
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            with self._stack as stack:
+                self._writer = stack.enter_context(LogWriter(self.bag))
+                self._bag_made = True
+                for key, text in metadata.items():
+                    self._writer.set_metadata(key, text)
+                table = stack.enter_context(atomic_write(self.table, "w", newline=""))
+                self._csv = csv.writer(table)
+                pairs = [
+                    f"{which}_{n}" for n in COMPARED_NAMES for which in ("recorded", "replayed")
+                ]
+                self._csv.writerow(["t", *pairs])
+                self._stack = stack.pop_all()
+        except BaseException:
+            self._discard()
+            raise
 
     def recorded(self, record: LogRecord) -> None:
         """Copy a record of the log."""
@@ -236,5 +247,15 @@ class ReplayFiles:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        # an error discards the unfinished CSV (atomic_write) and closes the bag
+        # an error discards the unfinished CSV (atomic_write) and the bag
         self._stack.__exit__(exc_type, exc, tb)
+        if exc_type is not None:
+            self._discard()
+
+    def _discard(self) -> None:
+        """Remove the bag this made and the folders it made (those still empty)."""
+        if self._bag_made:
+            shutil.rmtree(self.bag, ignore_errors=True)
+        for folder in self._made:  # innermost first
+            with contextlib.suppress(OSError):
+                folder.rmdir()
