@@ -146,9 +146,9 @@ def test_replay_to_writes_what_the_kept_replay_writes(log: Path, tmp_path: Path)
     summary = replay_to(log, tmp_path / "streamed")
     assert summary.ticks == len(kept.steps)
     assert summary.inputs == kept.inputs
-    assert summary.compared == kept.compared != ()
+    assert summary.differences.compared == kept.compared != ()
     for name in kept.compared:
-        assert summary.difference(name) == kept.difference(name) == 0.0
+        assert summary.differences.difference(name) == kept.difference(name) == 0.0
     assert summary.table.read_bytes() == table.read_bytes()
     assert list(LogReader(summary.bag).raw()) == list(LogReader(bag).raw())
     assert LogReader(summary.bag).metadata() == LogReader(log).metadata()

@@ -155,12 +155,13 @@ def replay(
         f"replayed {result.inputs} inputs over {result.ticks} control ticks at "
         f"{result.control_rate_hz:g} Hz, mode {result.config.mode.value}"
     )
-    if not result.compared:
+    differences = result.differences
+    if not differences.compared:
         typer.echo("the log records no outputs to compare with")
-    for name in result.compared:
-        typer.echo(f"  max |recorded - replayed| {name:<14} {result.difference(name):.3g}")
-    worst = result.max_difference
-    if result.compared:
+    for name in differences.compared:
+        typer.echo(f"  max |recorded - replayed| {name:<14} {differences.difference(name):.3g}")
+    worst = differences.max_difference
+    if differences.compared:
         typer.echo(f"max difference: {worst:.3g}")
     typer.echo(f"wrote {result.bag} and {result.table}")
     if tolerance is not None and worst > tolerance:

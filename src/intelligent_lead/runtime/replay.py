@@ -83,7 +83,6 @@ from intelligent_lead.runtime.replay_files import (
     ReplayFiles,
     Row,
     TickRows,
-    gap,
 )
 from intelligent_lead.runtime.system import GuideRobotSystem, StepRecord, SystemConfig
 
@@ -349,6 +348,8 @@ class ReplayResult:
         truncated: the log was cut short.
         problem: where and why it was cut ("" if complete).
         remap: the topic remapping the log was read with.
+        differences: the comparison, tick by tick (:meth:`difference` and the properties
+            read it).
     """
 
     log: Path
@@ -363,6 +364,7 @@ class ReplayResult:
     truncated: bool = False
     problem: str = ""
     remap: Mapping[str, str] = field(default_factory=dict)
+    differences: Differences = field(default_factory=Differences)
 
     def difference(self, name: str) -> float:
         """Largest |recorded − replayed| of column ``name`` over the ticks both have.
@@ -370,24 +372,17 @@ class ReplayResult:
         NaN in both counts as equal; NaN in one only counts as ``inf``. 0.0 when the
         recording has no value of it (nothing to compare).
         """
-        rec = self.columns[f"recorded_{name}"]
-        rep = self.columns[f"replayed_{name}"]
-        has = self._has_recorded(name)
-        pairs = zip(rec[has].tolist(), rep[has].tolist(), strict=True)
-        return max((gap(a, b) for a, b in pairs), default=0.0)
-
-    def _has_recorded(self, name: str) -> NDArray[np.bool_]:
-        return self.columns[f"has_recorded_{name}"] > 0.5
+        return self.differences.difference(name)
 
     @property
     def compared(self) -> tuple[str, ...]:
         """Names of :data:`COMPARED_FIELDS` the recording has values of."""
-        return tuple(name for name in COMPARED_NAMES if bool(np.any(self._has_recorded(name))))
+        return self.differences.compared
 
     @property
     def max_difference(self) -> float:
         """Largest difference over every compared column (0.0 if none)."""
-        return max((self.difference(n) for n in self.compared), default=0.0)
+        return self.differences.max_difference
 
 
 @dataclass(frozen=True)
@@ -400,8 +395,8 @@ class ReplaySummary:
         control_rate_hz: the control rate, Hz.
         ticks: control ticks replayed.
         inputs: input messages fed.
-        differences: largest difference per compared name (:data:`COMPARED_FIELDS`
-            order; only the names the recording has values of).
+        differences: the comparison (``compared``, ``difference(name)``,
+            ``max_difference``).
         bag: ``OUT/log``.
         table: ``OUT/outputs.csv``.
         truncated: the log was cut short.
@@ -413,25 +408,11 @@ class ReplaySummary:
     control_rate_hz: float
     ticks: int
     inputs: int
-    differences: Mapping[str, float]
+    differences: Differences
     bag: Path
     table: Path
     truncated: bool = False
     problem: str = ""
-
-    @property
-    def compared(self) -> tuple[str, ...]:
-        """Names compared (those the recording has values of)."""
-        return tuple(self.differences)
-
-    def difference(self, name: str) -> float:
-        """Largest difference of ``name`` (0.0 when the recording has no value of it)."""
-        return self.differences.get(name, 0.0)
-
-    @property
-    def max_difference(self) -> float:
-        """Largest difference over every compared name (0.0 if none)."""
-        return max(self.differences.values(), default=0.0)
 
 
 class _RecordPlant:
@@ -469,6 +450,13 @@ class _Replayed:
     rate_hz: float
     steps: list[StepRecord]
     inputs: int
+    ticks: int
+    differences: Differences
+
+
+def _is_output(rec: LogRecord) -> bool:
+    cls = OUTPUT_TOPICS.get(rec.topic)
+    return cls is not None and isinstance(rec.value, cls)
 
 
 def _replay(
@@ -480,7 +468,7 @@ def _replay(
     *,
     on_record: Callable[[LogRecord], None],
     on_output: Callable[[str, object], None],
-    on_tick_done: Callable[[float], None],
+    on_row: Callable[[Row], None],
     keep_steps: bool,
 ) -> _Replayed:
     """The one replay behind :func:`replay_log` and :func:`replay_to`, streaming.
@@ -488,7 +476,7 @@ def _replay(
     ``on_record`` gets every record of :data:`INPUT_TOPICS` and :data:`OUTPUT_TOPICS` in
     bag order as the loop passes it (a tick's records before its replayed outputs, those
     after the last tick at the end), ``on_output`` every replayed output (topic,
-    message), ``on_tick_done`` each tick's time once its outputs are out.
+    message), ``on_row`` each tick's recorded and replayed values lined up.
     """
     reader = LogReader(log_path, remap)
     stored = read_run_metadata(reader)
@@ -503,17 +491,35 @@ def _replay(
         system_config = dataclasses.replace(system_config, mode=mode)
     rate = control_rate_hz or (stored.control_rate_hz if stored is not None else CONTROL_RATE_HZ)
     clock = ControlClock(rate)
+    differences = Differences()
+
+    def row(values: Row) -> None:
+        differences.add(values)
+        on_row(values)
+
+    lined_up = TickRows(row)
+
+    def record(rec: LogRecord) -> None:
+        on_record(rec)
+        if _is_output(rec):
+            lined_up.recorded(rec.value)
+
+    def output(msg: object) -> None:
+        on_output(_topic_of(msg), msg)
+        lined_up.replayed(msg)
+
     ticks = _recorded_ticks(reader)
-    plant = _RecordPlant(reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS)), on_record)
-    system = GuideRobotSystem(system_config, lambda msg: on_output(_topic_of(msg), msg))
-    hooks = LoopHooks(on_step=lambda record: on_tick_done(record.t))
+    plant = _RecordPlant(reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS)), record)
+    system = GuideRobotSystem(system_config, output)
+    hooks = LoopHooks(on_step=lambda step: lined_up.tick(step.t))
     # a live run skips the ticks it fell behind on: replay at the ticks it ran
     duration = ticks[-1] if ticks else _last_input_tick(reader, clock)
     steps = run_closed_loop(
         plant, system, duration, clock, hooks, ticks=ticks or None, keep_records=keep_steps
     )
     plant.drain()
-    return _Replayed(reader, system_config, rate, steps, plant.inputs)
+    lined_up.close()
+    return _Replayed(reader, system_config, rate, steps, plant.inputs, lined_up.ticks, differences)
 
 
 def _recorded_ticks(reader: LogReader) -> list[float]:
@@ -565,17 +571,10 @@ def replay_log(
     recorded: list[LogRecord] = []
     replayed: list[tuple[str, object]] = []
     rows: list[Row] = []
-    lined_up = TickRows(rows.append)
 
     def on_record(rec: LogRecord) -> None:
-        cls = OUTPUT_TOPICS.get(rec.topic)
-        if cls is not None and isinstance(rec.value, cls):
+        if _is_output(rec):
             recorded.append(rec)
-            lined_up.recorded(rec.value)
-
-    def on_output(topic: str, msg: object) -> None:
-        replayed.append((topic, msg))
-        lined_up.replayed(msg)
 
     run = _replay(
         log_path,
@@ -584,12 +583,10 @@ def replay_log(
         control_rate_hz,
         mode,
         on_record=on_record,
-        on_output=on_output,
-        on_tick_done=lined_up.tick,
+        on_output=lambda topic, msg: replayed.append((topic, msg)),
+        on_row=rows.append,
         keep_steps=True,
     )
-    lined_up.close()
-    times = np.array([s.t for s in run.steps], dtype=np.float64)
     return ReplayResult(
         log=run.reader.path,
         config=run.config,
@@ -598,11 +595,12 @@ def replay_log(
         inputs=run.inputs,
         recorded=tuple(recorded),
         replayed=tuple(replayed),
-        times=times,
+        times=np.array([s.t for s in run.steps], dtype=np.float64),
         columns=_columns(rows),
         truncated=run.reader.truncated,
         problem=run.reader.problem,
         remap=dict(remap or {}),
+        differences=run.differences,
     )
 
 
@@ -627,46 +625,26 @@ def replay_to(
         ConfigurationError: the configuration is invalid for the mode.
         OutputError: ``OUT`` cannot be written.
     """
-    differences = Differences()
     reader = LogReader(log_path, remap)
     with ReplayFiles(out_dir, reader.metadata()) as files:
-
-        def write_row(row: Row) -> None:
-            differences.add(row)
-            files.row(row)
-
-        lined_up = TickRows(write_row)
-
-        def on_record(rec: LogRecord) -> None:
-            files.recorded(rec)
-            cls = OUTPUT_TOPICS.get(rec.topic)
-            if cls is not None and isinstance(rec.value, cls):
-                lined_up.recorded(rec.value)
-
-        def on_output(topic: str, msg: object) -> None:
-            files.replayed(topic, msg)
-            lined_up.replayed(msg)
-
         run = _replay(
             log_path,
             system_config,
             remap,
             control_rate_hz,
             mode,
-            on_record=on_record,
-            on_output=on_output,
-            on_tick_done=lined_up.tick,
+            on_record=files.recorded,
+            on_output=files.replayed,
+            on_row=files.row,
             keep_steps=False,
         )
-        lined_up.close()
-        ticks = lined_up.ticks
     return ReplaySummary(
         log=run.reader.path,
         config=run.config,
         control_rate_hz=run.rate_hz,
-        ticks=ticks,
+        ticks=run.ticks,
         inputs=run.inputs,
-        differences={name: differences.difference(name) for name in differences.compared},
+        differences=run.differences,
         bag=files.bag,
         table=files.table,
         truncated=run.reader.truncated,
