@@ -20,7 +20,14 @@ from intelligent_lead.messages import (
     WheelCommand,
     WheelOdometry,
 )
-from intelligent_lead.runtime.replay import LogPlant, replay_log, replay_to, write_replay
+from intelligent_lead.runtime.loop import ControlClock, LoopHooks, run_closed_loop
+from intelligent_lead.runtime.replay import (
+    LogPlant,
+    replay_log,
+    replay_to,
+    scenario_system_config,
+    write_replay,
+)
 from intelligent_lead.runtime.replay_files import (
     COMPARED_NAMES,
     ROW_WINDOW,
@@ -29,6 +36,8 @@ from intelligent_lead.runtime.replay_files import (
     TickRows,
     gap,
 )
+from intelligent_lead.runtime.system import GuideRobotSystem
+from intelligent_lead.sim.scenario import load_scenario
 from tests.runtime.test_replay import _record
 
 
@@ -132,6 +141,20 @@ def test_log_plant_reads_its_inputs_as_the_loop_goes() -> None:
     plant.apply(WheelCommand(t=0.05, left=0.0, right=0.0))
     assert plant.commands == []
     assert plant.last_time == 0.05
+
+
+def test_the_loop_can_hand_its_records_to_on_step_only() -> None:
+    config = scenario_system_config(load_scenario("guide_dog"))
+    seen: list[float] = []
+    plant = LogPlant([])
+    hooks = LoopHooks(on_step=lambda record: seen.append(record.t))
+    kept = run_closed_loop(plant, GuideRobotSystem(config), 0.5, ControlClock(20.0))
+    dropped = run_closed_loop(
+        plant, GuideRobotSystem(config), 0.5, ControlClock(20.0), hooks, keep_records=False
+    )
+    assert dropped == []
+    assert seen == [r.t for r in kept]
+    assert len(seen) == 10
 
 
 @pytest.fixture(scope="module")
