@@ -218,3 +218,26 @@ def test_replay_to_memory_does_not_grow_with_the_log(tmp_path: Path) -> None:
     # streamed one varies by its writer's chunk buffer only
     assert kept[1] - kept[0] > 2_500_000
     assert streamed[1] - streamed[0] < 1_000_000
+
+
+def test_a_foreign_type_on_a_remapped_topic_is_neither_replayed_nor_copied(
+    tmp_path: Path,
+) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    string = store.types["std_msgs/msg/String"]
+    path = tmp_path / "their_bag"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/their/imu", "std_msgs/msg/String", typestore=store)
+        for k in range(3):
+            data = store.serialize_cdr(string(data=f"sample {k}"), "std_msgs/msg/String")
+            writer.write(conn, 10_000_000 * (k + 1), data)
+    config = scenario_system_config(load_scenario("guide_dog"))
+    summary = replay_to(path, tmp_path / "out", config, {"/their/imu": "/lead/imu"})
+    assert summary.inputs == 0
+    assert summary.ticks == 1  # up to the first tick: no input to wait for
+    topics = {s.topic for s in LogReader(summary.bag).info().topics}
+    assert "/lead/imu" not in topics
+    assert "/replay/wheel_cmd" in topics

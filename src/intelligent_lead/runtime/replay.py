@@ -429,8 +429,7 @@ class _RecordPlant:
         while (item := self._feed.take_until(until)) is not None:
             rec = item[1]
             self._on_record(rec)
-            cls = INPUT_TOPICS.get(rec.topic)
-            if cls is not None and isinstance(rec.value, cls):
+            if _is_input(rec):
                 out.append(typing.cast(InputMessage, rec.value))
         self.inputs += len(out)
         return out
@@ -459,6 +458,11 @@ def _is_output(rec: LogRecord) -> bool:
     return cls is not None and isinstance(rec.value, cls)
 
 
+def _is_input(rec: LogRecord) -> bool:
+    cls = INPUT_TOPICS.get(rec.topic)
+    return cls is not None and isinstance(rec.value, cls)
+
+
 def _replay(
     log_path: str | Path,
     system_config: SystemConfig | None,
@@ -473,10 +477,10 @@ def _replay(
 ) -> _Replayed:
     """The one replay behind :func:`replay_log` and :func:`replay_to`, streaming.
 
-    ``on_record`` gets every record of :data:`INPUT_TOPICS` and :data:`OUTPUT_TOPICS` in
-    bag order as the loop passes it (a tick's records before its replayed outputs, those
-    after the last tick at the end), ``on_output`` every replayed output (topic,
-    message), ``on_row`` each tick's recorded and replayed values lined up.
+    ``on_record`` gets every record of :data:`INPUT_TOPICS` and :data:`OUTPUT_TOPICS` (of
+    the topic's type) in bag order as the loop passes it (a tick's records before its
+    replayed outputs, those after the last tick at the end), ``on_output`` every replayed
+    output (topic, message), ``on_row`` each tick's recorded and replayed values lined up.
     """
     reader = LogReader(log_path, remap)
     stored = read_run_metadata(reader)
@@ -500,9 +504,13 @@ def _replay(
     lined_up = TickRows(row)
 
     def record(rec: LogRecord) -> None:
-        on_record(rec)
         if _is_output(rec):
+            on_record(rec)
             lined_up.recorded(rec.value)
+        elif _is_input(rec):
+            on_record(rec)
+        # else: a type the pipeline does not read on that topic (a user's bag): neither
+        # replayed nor copied
 
     def output(msg: object) -> None:
         on_output(_topic_of(msg), msg)
@@ -692,7 +700,11 @@ def write_replay(result: ReplayResult, out_dir: str | Path) -> tuple[Path, Path]
         LogFormatError: ``OUT/log`` exists already.
     """
     reader = LogReader(result.log, result.remap)
-    records = reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS))
+    records = (
+        rec
+        for rec in reader.messages(set(INPUT_TOPICS) | set(OUTPUT_TOPICS))
+        if _is_input(rec) or _is_output(rec)
+    )
     with ReplayFiles(out_dir, reader.metadata()) as files:
         merged = heapq.merge(
             ((rec.t, 0, n, rec) for n, rec in enumerate(records)),
