@@ -15,6 +15,7 @@ __all__ = [
     "replay_cmd",
     "run_cmd",
     "sweep_cmd",
+    "typed",
     "validate",
 ]
 """The public modules (imported on use, not here: each pulls only what it needs)."""
