@@ -13,13 +13,32 @@ from hypothesis import strategies as st
 from intelligent_lead.io import _cdr_layout as cdr_layout
 from intelligent_lead.io._cdr_layout import CdrLayouts
 from intelligent_lead.io.bag import LogReader, LogWriter
-from intelligent_lead.io.ros_convert import DEFAULT_TOPICS, RosConverter, custom_typestore
+from intelligent_lead.io.ros_convert import (
+    DEFAULT_TOPICS,
+    RECORD_TOPICS,
+    RosConverter,
+    custom_typestore,
+)
 from intelligent_lead.messages import (
     EncoderReading,
     ForceReading,
     Frame,
+    GateReason,
+    HistogramRecord,
     ImuSample,
+    Joint,
+    LandmarkFix,
     LaserScan,
+    LeadOutput,
+    NamedValuesRecord,
+    Pose2D,
+    SkeletonFrame,
+    Source,
+    TrimPressed,
+    UserState,
+    VelocityCommand,
+    WheelCommand,
+    WheelOdometry,
 )
 
 _STORE = custom_typestore()
@@ -31,7 +50,8 @@ _VEC3 = st.lists(_NUMBERS, min_size=3, max_size=3)
 
 
 def _rosbags(msg: object) -> bytes:
-    return bytes(_STORE.serialize_cdr(_CONV.to_ros(msg), DEFAULT_TOPICS[type(msg)][1]))
+    msgtype = (DEFAULT_TOPICS.get(type(msg)) or RECORD_TOPICS[type(msg)])[1]
+    return bytes(_STORE.serialize_cdr(_CONV.to_ros(msg), msgtype))
 
 
 @settings(max_examples=150)
@@ -60,11 +80,78 @@ def test_imu_bytes_are_rosbags_bytes(
     assert layouts.serialize(second) == _rosbags(second)
 
 
-def test_other_types_go_through_rosbags() -> None:
+_FINITE_OR_NOT = st.floats(width=64)  # NaN and ±inf too: LeadOutput's unknowns are NaN
+
+
+def _other_messages(t: float, a: float, b: float, c: float, flag: bool) -> list[object]:
+    """One message of every other type with a layout, built from the drawn numbers."""
+    joints = {
+        Joint.HEAD: np.array([a, b, c]),
+        Joint.TORSO: np.array([c, a, b]),
+        Joint.RIGHT_WRIST: np.array([b, c, a]),
+    }
+    fresh = frozenset({Source.IMU, Source.SKELETON} if flag else set())
+    gate = GateReason.OPEN if flag else GateReason.NO_SKELETON
+    state = UserState.TRACKING if flag else UserState.DEGRADED
+    ranges = np.abs(np.array([a, b, c, np.inf]))
+    histogram = HistogramRecord(
+        t, 0.1, np.array([a, b, c]), np.array([0, 1, 1], np.uint8),
+        np.array([1, 0, 1], np.uint8), np.array([c] if flag else []),
+        b if flag else None, 0.5,
+    )  # fmt: skip
+    return [
+        ForceReading(t, a, flag),
+        WheelOdometry(t, a, b),
+        WheelCommand(t, b, c),
+        LandmarkFix(t, a, b, c, 7),
+        VelocityCommand(t, a, b if flag else -0.0),
+        Pose2D(t, a, b, c),
+        SkeletonFrame(t, joints),
+        LaserScan(t, -1.0, 0.5, 0.1, 30.0, np.minimum(ranges, 3e38)),
+        NamedValuesRecord(t, {"user_distance": a, "speed": b}),
+        LeadOutput(t, a, b, c, flag, gate, state, c, b, a, fresh=fresh, latency=abs(b)),
+        histogram,
+    ]
+
+
+@settings(max_examples=100)
+@given(
+    _TIMES,
+    st.floats(min_value=-1e6, max_value=1e6, allow_nan=False),
+    st.floats(min_value=-1e6, max_value=1e6, allow_nan=False),
+    st.floats(min_value=-1e6, max_value=1e6, allow_nan=False),
+    st.booleans(),
+)
+def test_other_bytes_are_rosbags_bytes(t: float, a: float, b: float, c: float, flag: bool) -> None:
     layouts = CdrLayouts(_STORE, _CONV)
-    assert layouts.serialize(ForceReading(0.1, 3.0, True)) is None
-    scan = LaserScan(0.1, -1.0, 0.5, 0.1, 30.0, np.array([1.0, 2.0, np.inf]))
-    assert layouts.serialize(scan) is None
+    for first, second in zip(
+        _other_messages(t, a, b, c, flag), _other_messages(t + 0.05, c, a, b, flag), strict=True
+    ):
+        assert layouts.serialize(first) == _rosbags(first), type(first).__name__
+        assert layouts.serialize(second) == _rosbags(second), type(second).__name__
+
+
+@settings(max_examples=50)
+@given(_TIMES, _FINITE_OR_NOT, _FINITE_OR_NOT, st.booleans())
+def test_lead_output_with_unknowns_is_rosbags_bytes(
+    t: float, a: float, b: float, flag: bool
+) -> None:
+    layouts = CdrLayouts(_STORE, _CONV)
+    state = UserState.NO_USER if flag else UserState.TRACKING
+    for msg in (
+        LeadOutput(t, a, 0.0, 0.0, False, GateReason.NO_USER, state),
+        LeadOutput(t + 0.05, b, a, b, False, GateReason.NO_USER, state, a, b, a, b),
+    ):
+        assert layouts.serialize(msg) == _rosbags(msg)
+
+
+def test_a_shape_no_probe_can_place_goes_through_rosbags() -> None:
+    layouts = CdrLayouts(_STORE, _CONV)
+    # the trim press has no layout; a GPS fix neither
+    assert layouts.serialize(TrimPressed(0.1)) is None
+    # an empty skeleton frame: only the stamp varies, its layout still writes rosbags' bytes
+    empty = SkeletonFrame(0.2, {})
+    assert layouts.serialize(empty) in (None, _rosbags(empty))
 
 
 def test_a_layout_that_fails_its_check_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:

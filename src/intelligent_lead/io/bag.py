@@ -42,13 +42,14 @@ from intelligent_lead.io.mcap_crc import (
 )
 from intelligent_lead.io.ros_convert import (
     DEFAULT_TOPICS,
+    RECORD_TOPICS,
     RosConverter,
     custom_typestore,
     ns_to_seconds,
     seconds_to_ns,
 )
 from intelligent_lead.io.stamps import StampStats
-from intelligent_lead.messages import HistogramRecord, NamedValuesRecord
+from intelligent_lead.messages import NamedValuesRecord
 
 __all__ = [
     "MAX_CHUNK_BYTES",
@@ -69,10 +70,6 @@ METADATA_TOPIC = "/metadata"
 _STRING = "std_msgs/msg/String"
 # Errors of these libraries while decoding a file mean the file is damaged.
 _DECODER_MODULES = frozenset({"rosbags", "backports", "compression", "zstandard", "struct"})
-_EXTRA_TOPICS = {
-    HistogramRecord: ("/vfh", "intelligent_lead_msgs/msg/VfhHistogram"),
-    NamedValuesRecord: ("/truth", "intelligent_lead_msgs/msg/NamedValues"),
-}
 
 
 class LogWriter:
@@ -119,7 +116,7 @@ class LogWriter:
         per type); a live run calls this before its clock starts so that its first
         control tick does not pay for it.
         """
-        for _, msgtype in (*DEFAULT_TOPICS.values(), *_EXTRA_TOPICS.values()):
+        for _, msgtype in (*DEFAULT_TOPICS.values(), *RECORD_TOPICS.values()):
             self._store.get_msgdef(msgtype)
 
     def _connection(self, topic: str, msgtype: str) -> Any:
@@ -147,7 +144,7 @@ class LogWriter:
         if self._closed:
             raise LogFormatError("write after close")
         kind = type(msg)
-        default = DEFAULT_TOPICS.get(kind) or _EXTRA_TOPICS.get(kind)
+        default = DEFAULT_TOPICS.get(kind) or RECORD_TOPICS.get(kind)
         if default is None:
             raise LogFormatError(f"no log topic for {kind.__name__}")
         name, msgtype = default

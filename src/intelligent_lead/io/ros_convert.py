@@ -43,6 +43,7 @@ from intelligent_lead.messages import (
 __all__ = [
     "COUNTS_PER_REV",
     "DEFAULT_TOPICS",
+    "RECORD_TOPICS",
     "HistogramRecord",
     "NamedValuesRecord",
     "RosConverter",
@@ -71,6 +72,12 @@ DEFAULT_TOPICS: Mapping[type, tuple[str, str]] = {
     Pose2D: ("/robot/pose", "geometry_msgs/msg/PoseStamped"),
 }
 """Message class → (default topic, ROS type)."""
+
+RECORD_TOPICS: Mapping[type, tuple[str, str]] = {
+    HistogramRecord: ("/vfh", f"{PACKAGE}/msg/VfhHistogram"),
+    NamedValuesRecord: ("/truth", f"{PACKAGE}/msg/NamedValues"),
+}
+"""Record class (a log's diagnostics, not a message) → (default topic, ROS type)."""
 
 
 def seconds_to_ns(t: float) -> int:
