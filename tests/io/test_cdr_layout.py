@@ -191,3 +191,27 @@ def test_a_log_of_fast_path_messages_reads_back_exactly(tmp_path: Path) -> None:
             assert isinstance(b, ImuSample)
             np.testing.assert_array_equal(a.angular_velocity, b.angular_velocity)
             np.testing.assert_array_equal(a.specific_force, b.specific_force)
+
+
+def test_direct_record_appends_write_rosbags_file(tmp_path: Path) -> None:
+    """The writer's own record appends give the file rosbags' Writer.write gives."""
+    rng = np.random.default_rng(5)
+    messages: list[object] = []
+    for k in range(1000):
+        t = k * 4_000_000 / 1e9
+        messages.append(EncoderReading(t, rng.integers(0, 4096, 8), Frame.LEAD_BASE))
+        messages.append(ImuSample(t, rng.normal(size=3), rng.normal(size=3)))
+        a, b, c = rng.normal(size=3).tolist()
+        messages.extend(_other_messages(t, a, b, c, k % 3 == 0))
+    files = []
+    for direct in (True, False):
+        path = tmp_path / str(direct) / "log"  # the name is in the file's metadata
+        # no flush by time: the chunks close where their size says, the same in both
+        with LogWriter(path, flush_interval=1e9, compress=False) as log:
+            assert log._direct
+            log._direct = direct
+            for msg in messages:
+                log.write(msg)
+        files.append((path / f"{path.name}.mcap").read_bytes())
+    assert len(files[0]) > 2**20  # more than one (uncompressed) chunk
+    assert files[0] == files[1]

@@ -68,6 +68,12 @@ _MAGIC = b"\x89MCAP0\r\n"
 METADATA_TOPIC = "/metadata"
 """Topic of the ``std_msgs/String`` copies of :meth:`LogWriter.set_metadata` (JSON)."""
 _STRING = "std_msgs/msg/String"
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+"""An MCAP Message record's opcode, length, channel id, sequence, log and publish time."""
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8
+_MAX_PENDING_CHUNK = 2**20
+"""rosbags' McapWriter closes its pending chunk past this many bytes."""
 # Errors of these libraries while decoding a file mean the file is damaged.
 _DECODER_MODULES = frozenset({"rosbags", "backports", "compression", "zstandard", "struct"})
 
@@ -101,6 +107,11 @@ class LogWriter:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         _record_chunk_crcs(self._writer.storage)
+        # append message records to rosbags' pending chunk directly (see _append)
+        self._direct = (
+            type(self._writer.storage).__name__ == "McapWriter"
+            and self._writer.compression_mode is not CompressionMode.MESSAGE
+        )
         self._connections: dict[str, Any] = {}
         self._flush_interval = flush_interval
         self._last_flush_wall = time.monotonic()
@@ -155,10 +166,37 @@ class LogWriter:
         t = float(msg.t)  # type: ignore[attr-defined]  # every message and record has t
         if log_time is not None:
             t = float(log_time)
-        self._writer.write(self._connection(topic, msgtype), seconds_to_ns(t), data)
+        self._append(self._connection(topic, msgtype), seconds_to_ns(t), data)
         self.counts[topic] += 1
         self._last_t = t
         self._maybe_flush(t)
+
+    def _append(self, conn: Any, ns: int, data: bytes | memoryview) -> None:
+        """``Writer.write(conn, ns, data)`` of rosbags' MCAP storage: the same record and
+        bookkeeping, without its per-message checks and temporary buffers (the connection
+        is one of ours, and chunks are compressed whole, never message by message)."""
+        if not self._direct:
+            self._writer.write(conn, ns, data)
+            return
+        writer: Any = self._writer
+        storage: Any = writer.storage
+        cid = conn.id
+        writer.counts[cid] += 1
+        writer.min_timestamp = min(ns, writer.min_timestamp)
+        writer.max_timestamp = max(ns, writer.max_timestamp)
+        storage.message_start_time = min(ns, storage.message_start_time)
+        storage.message_end_time = max(ns, storage.message_end_time)
+        storage.channel_stats[cid] += 1
+        chunk = storage.chunk
+        chunk.message_start_time = min(ns, chunk.message_start_time)
+        chunk.message_end_time = max(ns, chunk.message_end_time)
+        bio = chunk.bio
+        chunk.msgs[cid].append((ns, bio.tell()))
+        size = _MESSAGE_FIELDS + len(data)
+        bio.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, size, cid, 0, ns, ns))
+        bio.write(data)
+        if bio.tell() > _MAX_PENDING_CHUNK:
+            storage.close_chunk()
 
     def set_metadata(self, key: str, value: str, t: float | None = None) -> None:
         """Store a ``key: value`` string with the log (e.g. the run's configuration).
