@@ -132,3 +132,24 @@ def test_a_diagonal_non_negative_matrix_is_symmetric_psd(entries: list[float]) -
     else:
         off = cov - np.diag(np.diag(cov))
         assert off.any() or float(np.diag(cov).min()) < 0.0
+
+
+@pytest.mark.parametrize(
+    "src",
+    [
+        np.array([1.0, -2.0, 3.5]),
+        np.arange(6.0)[::2],  # a strided view
+        np.array([1.0, 2.0, 3.0], dtype=">f8"),  # another byte order
+        np.array([1, 2, 3]),  # integers
+        np.array([1.0, 2.0, 3.0], dtype=np.float32),
+    ],
+)
+def test_check_vector_of_an_array_is_np_arrays_read_only_copy(src: np.ndarray) -> None:
+    src.flags.writeable = False
+    out = check_vector("v", src, 3)
+    expected = np.array(src, dtype=np.float64)
+    assert out.dtype == np.float64
+    assert out.shape == (3,)
+    np.testing.assert_array_equal(out, expected)
+    assert not out.flags.writeable
+    assert not np.shares_memory(out, src)

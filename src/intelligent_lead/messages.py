@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from intelligent_lead._checks import all_finite
+from intelligent_lead._checks import _SMALL, all_finite
 from intelligent_lead.errors import InvalidInputError
 
 __all__ = [
@@ -59,6 +59,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+_FLOAT64 = np.dtype(np.float64)
 
 CONTROL_RATE_HZ = 20.0
 """The guide robot's control rate, Hz: one control tick (and one monitor frame) each
@@ -234,12 +235,16 @@ def check_time(t: float) -> float:
 
 def check_vector(name: str, value: object, size: int) -> FloatArray:
     """Return ``value`` as a finite float64 vector of ``size`` or raise InvalidInputError."""
-    arr = np.array(value, dtype=np.float64)  # a private copy
+    if type(value) is np.ndarray and value.dtype is _FLOAT64:
+        arr: FloatArray = value.copy()  # np.array's copy, without its conversion machinery
+    else:
+        arr = np.array(value, dtype=np.float64)  # a private copy
     if arr.shape != (size,):
         raise InvalidInputError(f"{name} must have shape ({size},), got {arr.shape}")
-    if not all_finite(arr):
+    # all_finite's test inlined: a 1-D vector needs no ravel, and this runs per message
+    if not (size <= _SMALL and math.isfinite(sum(arr.tolist()))) and not all_finite(arr):
         raise InvalidInputError(f"{name} must be finite, got {arr}")
-    arr.flags.writeable = False
+    arr.setflags(write=False)  # read-only (setflags is cheaper than the flags attribute)
     return arr
 
 
@@ -264,10 +269,11 @@ class EncoderReading:
             raise InvalidInputError(
                 f"counts must be a 1-D integer array, got {arr.dtype}{arr.shape}"
             )
-        if arr.min() < 0:
+        # Python's min of a few counts beats numpy's reduction (a chain has about eight)
+        if (min(arr.tolist()) if arr.size <= _SMALL else arr.min()) < 0:
             raise InvalidInputError(f"encoder counts must be non-negative, got {arr}")
         arr = arr.astype(np.int64, copy=True)
-        arr.flags.writeable = False
+        arr.setflags(write=False)
         object.__setattr__(self, "counts", arr)
 
 

@@ -325,7 +325,7 @@ class LeadEKF(EncoderModel):
         gyro = sample.angular_velocity
         if self._cfg.gyro_bias_time > 0.0:
             gyro = gyro - self._gyro_bias
-            gyro.flags.writeable = False  # a message's layout: the kernels compiled for it
+            gyro.setflags(write=False)  # a message's layout: the kernels compiled for it
         if self._initialized and self._t is not None:
             dt = t - self._t
             if dt > 0:
