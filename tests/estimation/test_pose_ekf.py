@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from intelligent_lead.errors import ConfigurationError
-from intelligent_lead.estimation.pose_ekf import LocalisationConfig, PoseTracker
+from intelligent_lead.errors import ConfigurationError, InvalidInputError
+from intelligent_lead.estimation.pose_ekf import LocalisationConfig, PoseTracker, _wrap
+from intelligent_lead.geometry.rotations import wrap_angle
 from intelligent_lead.messages import LandmarkFix, WheelOdometry
 
 
@@ -82,3 +83,13 @@ def test_covariance_grows_with_odometry_and_shrinks_with_fixes() -> None:
 def test_bad_config_is_refused() -> None:
     with pytest.raises(ConfigurationError, match="wheel_base"):
         LocalisationConfig(wheel_base=0.0)
+
+
+def test_the_trackers_scalar_wrap_is_wrap_angle_bit_for_bit() -> None:
+    rng = np.random.default_rng(11)
+    angles = [*rng.normal(0.0, 10.0, 2000).tolist(), 0.0, -0.0, math.pi, -math.pi, 7 * math.pi]
+    for a in angles:
+        assert _wrap(a) == float(wrap_angle(a))
+        assert math.copysign(1.0, _wrap(a)) == math.copysign(1.0, float(wrap_angle(a)))
+    with pytest.raises(InvalidInputError):
+        _wrap(math.inf)

@@ -31,6 +31,18 @@ from intelligent_lead.messages import Frame, LandmarkFix, Pose2D, WheelOdometry
 
 __all__ = ["LocalisationConfig", "LocalisationStats", "PoseTracker"]
 
+_TWO_PI = 2.0 * math.pi
+_Q_FLOOR = np.eye(3) * 1e-12
+"""Added to the odometry's process noise (keeps P positive definite when stopped)."""
+
+
+def _wrap(angle: float) -> float:
+    """:func:`~intelligent_lead.geometry.rotations.wrap_angle` of one float, in Python
+    floats: its ``π − mod(π − a, 2π)`` with Python's ``%``, numpy's ``mod`` (same bits)."""
+    if not math.isfinite(angle):
+        return float(wrap_angle(angle))  # raises InvalidInputError as before
+    return math.pi - (math.pi - angle) % _TWO_PI
+
 
 @dataclass(frozen=True, slots=True)
 class LocalisationConfig:
@@ -133,10 +145,10 @@ class PoseTracker:
         v_r = 0.5 * (prev.right + odom.right)
         b = self.config.wheel_base
         v, w = 0.5 * (v_l + v_r), (v_r - v_l) / b
-        x, y, yaw = self._state.x
+        x, y, yaw = self._state.x.tolist()
         mid = yaw + 0.5 * w * dt
         new = np.array(
-            [x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), wrap_angle(yaw + w * dt)]
+            [x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), _wrap(yaw + w * dt)]
         )
         Phi = np.array(
             [
@@ -149,7 +161,7 @@ class PoseTracker:
         s2 = self.config.wheel_speed_noise**2
         Q_vw = np.array([[0.5 * s2, 0.0], [0.0, 2.0 * s2 / b**2]])
         G = np.array([[dt * math.cos(mid), 0.0], [dt * math.sin(mid), 0.0], [0.0, dt]])
-        Q = G @ Q_vw @ G.T + np.eye(3) * 1e-12
+        Q = G @ Q_vw @ G.T + _Q_FLOOR
         self._state = predict(self._state, new, Phi, Q)
 
     def handle_fix(self, fix: LandmarkFix) -> UpdateReport | None:
@@ -174,7 +186,8 @@ class PoseTracker:
             name="landmark",
         )
         if report.accepted:
-            self._state = GaussianState(np.array([new.x[0], new.x[1], wrap_angle(new.x[2])]), new.P)
+            x, y, yaw = new.x.tolist()
+            self._state = GaussianState(np.array([x, y, _wrap(yaw)]), new.P)
             self._last_fix_t = fix.t
             self.stats.fixes_accepted += 1
             self._rejected_run.clear()
