@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from intelligent_lead.errors import InvalidInputError
 from intelligent_lead.estimation import _quat
 from intelligent_lead.estimation.base_motion import BaseMotionConfig, BaseMotionEstimator
 from intelligent_lead.estimation.lead_ekf import LeadEKF
@@ -202,3 +203,43 @@ def test_compensate_kernel_is_the_compensation_and_the_jacobian(path: str) -> No
         np.testing.assert_allclose(w_c, ref_w, rtol=0, atol=1e-13)
         np.testing.assert_allclose(f_c, ref_f, rtol=0, atol=1e-12)
         np.testing.assert_allclose(B, dt * base_motion_jacobian(x, m), rtol=0, atol=1e-14)
+
+
+def test_base_motion_estimator_motion_is_the_checked_constructors() -> None:
+    """The motion's arrays are the ndarray formula's, bit for bit, and pass the checks."""
+    r = np.array([0.1, -0.35, 0.3])
+    est = BaseMotionEstimator(BaseMotionConfig(lead_base_offset=(0.1, -0.35, 0.3)))
+    for k in range(6):
+        est.add_wheels(0.02 * k, 0.3 + 0.01 * k * k, 0.5 - 0.02 * k, 0.56)
+        got = est.motion(0.02 * k + 0.015)
+        w = float(got.angular_velocity[2])
+        wdot = float(got.angular_acceleration[2])
+        v, vdot = 0.5 * (0.3 + 0.01 * k * k + 0.5 - 0.02 * k), est._speed.slope()
+        a_axle = np.array([-w * v, vdot, 0.0])
+        a0 = a_axle + np.array((-wdot * r[1] - w * w * r[0], wdot * r[0] - w * w * r[1], 0.0))
+        assert got.linear_acceleration.tobytes() == a0.tobytes()
+        checked = BaseMotion(
+            got.angular_velocity, got.angular_acceleration, got.linear_acceleration
+        )
+        for name in ("angular_velocity", "angular_acceleration", "linear_acceleration"):
+            assert getattr(got, name).tobytes() == getattr(checked, name).tobytes()
+            assert getattr(got, name).dtype == np.float64
+        assert got.is_still is checked.is_still is False
+
+
+def test_base_motion_that_overflows_is_refused_as_before() -> None:
+    est = BaseMotionEstimator(BaseMotionConfig())
+    est.add_odometry(0.0, 1e300, 1e300)  # ω v overflows
+    with pytest.raises(InvalidInputError):
+        est.motion(0.0)
+
+
+@pytest.mark.parametrize(
+    ("values", "still"),
+    [((0.0, -0.0, 0.0), True), ((0.0, 1e-300, 0.0), False), ((math.nan, 0.0, 0.0), False)],
+)
+def test_is_still_is_ndarray_any_of_each_term(values: tuple[float, ...], still: bool) -> None:
+    zero = np.zeros(3)
+    motion = BaseMotion._of_finite(zero, zero, np.array(values))
+    assert motion.is_still is still
+    assert motion.is_still is not bool(np.array(values).any() or zero.any())

@@ -175,12 +175,16 @@ class BaseMotionEstimator:
         wdot = rate_src.slope() if not rate_src.empty else 0.0
         v = self._speed.last[1] if not self._speed.empty else 0.0
         vdot = self._speed.slope() if not self._speed.empty else 0.0
+        r0, r1, _ = self._offset.tolist()
+        # rigid body: a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o), with Ω = [0, 0, ω], a_A = [−ω v, v̇, 0]
+        a0x = -w * v + (-wdot * r1 - w * w * r0)
+        a0y = vdot + (wdot * r0 - w * w * r1)
         omega = np.array([0.0, 0.0, w])
         omega_dot = np.array([0.0, 0.0, wdot])
-        a_axle = np.array([-w * v, vdot, 0.0])
-        r = self._offset
-        # rigid body: a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o), with Ω = [0, 0, ω]
-        a0 = a_axle + np.array((-wdot * r[1] - w * w * r[0], wdot * r[0] - w * w * r[1], 0.0))
-        motion = BaseMotion(omega, omega_dot, a0)
+        a0 = np.array([a0x, a0y, 0.0])
+        if math.isfinite(w + wdot + a0x + a0y):  # a finite sum: all four finite
+            motion = BaseMotion._of_finite(omega, omega_dot, a0)
+        else:
+            motion = BaseMotion(omega, omega_dot, a0)  # raises InvalidInputError
         self._cached = (key, motion)
         return motion

@@ -94,6 +94,21 @@ class BaseMotion:
             self, "linear_acceleration", _vec3("linear_acceleration", self.linear_acceleration)
         )
 
+    @classmethod
+    def _of_finite(
+        cls,
+        angular_velocity: FloatArray,
+        angular_acceleration: FloatArray,
+        linear_acceleration: FloatArray,
+    ) -> BaseMotion:
+        """Private: a motion from finite float64 (3,) arrays the caller just computed (the
+        constructor's checks skipped; the arrays are kept, not copied)."""
+        out = object.__new__(cls)
+        object.__setattr__(out, "angular_velocity", angular_velocity)
+        object.__setattr__(out, "angular_acceleration", angular_acceleration)
+        object.__setattr__(out, "linear_acceleration", linear_acceleration)
+        return out
+
     @staticmethod
     def still() -> BaseMotion:
         """An inertial frame (the thesis's model)."""
@@ -102,10 +117,11 @@ class BaseMotion:
     @property
     def is_still(self) -> bool:
         """True when every term is zero."""
+        # any() of the three floats each: NaN counts as non-zero, as for ndarray.any
         return not (
-            self.angular_velocity.any()
-            or self.angular_acceleration.any()
-            or self.linear_acceleration.any()
+            any(self.angular_velocity.tolist())
+            or any(self.angular_acceleration.tolist())
+            or any(self.linear_acceleration.tolist())
         )
 
 
