@@ -311,3 +311,16 @@ def test_std_propagation_matches_monte_carlo():
     )
     assert gated.speed_command_std == 0.0
     assert math.isfinite(gated.user_distance_std)
+
+
+def test_body_covariances_with_a_checked_body_are_the_constructors() -> None:
+    body_cov = np.eye(3) * 0.03**2
+    body = BodyCovariances(body_cov, body_cov, body_cov, body_cov)
+    wrist = np.array([[2e-4, 1e-5, 0.0], [1e-5, 3e-4, 2e-6], [0.0, 2e-6, 1e-4]])
+    fast = BodyCovariances._with_body(wrist, body)
+    full = BodyCovariances(wrist, body_cov, body_cov, body_cov)
+    np.testing.assert_array_equal(fast.stacked(), full.stacked())
+    assert fast.wrist is not wrist  # a copy, as the constructor's
+    for bad in (np.full((3, 3), np.nan), -np.eye(3), np.eye(2)):
+        with pytest.raises(InvalidInputError):
+            BodyCovariances._with_body(bad, body)

@@ -150,6 +150,20 @@ class OutputConfig:
             raise ConfigurationError("min_segment must be > 0 and min_sine in (0, 1)")
 
 
+def _checked_covariance(name: str, value: object) -> FloatArray:
+    """A copy of ``value`` if it is a finite, symmetric PSD 3 × 3 matrix, else raise."""
+    cov = np.asarray(value, dtype=np.float64)
+    if cov.shape != (3, 3) or not all_finite(cov):
+        raise InvalidInputError(f"{name} covariance must be a finite 3×3 matrix")
+    if not diagonal_non_negative(cov):  # else symmetric PSD as it stands
+        scale = max(float(np.abs(cov).max()), 1e-300)
+        asym = float(np.abs(cov - cov.T).max())
+        if asym > 1e-9 * scale or float(np.linalg.eigvalsh(cov)[0]) < -1e-12 * scale:
+            raise InvalidInputError(f"{name} covariance must be symmetric positive semidefinite")
+    out: FloatArray = cov.copy()
+    return out
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class BodyCovariances:
     """Position covariances of the four input points, m², lead_base; assumed independent."""
@@ -161,17 +175,18 @@ class BodyCovariances:
 
     def __post_init__(self) -> None:
         for name in ("wrist", "left_shoulder", "right_shoulder", "torso"):
-            cov = np.asarray(getattr(self, name), dtype=np.float64)
-            if cov.shape != (3, 3) or not all_finite(cov):
-                raise InvalidInputError(f"{name} covariance must be a finite 3×3 matrix")
-            if not diagonal_non_negative(cov):  # else symmetric PSD as it stands
-                scale = max(float(np.abs(cov).max()), 1e-300)
-                asym = float(np.abs(cov - cov.T).max())
-                if asym > 1e-9 * scale or float(np.linalg.eigvalsh(cov)[0]) < -1e-12 * scale:
-                    raise InvalidInputError(
-                        f"{name} covariance must be symmetric positive semidefinite"
-                    )
-            object.__setattr__(self, name, cov.copy())
+            object.__setattr__(self, name, _checked_covariance(name, getattr(self, name)))
+
+    @classmethod
+    def _with_body(cls, wrist: object, body: BodyCovariances) -> BodyCovariances:
+        """Private: ``wrist`` checked as the constructor checks it, the body's three
+        covariances taken from ``body`` (checked when it was made; arrays are shared)."""
+        out = object.__new__(cls)
+        object.__setattr__(out, "wrist", _checked_covariance("wrist", wrist))
+        object.__setattr__(out, "left_shoulder", body.left_shoulder)
+        object.__setattr__(out, "right_shoulder", body.right_shoulder)
+        object.__setattr__(out, "torso", body.torso)
+        return out
 
     @classmethod
     def isotropic(cls, wrist_std: float, body_std: float) -> BodyCovariances:

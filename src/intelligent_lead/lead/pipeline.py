@@ -319,15 +319,25 @@ class _Core:
         self.base_motion: BaseMotionEstimator | None = None
 
     def clone(self, keep: dict[int, object]) -> _Core:
-        other = copy.copy(self)
+        # a checkpoint or a rollback makes one every 50 ms: copy.copy's reduce protocol and
+        # Counter's constructor would cost as much as the filter's own copy
+        other = _Core.__new__(_Core)
+        other.__dict__.update(self.__dict__)
         other.estimator = copy.deepcopy(self.estimator, dict(keep))
         if self.base_motion is not None:
             other.base_motion = copy.deepcopy(self.base_motion, dict(keep))
         other.joints = dict(self.joints)
         other.last_t = dict(self.last_t)
-        other.processed = Counter(self.processed)
-        other.rejected = Counter(self.rejected)
+        other.processed = _copy_counter(self.processed)
+        other.rejected = _copy_counter(self.rejected)
         return other
+
+
+def _copy_counter(counter: Counter[Source]) -> Counter[Source]:
+    """``Counter(counter)`` without its generic mapping checks."""
+    out: Counter[Source] = Counter()
+    dict.update(out, counter)
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -368,6 +378,8 @@ class LeadPipeline:
         trims = cfg.trims if cfg.trims is not None else Trims.default(cfg.arms)
         self._joint_cov = np.eye(3) * cfg.skeleton_std**2  # the skeleton's joint noise
         self._joint_cov.flags.writeable = False
+        # the body's three covariances, checked once (each output adds the wrist's)
+        self._body_cov = BodyCovariances(self._joint_cov, *(self._joint_cov,) * 3)
         self._core = _Core(est, trims)
         if cfg.base_motion is not None and isinstance(est, LeadEKF):
             self._core.base_motion = BaseMotionEstimator(cfg.base_motion)
@@ -400,6 +412,14 @@ class LeadPipeline:
         self._arm_joint = arm
         self._angle_table: FloatArray | None = None
         self._fk_period = cfg.fk_update_period
+        self._stale = (
+            (Source.ENCODERS, cfg.encoder_stale),
+            (Source.IMU, cfg.imu_stale),
+            (Source.LINK_IMU, cfg.imu_stale),
+            (Source.SKELETON, cfg.skeleton_stale),
+            (Source.FORCE, cfg.force_stale),
+        )
+        """(stream, stale limit) of the streams ``LeadOutput.fresh`` can list, s."""
 
     @property
     def config(self) -> LeadPipelineConfig:
@@ -657,20 +677,15 @@ class LeadPipeline:
     # ----------------------------------------------------------------- output
     def _snapshot(self, core: _Core, t: float) -> _Snapshot:
         cfg = self._config
-        stale = {
-            Source.ENCODERS: cfg.encoder_stale,
-            Source.IMU: cfg.imu_stale,
-            Source.LINK_IMU: cfg.imu_stale,
-            Source.SKELETON: cfg.skeleton_stale,
-            Source.FORCE: cfg.force_stale,
-        }
         # The skeleton counts as fresh only with a recent body: frames that arrive empty
         # (the user out of view) or without the body joints are not fresh data.
-        seen = dict(core.last_t)
-        seen.pop(Source.SKELETON, None)
-        if core.last_body_t is not None:
-            seen[Source.SKELETON] = core.last_body_t
-        fresh = frozenset(s for s, limit in stale.items() if s in seen and t - seen[s] <= limit)
+        last_t = core.last_t
+        fresh_set: set[Source] = set()
+        for source, limit in self._stale:
+            seen = core.last_body_t if source is Source.SKELETON else last_t.get(source)
+            if seen is not None and t - seen <= limit:
+                fresh_set.add(source)
+        fresh = frozenset(fresh_set)
         nan = math.nan
         if core.attached is False:
             return _Snapshot(UserState.NO_USER, GateReason.LEAD_RELEASED, None, nan, nan, fresh)
@@ -685,8 +700,7 @@ class LeadPipeline:
             wrist = core.estimator.wrist_position
             cov: BodyCovariances | None
             try:
-                joint = self._joint_cov
-                cov = BodyCovariances(core.estimator.wrist_covariance, joint, joint, joint)
+                cov = BodyCovariances._with_body(core.estimator.wrist_covariance, self._body_cov)
             except IntelligentLeadError:
                 cov = None  # a filter covariance that is not PSD: report σ as NaN, go on
             values = compute_outputs(
