@@ -313,3 +313,34 @@ def test_public_surface():
 
     assert sorted(lead.__all__) == sorted(n for n in lead.__all__ if hasattr(lead, n))
     assert {"LeadPipeline", "compute_outputs", "ArmLengths"} <= set(lead.__all__)
+
+
+def test_an_imu_delivered_a_tick_late_re_applies_only_the_span_it_is_late_by(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Each tick's IMU sample stamped at or just before the tick arrives after its output
+    (as the simulator's IMU does). The checkpoint each output then keeps before that span
+    changes no output, and a rollback re-applies a few messages, not 50 ms of them."""
+    msgs = _stream(1.5)
+    ticks = np.arange(1, 30) * 0.05
+
+    def run() -> tuple[list[tuple[float, float, float, UserState]], int, int]:
+        pipe = LeadPipeline()
+        outs, held, j = [], [], 0
+        for t in ticks:
+            batch = [m for m in msgs[j:] if m.t <= t + 1e-12]
+            j += len(batch)
+            late = [m for m in batch if isinstance(m, ImuSample) and t - m.t < 0.0025]
+            for m in held + [m for m in batch if all(m is not h for h in late)]:
+                pipe.handle(m)
+            held = late
+            out = pipe.output(float(t))
+            outs.append((out.user_distance, out.speed_command, out.turn_command, out.state))
+        return outs, pipe.stats.rollbacks, pipe.stats.reapplied
+
+    got, rollbacks, reapplied = run()
+    monkeypatch.setattr(LeadPipeline, "_checkpoint_before_late", lambda self, limit: None)
+    ref, ref_rollbacks, ref_reapplied = run()
+    assert got == ref
+    assert rollbacks == ref_rollbacks > 10
+    assert reapplied < ref_reapplied / 2

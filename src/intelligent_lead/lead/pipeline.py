@@ -21,7 +21,8 @@ with ``base_motion`` set, :class:`WheelOdometry` (and a base gyro, an :class:`Im
 **Ordering.** Messages are logged and applied in canonical order (time; ties: IMU,
 encoders, skeleton, force, trim) when an output needs them or when they fall behind the
 watermark. One that arrives before messages already applied rolls the state back to the
-newest checkpoint before it (a copy kept every ``checkpoint_interval``); the messages
+newest checkpoint before it (a copy kept every ``checkpoint_interval``, and, once messages
+have come late, one per output just before the span they come late by); the messages
 since are re-applied lazily, at most once per output, so the state never depends on the
 arrival order. With ``newest`` the latest message time seen,
 a message older than ``newest − reorder_window`` is a *late drop* (counted, never applied,
@@ -395,6 +396,8 @@ class LeadPipeline:
         self._seq = itertools.count()
         self._rollbacks = 0
         self._reapplied = 0
+        # how far before the applied ones a message has arrived (s; None: none has)
+        self._late_lag: float | None = None
         self._newest: float | None = None
         self._received: Counter[Source] = Counter()
         self._late: Counter[Source] = Counter()
@@ -517,6 +520,8 @@ class LeadPipeline:
     def _rollback(self, key: _Key) -> None:
         """A message before the applied ones: go back to the newest checkpoint before it."""
         self._rollbacks += 1
+        lag = self._applied_key[0] - key[0]
+        self._late_lag = lag if self._late_lag is None else max(self._late_lag, lag)
         k = max(bisect.bisect_left([c[0] for c in self._checkpoints], key) - 1, 0)
         ckey, core = self._checkpoints[k]
         del self._checkpoints[k + 1 :]  # taken without this message: no longer valid
@@ -537,6 +542,22 @@ class LeadPipeline:
                 self._high_key = self._applied_key
             if self._applied_key[0] - self._checkpoints[-1][0][0] >= interval:
                 self._checkpoints.append((self._applied_key, self._core.clone(self._keep)))
+
+    def _checkpoint_before_late(self, limit: _Key) -> None:
+        """Before an output applies up to ``limit``: once messages have arrived late (a
+        sensor stamping before it delivers), apply up to the span within ``_late_lag`` of
+        the newest message to be applied and checkpoint there, so that the next late
+        arrival re-applies that span, not the whole interval since the last checkpoint."""
+        lag = self._late_lag
+        if lag is None:
+            return
+        start = bisect.bisect_right(self._keys, self._applied_key)
+        stop = bisect.bisect_left(self._keys, limit)
+        if stop <= start:
+            return
+        self._advance((self._keys[stop - 1][0] - lag, -math.inf, -math.inf))
+        if self._applied_key > self._checkpoints[-1][0]:
+            self._checkpoints.append((self._applied_key, self._core.clone(self._keep)))
 
     def _apply(self, core: _Core, msg: _LeadMessage) -> None:
         source = _SOURCE[type(msg)]
@@ -766,6 +787,7 @@ class LeadPipeline:
             for pos in range(start, stop):
                 self._apply(core, self._log[pos])
         else:
+            self._checkpoint_before_late((t, math.inf, math.inf))
             self._advance((t, math.inf, math.inf))
             core = self._core
         snap = self._snapshot(core, t)
