@@ -313,6 +313,10 @@ _KINDS: dict[type, _Kind] = {
 # so it does not change the bytes.
 
 
+_UNBUILT: Any = object()
+"""The layouts' placeholder for a (type, key) not seen yet (None: no layout)."""
+
+
 class CdrLayouts:
     """The fixed layouts of one typestore, built on first use of each (type, key).
 
@@ -360,7 +364,7 @@ class CdrLayouts:
         if kind is None or not self._little:
             return None
         slot = (type(msg), kind.key(msg))
-        if slot not in self._layouts:
-            self._layouts[slot] = self._build(kind, msg)
-        layout = self._layouts[slot]
+        layout = self._layouts.get(slot, _UNBUILT)
+        if layout is _UNBUILT:
+            layout = self._layouts[slot] = self._build(kind, msg)
         return None if layout is None else layout.pack(kind.values(msg))
