@@ -12,7 +12,6 @@ single noisy readings would inject their noise into the filter).
 
 from __future__ import annotations
 
-import copy
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -119,9 +118,10 @@ class BaseMotionEstimator:
         other = BaseMotionEstimator.__new__(BaseMotionEstimator)
         other._cfg = self._cfg
         other._offset = self._offset
-        other._speed = copy.deepcopy(self._speed, memo)
-        other._odo_rate = copy.deepcopy(self._odo_rate, memo)
-        other._gyro = copy.deepcopy(self._gyro, memo)
+        # the streams are this estimator's own: copied directly, not through deepcopy
+        other._speed = self._speed.__deepcopy__(memo)
+        other._odo_rate = self._odo_rate.__deepcopy__(memo)
+        other._gyro = self._gyro.__deepcopy__(memo)
         other._readings = self._readings
         other._cached = self._cached  # (key, BaseMotion): immutable
         memo[id(self)] = other

@@ -590,8 +590,10 @@ class UpdateCounter:
         """An independent copy of the counters."""
         other = UpdateCounter()
         other.predictions = self.predictions
-        other._accepted = self._accepted.copy()
-        other._rejected = self._rejected.copy()
+        # dict.update: Counter.copy's generic mapping path costs more than the copy (the
+        # lead EKF's checkpoints copy its counters many times a second)
+        dict.update(other._accepted, self._accepted)
+        dict.update(other._rejected, self._rejected)
         return other
 
     def snapshot(self) -> FilterStats:
