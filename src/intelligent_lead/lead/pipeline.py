@@ -524,8 +524,14 @@ class LeadPipeline:
         self._late_lag = lag if self._late_lag is None else max(self._late_lag, lag)
         k = max(bisect.bisect_left([c[0] for c in self._checkpoints], key) - 1, 0)
         ckey, core = self._checkpoints[k]
-        del self._checkpoints[k + 1 :]  # taken without this message: no longer valid
-        self._core = core.clone(self._keep)
+        if k > 0:
+            # the checkpoint itself becomes the live state, no copy: an arrival later
+            # still falls back to the one before it (the oldest stays: the log starts there)
+            del self._checkpoints[k:]
+            self._core = core
+        else:
+            del self._checkpoints[k + 1 :]  # taken without this message: no longer valid
+            self._core = core.clone(self._keep)
         self._applied_key = ckey
 
     def _advance(self, limit: _Key) -> None:
