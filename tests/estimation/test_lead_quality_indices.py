@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from intelligent_lead.estimation.ekf import UpdateReason
 from intelligent_lead.estimation.lead_ekf import BaseMotion, LeadEKF
@@ -113,3 +114,49 @@ def test_stuck_encoder_only_flagged_when_the_base_motion_is_unknown() -> None:
     fused, fk, flagged = _run_stuck(known=False)
     assert flagged == 3
     assert abs(fused - fk) < 0.5 * fk
+
+
+def _stuck_joints_by_arrays(
+    ekf: LeadEKF, t: float, e: np.ndarray, R: np.ndarray, cols: object, J: np.ndarray
+) -> tuple[list[int], np.ndarray]:
+    """The stuck-joint score as whole-array expressions (the reference the filter's
+    per-joint loop must equal bit for bit); returns the flags and the new evidence."""
+    cfg = ekf.config
+    evidence = ekf._evidence.copy()
+    still = ekf._still_since < t
+    frozen = ((t - ekf._still_since) >= cfg.stuck_after) & (ekf._turned >= cfg.stuck_rotation)
+    acc = still & ~ekf._marginalised
+    if acc.any():
+        U = ekf._joint_columns(J, e.size)[:, acc]
+        SiU = np.linalg.solve(ekf._P[cols][:, cols] + R, U)  # type: ignore[index]
+        evidence[0, acc] += e @ SiU
+        evidence[1, acc] += np.einsum("ij,ij->j", U, SiU)
+    a, b = evidence
+    with np.errstate(invalid="ignore"):
+        frozen &= np.abs(a) >= cfg.stuck_evidence * np.sqrt(b)
+    return [int(j) for j in np.flatnonzero(frozen)], evidence
+
+
+@pytest.mark.parametrize("m", [3, 7])
+def test_the_stuck_joint_score_is_the_array_formula(m: int) -> None:
+    from intelligent_lead.estimation._lead_encoders import _COLS_P, _COLS_PQ
+
+    rng = np.random.default_rng(m)
+    ekf = LeadEKF()
+    ekf.update_joint_angles(0.0, np.full(8, 0.3))
+    ekf.set_base_motion(BaseMotion.still())
+    n = 8
+    cols = _COLS_PQ if m == 7 else _COLS_P
+    for trial in range(40):
+        ekf._n_still = 1
+        ekf._still_since = rng.uniform(0.0, 2.0, n)
+        ekf._turned = rng.uniform(0.0, 1.0, n)
+        ekf._marginalised = rng.random(n) < 0.2
+        ekf._evidence = np.vstack((rng.normal(0, 5, n), rng.uniform(0, 4, n)))
+        if trial % 5 == 0:
+            ekf._evidence[1, 2] = -1e-12  # rounding below zero: never flagged
+        e, R = rng.normal(0, 0.01, m), np.eye(m) * 1e-4
+        J = rng.normal(size=(6, n))
+        expected, evidence = _stuck_joints_by_arrays(ekf, 1.5, e, R, cols, J)
+        assert ekf._stuck_joints(1.5, e, R, cols, J) == expected
+        assert ekf._evidence.tobytes() == evidence.tobytes()

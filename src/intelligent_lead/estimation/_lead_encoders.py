@@ -33,6 +33,8 @@ FloatArray = NDArray[np.float64]
 
 _COLS_P = slice(0, 3)
 _COLS_PQ = np.array([0, 1, 2, 6, 7, 8, 9])
+_IX_PQ = np.ix_(_COLS_PQ, _COLS_PQ)
+"""Indexes the (7, 7) block ``P[_COLS_PQ][:, _COLS_PQ]`` in one step."""
 _H_P: FloatArray = np.eye(10)[:3]
 _H_PQ: FloatArray = np.eye(10)[_COLS_PQ]
 
@@ -123,23 +125,38 @@ class EncoderModel:
         """
         if not self._n_still:
             return []
-        still = self._still_since < t
-        if not still.any():
+        # per joint in Python floats (a chain has about eight): the same comparisons and
+        # sums as the array expressions, without a dozen small numpy calls
+        since = self._still_since.tolist()
+        still = [s < t for s in since]
+        if not any(still):
             return []
         cfg = self._cfg
-        frozen = ((t - self._still_since) >= cfg.stuck_after) & (self._turned >= cfg.stuck_rotation)
+        after, rotation = cfg.stuck_after, cfg.stuck_rotation
+        turned = self._turned.tolist()
+        frozen = [t - s >= after and r >= rotation for s, r in zip(since, turned, strict=True)]
         if self._base_known:
             # A marginalised joint no longer drags the state, so its innovations grow by
             # themselves: its score stays where it was until the reading changes.
-            acc = still & ~self._marginalised
-            if acc.any():
+            marginalised = self._marginalised.tolist()
+            pairs = enumerate(zip(still, marginalised, strict=True))
+            acc = [j for j, (s, m) in pairs if s and not m]
+            ev = self._evidence
+            if acc:
                 U = self._joint_columns(J, e.size)[:, acc]
-                SiU = np.linalg.solve(self._P[cols][:, cols] + R, U)
-                self._evidence[0, acc] += e @ SiU
-                self._evidence[1, acc] += np.einsum("ij,ij->j", U, SiU)
-            a, b = self._evidence
-            frozen &= np.abs(a) >= cfg.stuck_evidence * np.sqrt(b)
-        return [int(j) for j in np.flatnonzero(frozen)]
+                S = (self._P[_IX_PQ] if cols is _COLS_PQ else self._P[cols][:, cols]) + R
+                SiU = np.linalg.solve(S, U)
+                ev_a, ev_b = ev[0], ev[1]
+                for j, da, db in zip(
+                    acc, (e @ SiU).tolist(), np.einsum("ij,ij->j", U, SiU).tolist(), strict=True
+                ):
+                    ev_a[j] += da
+                    ev_b[j] += db
+            k = cfg.stuck_evidence
+            for j, (a, b) in enumerate(zip(ev[0].tolist(), ev[1].tolist(), strict=True)):
+                # np.sqrt of a negative b is NaN, and the comparison then False
+                frozen[j] = frozen[j] and b >= 0.0 and abs(a) >= k * math.sqrt(b)
+        return [j for j, f in enumerate(frozen) if f]
 
     def _joint_columns(self, J: FloatArray, m: int) -> FloatArray:
         """Each joint's effect on the measurement, (m, n): ``J_v`` and ``½ Ξ C J_ω``."""
