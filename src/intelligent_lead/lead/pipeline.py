@@ -508,8 +508,10 @@ class LeadPipeline:
             self._newest = lead_msg.t
         mark = self.watermark
         assert mark is not None
-        # what is older than the watermark can no longer change: apply it and forget
-        self._advance((mark, -math.inf, -math.inf))
+        # what is older than the watermark can no longer change: apply it and forget (once
+        # an output applied past the watermark, nothing after the applied ones is older)
+        if self._applied_key[0] < mark:
+            self._advance((mark, -math.inf, -math.inf))
         while len(self._checkpoints) > 1 and self._checkpoints[1][0][0] < mark:
             self._checkpoints.pop(0)
         drop = bisect.bisect_right(self._keys, self._checkpoints[0][0])
