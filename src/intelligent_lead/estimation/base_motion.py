@@ -12,7 +12,6 @@ single noisy readings would inject their noise into the filter).
 
 from __future__ import annotations
 
-import copy
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -119,9 +118,10 @@ class BaseMotionEstimator:
         other = BaseMotionEstimator.__new__(BaseMotionEstimator)
         other._cfg = self._cfg
         other._offset = self._offset
-        other._speed = copy.deepcopy(self._speed, memo)
-        other._odo_rate = copy.deepcopy(self._odo_rate, memo)
-        other._gyro = copy.deepcopy(self._gyro, memo)
+        # the streams are this estimator's own: copied directly, not through deepcopy
+        other._speed = self._speed.__deepcopy__(memo)
+        other._odo_rate = self._odo_rate.__deepcopy__(memo)
+        other._gyro = self._gyro.__deepcopy__(memo)
         other._readings = self._readings
         other._cached = self._cached  # (key, BaseMotion): immutable
         memo[id(self)] = other
@@ -175,12 +175,16 @@ class BaseMotionEstimator:
         wdot = rate_src.slope() if not rate_src.empty else 0.0
         v = self._speed.last[1] if not self._speed.empty else 0.0
         vdot = self._speed.slope() if not self._speed.empty else 0.0
+        r0, r1, _ = self._offset.tolist()
+        # rigid body: a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o), with Ω = [0, 0, ω], a_A = [−ω v, v̇, 0]
+        a0x = -w * v + (-wdot * r1 - w * w * r0)
+        a0y = vdot + (wdot * r0 - w * w * r1)
         omega = np.array([0.0, 0.0, w])
         omega_dot = np.array([0.0, 0.0, wdot])
-        a_axle = np.array([-w * v, vdot, 0.0])
-        r = self._offset
-        # rigid body: a_0 = a_A + Ω̇ × r_o + Ω × (Ω × r_o), with Ω = [0, 0, ω]
-        a0 = a_axle + np.array((-wdot * r[1] - w * w * r[0], wdot * r[0] - w * w * r[1], 0.0))
-        motion = BaseMotion(omega, omega_dot, a0)
+        a0 = np.array([a0x, a0y, 0.0])
+        if math.isfinite(w + wdot + a0x + a0y):  # a finite sum: all four finite
+            motion = BaseMotion._of_finite(omega, omega_dot, a0)
+        else:
+            motion = BaseMotion(omega, omega_dot, a0)  # raises InvalidInputError
         self._cached = (key, motion)
         return motion

@@ -42,13 +42,14 @@ from intelligent_lead.io.mcap_crc import (
 )
 from intelligent_lead.io.ros_convert import (
     DEFAULT_TOPICS,
+    RECORD_TOPICS,
     RosConverter,
     custom_typestore,
     ns_to_seconds,
     seconds_to_ns,
 )
 from intelligent_lead.io.stamps import StampStats
-from intelligent_lead.messages import HistogramRecord, NamedValuesRecord
+from intelligent_lead.messages import NamedValuesRecord
 
 __all__ = [
     "MAX_CHUNK_BYTES",
@@ -67,12 +68,14 @@ _MAGIC = b"\x89MCAP0\r\n"
 METADATA_TOPIC = "/metadata"
 """Topic of the ``std_msgs/String`` copies of :meth:`LogWriter.set_metadata` (JSON)."""
 _STRING = "std_msgs/msg/String"
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+"""An MCAP Message record's opcode, length, channel id, sequence, log and publish time."""
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8
+_MAX_PENDING_CHUNK = 2**20
+"""rosbags' McapWriter closes its pending chunk past this many bytes."""
 # Errors of these libraries while decoding a file mean the file is damaged.
 _DECODER_MODULES = frozenset({"rosbags", "backports", "compression", "zstandard", "struct"})
-_EXTRA_TOPICS = {
-    HistogramRecord: ("/vfh", "intelligent_lead_msgs/msg/VfhHistogram"),
-    NamedValuesRecord: ("/truth", "intelligent_lead_msgs/msg/NamedValues"),
-}
 
 
 class LogWriter:
@@ -104,6 +107,11 @@ class LogWriter:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         _record_chunk_crcs(self._writer.storage)
+        # append message records to rosbags' pending chunk directly (see _append)
+        self._direct = (
+            type(self._writer.storage).__name__ == "McapWriter"
+            and self._writer.compression_mode is not CompressionMode.MESSAGE
+        )
         self._connections: dict[str, Any] = {}
         self._flush_interval = flush_interval
         self._last_flush_wall = time.monotonic()
@@ -119,7 +127,7 @@ class LogWriter:
         per type); a live run calls this before its clock starts so that its first
         control tick does not pay for it.
         """
-        for _, msgtype in (*DEFAULT_TOPICS.values(), *_EXTRA_TOPICS.values()):
+        for _, msgtype in (*DEFAULT_TOPICS.values(), *RECORD_TOPICS.values()):
             self._store.get_msgdef(msgtype)
 
     def _connection(self, topic: str, msgtype: str) -> Any:
@@ -147,7 +155,7 @@ class LogWriter:
         if self._closed:
             raise LogFormatError("write after close")
         kind = type(msg)
-        default = DEFAULT_TOPICS.get(kind) or _EXTRA_TOPICS.get(kind)
+        default = DEFAULT_TOPICS.get(kind) or RECORD_TOPICS.get(kind)
         if default is None:
             raise LogFormatError(f"no log topic for {kind.__name__}")
         name, msgtype = default
@@ -158,10 +166,37 @@ class LogWriter:
         t = float(msg.t)  # type: ignore[attr-defined]  # every message and record has t
         if log_time is not None:
             t = float(log_time)
-        self._writer.write(self._connection(topic, msgtype), seconds_to_ns(t), data)
+        self._append(self._connection(topic, msgtype), seconds_to_ns(t), data)
         self.counts[topic] += 1
         self._last_t = t
         self._maybe_flush(t)
+
+    def _append(self, conn: Any, ns: int, data: bytes | memoryview) -> None:
+        """``Writer.write(conn, ns, data)`` of rosbags' MCAP storage: the same record and
+        bookkeeping, without its per-message checks and temporary buffers (the connection
+        is one of ours, and chunks are compressed whole, never message by message)."""
+        if not self._direct:
+            self._writer.write(conn, ns, data)
+            return
+        writer: Any = self._writer
+        storage: Any = writer.storage
+        cid = conn.id
+        writer.counts[cid] += 1
+        writer.min_timestamp = min(ns, writer.min_timestamp)
+        writer.max_timestamp = max(ns, writer.max_timestamp)
+        storage.message_start_time = min(ns, storage.message_start_time)
+        storage.message_end_time = max(ns, storage.message_end_time)
+        storage.channel_stats[cid] += 1
+        chunk = storage.chunk
+        chunk.message_start_time = min(ns, chunk.message_start_time)
+        chunk.message_end_time = max(ns, chunk.message_end_time)
+        bio = chunk.bio
+        chunk.msgs[cid].append((ns, bio.tell()))
+        size = _MESSAGE_FIELDS + len(data)
+        bio.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, size, cid, 0, ns, ns))
+        bio.write(data)
+        if bio.tell() > _MAX_PENDING_CHUNK:
+            storage.close_chunk()
 
     def set_metadata(self, key: str, value: str, t: float | None = None) -> None:
         """Store a ``key: value`` string with the log (e.g. the run's configuration).

@@ -21,7 +21,8 @@ with ``base_motion`` set, :class:`WheelOdometry` (and a base gyro, an :class:`Im
 **Ordering.** Messages are logged and applied in canonical order (time; ties: IMU,
 encoders, skeleton, force, trim) when an output needs them or when they fall behind the
 watermark. One that arrives before messages already applied rolls the state back to the
-newest checkpoint before it (a copy kept every ``checkpoint_interval``); the messages
+newest checkpoint before it (a copy kept every ``checkpoint_interval``, and, once messages
+have come late, one per output just before the span they come late by); the messages
 since are re-applied lazily, at most once per output, so the state never depends on the
 arrival order. With ``newest`` the latest message time seen,
 a message older than ``newest − reorder_window`` is a *late drop* (counted, never applied,
@@ -319,15 +320,25 @@ class _Core:
         self.base_motion: BaseMotionEstimator | None = None
 
     def clone(self, keep: dict[int, object]) -> _Core:
-        other = copy.copy(self)
+        # a checkpoint or a rollback makes one every 50 ms: copy.copy's reduce protocol and
+        # Counter's constructor would cost as much as the filter's own copy
+        other = _Core.__new__(_Core)
+        other.__dict__.update(self.__dict__)
         other.estimator = copy.deepcopy(self.estimator, dict(keep))
         if self.base_motion is not None:
             other.base_motion = copy.deepcopy(self.base_motion, dict(keep))
         other.joints = dict(self.joints)
         other.last_t = dict(self.last_t)
-        other.processed = Counter(self.processed)
-        other.rejected = Counter(self.rejected)
+        other.processed = _copy_counter(self.processed)
+        other.rejected = _copy_counter(self.rejected)
         return other
+
+
+def _copy_counter(counter: Counter[Source]) -> Counter[Source]:
+    """``Counter(counter)`` without its generic mapping checks."""
+    out: Counter[Source] = Counter()
+    dict.update(out, counter)
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -368,6 +379,8 @@ class LeadPipeline:
         trims = cfg.trims if cfg.trims is not None else Trims.default(cfg.arms)
         self._joint_cov = np.eye(3) * cfg.skeleton_std**2  # the skeleton's joint noise
         self._joint_cov.flags.writeable = False
+        # the body's three covariances, checked once (each output adds the wrist's)
+        self._body_cov = BodyCovariances(self._joint_cov, *(self._joint_cov,) * 3)
         self._core = _Core(est, trims)
         if cfg.base_motion is not None and isinstance(est, LeadEKF):
             self._core.base_motion = BaseMotionEstimator(cfg.base_motion)
@@ -383,6 +396,8 @@ class LeadPipeline:
         self._seq = itertools.count()
         self._rollbacks = 0
         self._reapplied = 0
+        # how far before the applied ones a message has arrived (s; None: none has)
+        self._late_lag: float | None = None
         self._newest: float | None = None
         self._received: Counter[Source] = Counter()
         self._late: Counter[Source] = Counter()
@@ -400,6 +415,14 @@ class LeadPipeline:
         self._arm_joint = arm
         self._angle_table: FloatArray | None = None
         self._fk_period = cfg.fk_update_period
+        self._stale = (
+            (Source.ENCODERS, cfg.encoder_stale),
+            (Source.IMU, cfg.imu_stale),
+            (Source.LINK_IMU, cfg.imu_stale),
+            (Source.SKELETON, cfg.skeleton_stale),
+            (Source.FORCE, cfg.force_stale),
+        )
+        """(stream, stale limit) of the streams ``LeadOutput.fresh`` can list, s."""
 
     @property
     def config(self) -> LeadPipelineConfig:
@@ -485,8 +508,10 @@ class LeadPipeline:
             self._newest = lead_msg.t
         mark = self.watermark
         assert mark is not None
-        # what is older than the watermark can no longer change: apply it and forget
-        self._advance((mark, -math.inf, -math.inf))
+        # what is older than the watermark can no longer change: apply it and forget (once
+        # an output applied past the watermark, nothing after the applied ones is older)
+        if self._applied_key[0] < mark:
+            self._advance((mark, -math.inf, -math.inf))
         while len(self._checkpoints) > 1 and self._checkpoints[1][0][0] < mark:
             self._checkpoints.pop(0)
         drop = bisect.bisect_right(self._keys, self._checkpoints[0][0])
@@ -497,10 +522,18 @@ class LeadPipeline:
     def _rollback(self, key: _Key) -> None:
         """A message before the applied ones: go back to the newest checkpoint before it."""
         self._rollbacks += 1
+        lag = self._applied_key[0] - key[0]
+        self._late_lag = lag if self._late_lag is None else max(self._late_lag, lag)
         k = max(bisect.bisect_left([c[0] for c in self._checkpoints], key) - 1, 0)
         ckey, core = self._checkpoints[k]
-        del self._checkpoints[k + 1 :]  # taken without this message: no longer valid
-        self._core = core.clone(self._keep)
+        if k > 0:
+            # the checkpoint itself becomes the live state, no copy: an arrival later
+            # still falls back to the one before it (the oldest stays: the log starts there)
+            del self._checkpoints[k:]
+            self._core = core
+        else:
+            del self._checkpoints[k + 1 :]  # taken without this message: no longer valid
+            self._core = core.clone(self._keep)
         self._applied_key = ckey
 
     def _advance(self, limit: _Key) -> None:
@@ -517,6 +550,22 @@ class LeadPipeline:
                 self._high_key = self._applied_key
             if self._applied_key[0] - self._checkpoints[-1][0][0] >= interval:
                 self._checkpoints.append((self._applied_key, self._core.clone(self._keep)))
+
+    def _checkpoint_before_late(self, limit: _Key) -> None:
+        """Before an output applies up to ``limit``: once messages have arrived late (a
+        sensor stamping before it delivers), apply up to the span within ``_late_lag`` of
+        the newest message to be applied and checkpoint there, so that the next late
+        arrival re-applies that span, not the whole interval since the last checkpoint."""
+        lag = self._late_lag
+        if lag is None:
+            return
+        start = bisect.bisect_right(self._keys, self._applied_key)
+        stop = bisect.bisect_left(self._keys, limit)
+        if stop <= start:
+            return
+        self._advance((self._keys[stop - 1][0] - lag, -math.inf, -math.inf))
+        if self._applied_key > self._checkpoints[-1][0]:
+            self._checkpoints.append((self._applied_key, self._core.clone(self._keep)))
 
     def _apply(self, core: _Core, msg: _LeadMessage) -> None:
         source = _SOURCE[type(msg)]
@@ -657,20 +706,15 @@ class LeadPipeline:
     # ----------------------------------------------------------------- output
     def _snapshot(self, core: _Core, t: float) -> _Snapshot:
         cfg = self._config
-        stale = {
-            Source.ENCODERS: cfg.encoder_stale,
-            Source.IMU: cfg.imu_stale,
-            Source.LINK_IMU: cfg.imu_stale,
-            Source.SKELETON: cfg.skeleton_stale,
-            Source.FORCE: cfg.force_stale,
-        }
         # The skeleton counts as fresh only with a recent body: frames that arrive empty
         # (the user out of view) or without the body joints are not fresh data.
-        seen = dict(core.last_t)
-        seen.pop(Source.SKELETON, None)
-        if core.last_body_t is not None:
-            seen[Source.SKELETON] = core.last_body_t
-        fresh = frozenset(s for s, limit in stale.items() if s in seen and t - seen[s] <= limit)
+        last_t = core.last_t
+        fresh_set: set[Source] = set()
+        for source, limit in self._stale:
+            seen = core.last_body_t if source is Source.SKELETON else last_t.get(source)
+            if seen is not None and t - seen <= limit:
+                fresh_set.add(source)
+        fresh = frozenset(fresh_set)
         nan = math.nan
         if core.attached is False:
             return _Snapshot(UserState.NO_USER, GateReason.LEAD_RELEASED, None, nan, nan, fresh)
@@ -685,8 +729,7 @@ class LeadPipeline:
             wrist = core.estimator.wrist_position
             cov: BodyCovariances | None
             try:
-                joint = self._joint_cov
-                cov = BodyCovariances(core.estimator.wrist_covariance, joint, joint, joint)
+                cov = BodyCovariances._with_body(core.estimator.wrist_covariance, self._body_cov)
             except IntelligentLeadError:
                 cov = None  # a filter covariance that is not PSD: report σ as NaN, go on
             values = compute_outputs(
@@ -752,6 +795,7 @@ class LeadPipeline:
             for pos in range(start, stop):
                 self._apply(core, self._log[pos])
         else:
+            self._checkpoint_before_late((t, math.inf, math.inf))
             self._advance((t, math.inf, math.inf))
             core = self._core
         snap = self._snapshot(core, t)
