@@ -7,9 +7,13 @@ along the robot's forward direction, like a person behind a guide dog; for a LEA
 point of the anchor's own recent path ``distance`` away (its *breadcrumbs*), so a robot
 turning on the spot does not swing the user wide. A LEADER never closes in on the anchor:
 where the anchor is nearer than ``distance`` (the robot stopped or turned toward the user)
-the point is on the line from the anchor to the user at ``distance``: a person behind a
+the point is at ``distance`` from the anchor, in the direction halfway between the way
+from the anchor to the user and the way straight behind the robot: a person behind a
 robot that stops or turns steps back to keep the lead at arm's length rather than walking
-into it (the lead's gate needs the arm in front of the chest).
+into it (the lead's gate needs the arm in front of the chest), and walks round to behind
+the robot again. Stepping straight back alone left the user wherever the turn had swung
+the anchor past them: beside the robot after a corner taken on the spot, or ahead of it
+after a sharp one, out of the skeleton camera's view.
 """
 
 from __future__ import annotations
@@ -75,7 +79,12 @@ class TrackFollower:
             rel = position - anchor[:2]
             gap = float(np.linalg.norm(rel))
             if 1e-9 < gap < self._distance:
-                unit = rel / gap
+                # back to arm's length, and round toward behind the robot: the bisector
+                # of the way to the user and the robot's backward direction
+                back = np.array((-fx, -fy)) / norm
+                unit = rel / gap + back
+                unit_norm = float(np.linalg.norm(unit))
+                unit = rel / gap if unit_norm < 1e-9 else unit / unit_norm
                 target = anchor[:2] + unit * self._distance
             track: FloatArray = np.array((vx, vy)) + self._gain * (target - position)
             return track
