@@ -67,6 +67,12 @@ class IKResult:
     tool_pose: FloatArray | None = None
 
 
+_DAMPING = 1e-2
+_NULLSPACE_GAIN = 0.1
+_MAX_STEP = 0.5
+"""Defaults of :func:`solve_ik`'s damping, null-space gain and step limit."""
+
+
 @lru_cache(maxsize=16)
 def _eye(n: int) -> FloatArray:
     out = np.eye(n)
@@ -98,6 +104,69 @@ def _parse_target(target: ArrayLike) -> tuple[FloatArray, FloatArray | None]:
     raise InvalidInputError(f"IK target must be a (3,) position or a 4×4 pose, got {t.shape}")
 
 
+def _check_reach(chain: DHChain, p_target: FloatArray) -> None:
+    reach = chain_reach(chain)
+    offset = p_target - chain.base[:3, 3]
+    distance = math.sqrt(float(offset.dot(offset)))
+    if distance > reach:
+        raise OutOfReachError(
+            f"target {np.array2string(p_target, precision=4)} m is {distance:.4f} m from the "
+            f"first joint, beyond the chain's total length {reach:.4f} m"
+        )
+
+
+def _solve_revolute_position(
+    chain: DHChain,
+    p_target: FloatArray,
+    q_start: FloatArray,
+    *,
+    max_iter: int,
+    tol: float,
+    damping: float = _DAMPING,
+    nullspace_gain: float = _NULLSPACE_GAIN,
+    max_step: float = _MAX_STEP,
+    raise_on_failure: bool = True,
+) -> IKResult:
+    """:func:`solve_ik` of a position target on an all-revolute chain, the whole solve in
+    one compiled call; the target (3,), ``q_start`` (n,) and the parameters are taken as
+    checked (the simulator's lead calls this at 250 Hz on values it computed itself)."""
+    _check_reach(chain, p_target)
+    q_out = np.empty(chain.n_joints)
+    tool_pose = np.empty((4, 4))
+    pos, iters, ok = dls_position(
+        chain._theta,
+        chain._lk0,
+        chain._lkc,
+        chain._lks,
+        chain.base,
+        chain.tool,
+        0 if chain.convention is DHConvention.STANDARD else 1,
+        p_target,
+        q_start,
+        max_iter,
+        tol,
+        damping,
+        nullspace_gain,
+        max_step,
+        q_out,
+        tool_pose,
+    )
+    if not ok and raise_on_failure:
+        raise OutOfReachError(
+            f"inverse kinematics did not converge in {iters} steps: position error "
+            f"{pos:.3g} m (target {np.array2string(p_target, precision=4)} m likely "
+            "outside the workspace)"
+        )
+    return IKResult(
+        q=q_out,
+        converged=bool(ok),
+        position_error=float(pos),
+        orientation_error=None,
+        iterations=int(iters),
+        tool_pose=tool_pose,
+    )
+
+
 def solve_ik(
     chain: DHChain,
     target: ArrayLike,
@@ -107,9 +176,9 @@ def solve_ik(
     max_iter: int = 100,
     tol: float = 1e-6,
     orientation_tol: float = 1e-6,
-    damping: float = 1e-2,
-    nullspace_gain: float = 0.1,
-    max_step: float = 0.5,
+    damping: float = _DAMPING,
+    nullspace_gain: float = _NULLSPACE_GAIN,
+    max_step: float = _MAX_STEP,
     raise_on_failure: bool = True,
 ) -> IKResult:
     """Joint values that put the chain's tool at ``target``, starting from ``q0``.
@@ -147,52 +216,19 @@ def solve_ik(
         raise InvalidInputError(f"q0 must have shape ({chain.n_joints},), got {q_start.shape}")
     if max_iter < 1 or not (tol > 0 and orientation_tol > 0 and damping > 0 and max_step > 0):
         raise InvalidInputError("max_iter, tolerances, damping and max_step must be positive")
-    reach = chain_reach(chain)
-    offset = p_target - chain.base[:3, 3]
-    distance = math.sqrt(float(offset.dot(offset)))
-    if distance > reach:
-        raise OutOfReachError(
-            f"target {np.array2string(p_target, precision=4)} m is {distance:.4f} m from the "
-            f"first joint, beyond the chain's total length {reach:.4f} m"
-        )
-
     if r_target is None and chain._all_revolute:
-        # the lead's case (250 Hz in the simulator): the whole solve in one compiled call
-        n = chain.n_joints
-        q_out = np.empty(n)
-        tool_pose = np.empty((4, 4))
-        pos, iters, ok = dls_position(
-            chain._theta,
-            chain._lk0,
-            chain._lkc,
-            chain._lks,
-            chain.base,
-            chain.tool,
-            0 if chain.convention is DHConvention.STANDARD else 1,
+        return _solve_revolute_position(
+            chain,
             p_target,
             q_start,
-            max_iter,
-            tol,
-            damping,
-            nullspace_gain,
-            max_step,
-            q_out,
-            tool_pose,
+            max_iter=max_iter,
+            tol=tol,
+            damping=damping,
+            nullspace_gain=nullspace_gain,
+            max_step=max_step,
+            raise_on_failure=raise_on_failure,
         )
-        if not ok and raise_on_failure:
-            raise OutOfReachError(
-                f"inverse kinematics did not converge in {iters} steps: position error "
-                f"{pos:.3g} m (target {np.array2string(p_target, precision=4)} m likely "
-                "outside the workspace)"
-            )
-        return IKResult(
-            q=q_out,
-            converged=bool(ok),
-            position_error=float(pos),
-            orientation_error=None,
-            iterations=int(iters),
-            tool_pose=tool_pose,
-        )
+    _check_reach(chain, p_target)
 
     m = 3 if r_target is None else 6
     eye_m = _eye(m)

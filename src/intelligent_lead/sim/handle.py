@@ -36,10 +36,11 @@ from intelligent_lead.kinematics.dh import (
     forward_kinematics,
     joint_transforms,
 )
-from intelligent_lead.kinematics.ik import IKResult, solve_ik
+from intelligent_lead.kinematics.ik import IKResult, _solve_revolute_position, solve_ik
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.messages import check_time, check_vector
 from intelligent_lead.sim.user import ClearanceFn, SupportsClearance, WalkingUser
+from intelligent_lead.sim.user_body import clearance_of
 
 __all__ = [
     "DEFAULT_INITIAL_Q",
@@ -161,6 +162,17 @@ class LeadArmState:
         self._fk_cache: tuple[FloatArray, FloatArray] | None = None  # (q, FK(q))
 
     def _solve(self, target: FloatArray, q0: FloatArray, iterations: int) -> IKResult:
+        chain = self.config.chain
+        if chain._all_revolute:
+            # the target and q0 are this class's own finite (3,) and (n,) arrays
+            return _solve_revolute_position(
+                chain,
+                target,
+                q0,
+                max_iter=iterations,
+                tol=self.config.ik_tolerance,
+                raise_on_failure=False,
+            )
         return solve_ik(
             self.config.chain,
             target,
@@ -221,12 +233,14 @@ class LeadArmState:
         Returns:
             The lead's state after the move.
         """
-        t = check_time(t)
-        base = _check_pose(lead_base_pose_world)
+        wrist = None if wrist_world is None else check_vector("wrist_world", wrist_world, 3)
+        return self._track(check_time(t), _check_pose(lead_base_pose_world), wrist)
+
+    def _track(self, t: float, base: FloatArray, wrist: FloatArray | None) -> LeadArmSample:
+        """:meth:`track` of checked values: a finite time, 4×4 and (3,) wrist."""
         cfg = self.config
         reached, shortfall = True, 0.0
-        if wrist_world is not None:
-            wrist = check_vector("wrist_world", wrist_world, 3)
+        if wrist is not None:
             rot = base[:3, :3]
             target = rot.T @ (wrist - base[:3, 3])  # the wrist in lead_base
             limit = self._radius - cfg.reach_margin
@@ -275,7 +289,7 @@ class LeadArmState:
             reached=reached,
             shortfall=shortfall,
             tension=cfg.pull_stiffness * shortfall,
-            holding=wrist_world is not None,
+            holding=wrist is not None,
         )
 
 
@@ -307,17 +321,17 @@ def couple_user_and_lead(
     Returns:
         The lead's state at ``t``.
     """
-    handle_now = arm.handle_pose_world(lead_base_pose_world)[:3, 3]
-    user.step(
-        t,
-        dt,
-        handle_now,
-        world,
-        anchor_world=lead_base_pose_world[:3, 3],
-        anchor_forward=lead_base_pose_world[:3, 1],  # lead_base y = the robot's forward
-        body_world=body_world,
-    )
-    sample = arm.track(t, lead_base_pose_world, user.desired_wrist_world)
+    # the inputs are checked once here; what the tick computes from them (the handle
+    # from FK, the wrist the user decides) goes to the user and the lead unchecked
+    t = check_time(t)
+    base = _check_pose(lead_base_pose_world)
+    clearance = clearance_of(world)
+    body = clearance if body_world is None else clearance_of(body_world)
+    handle_now = (base @ arm._fk())[:3, 3]
+    # the anchor and the robot's forward direction (lead_base y) as the hand feels them
+    felt = np.concatenate([base[:3, 3], base[:3, 1]])
+    user._step_coupled(t, dt, handle_now, felt, clearance, body)
+    sample = arm._track(t, base, user.desired_wrist_world)
     if user.holding and sample.holding:
-        user.grasp(sample.handle_position_world, world if body_world is None else body_world)
+        user._grasp(sample.handle_position_world, body)
     return sample

@@ -425,29 +425,67 @@ class WalkingUser:
             TimestampError: ``t`` earlier than the previous step.
         """
         t = check_time(t)
+        self._check_step(t, dt)
+        handle = None if handle_world is None else check_vector("handle_world", handle_world, 3)
+        clearance = clearance_of(world)
+        body = clearance if body_world is None else clearance_of(body_world)
+        self._counters.steps += 1
+        self._feel(t, handle)
+        if anchor_world is not None and self._holding:
+            anchor = check_vector("anchor_world", anchor_world, 3)
+            forward = (
+                np.zeros(3)
+                if anchor_forward is None
+                else check_vector("anchor_forward", anchor_forward, 3)
+            )
+            self._feel_anchor(t, np.concatenate([anchor, forward]))
+        self._act(t, dt, clearance, body)
+
+    def _step_coupled(
+        self,
+        t: float,
+        dt: float,
+        handle: FloatArray,
+        felt: FloatArray,
+        clearance: ClearanceFn | None,
+        body: ClearanceFn | None,
+    ) -> None:
+        """:meth:`step` of the lead coupling, on values it checked or computed itself.
+
+        Args:
+            t: time at the end of the step (finite), s.
+            dt: step length, s.
+            handle: the handle now, world, m, (3,), finite.
+            felt: the anchor and the robot's forward direction, (6,), finite (kept).
+            clearance: the world's clearance function.
+            body: what the body walks round.
+        """
+        self._check_step(t, dt)
+        self._counters.steps += 1
+        self._feel(t, handle)
+        if self._holding:
+            self._feel_anchor(t, felt)
+        self._act(t, dt, clearance, body)
+
+    def _check_step(self, t: float, dt: float) -> None:
         if not (math.isfinite(dt) and dt > 0):
             raise InvalidInputError(f"dt must be positive, got {dt}")
         if t < self._t:
             raise TimestampError(f"user time went backwards: {t} < {self._t}")
-        handle = None if handle_world is None else check_vector("handle_world", handle_world, 3)
-        clearance = clearance_of(world)
-        self._counters.steps += 1
-        self._feel(t, handle, anchor_world, anchor_forward)
+
+    def _act(
+        self, t: float, dt: float, clearance: ClearanceFn | None, body: ClearanceFn | None
+    ) -> None:
+        """The step after feeling the lead: gesture, posture, walk and wrist."""
         gesture, bending, lowering = self._decide_gesture(t, clearance)
         self._gesture = gesture
         self._update_posture(t, dt, bending)
-        self._walk(t, dt, clearance if body_world is None else clearance_of(body_world))
+        self._walk(t, dt, body)
         self._t = t
         self._place_wrist(gesture + self._jerk, lowering)
 
-    def _feel(
-        self,
-        t: float,
-        handle: FloatArray | None,
-        anchor_world: FloatArray | None,
-        anchor_forward: FloatArray | None,
-    ) -> None:
-        """Let go or grasp again, and feed what the hand feels into the delay lines."""
+    def _feel(self, t: float, handle: FloatArray | None) -> None:
+        """Let go or grasp again, and feed the handle's pull into its delay line."""
         cfg = self._config
         if self._active(t, UserEvent.LET_GO):
             if self._holding:
@@ -467,17 +505,13 @@ class WalkingUser:
             # the pull the hand feels: how far the lead has moved the handle from where
             # the user put the wrist (zero while the lead is slack and the robot still)
             self._pull_delay.push(t, handle - self._desired_wrist)
-        if anchor_world is not None and self._holding:
-            anchor = check_vector("anchor_world", anchor_world, 3)
-            forward = (
-                np.zeros(3)
-                if anchor_forward is None
-                else check_vector("anchor_forward", anchor_forward, 3)
-            )
-            felt = np.concatenate([anchor, forward])
-            self._anchor_delay.push(t, felt)
-            if self._leader is not None:
-                self._leader.observe(t, felt)
+
+    def _feel_anchor(self, t: float, felt: FloatArray) -> None:
+        """Feed the anchor and the robot's forward direction, (6,), into the delay line
+        (and the LEADER's eyes)."""
+        self._anchor_delay.push(t, felt)
+        if self._leader is not None:
+            self._leader.observe(t, felt)
 
     def _decide_gesture(
         self, t: float, clearance: ClearanceFn | None
@@ -641,7 +675,10 @@ class WalkingUser:
         """
         if not self._holding:
             return
-        handle = check_vector("handle_world", handle_world, 3)
+        self._grasp(check_vector("handle_world", handle_world, 3), world)
+
+    def _grasp(self, handle: FloatArray, world: SupportsClearance | ClearanceFn | None) -> None:
+        """:meth:`grasp` of a finite (3,) handle while holding."""
         cfg = self._config
         lo, hi = cfg.arm_reach
         sx, sy, sz = self._shoulder_xyz(self._side())
