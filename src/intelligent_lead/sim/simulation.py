@@ -63,6 +63,7 @@ from intelligent_lead.sim.user import (
     UserConfig,
     WalkingUser,
 )
+from intelligent_lead.sim.world import World
 
 __all__ = [
     "MessageFilter",
@@ -203,6 +204,7 @@ class Simulation:
         self.force = ForceSensor(s.force, rngs[7])
         self.odometry = WheelOdometrySensor(s.odometry, rngs[8])
         self.user, self.arm = self._make_user(rngs[9])
+        self._user_body = _UserBodyObstacles(self.world, self.robot)
         self._command = WheelCommand(t=0.0, left=0.0, right=0.0)
         self._sample: LeadArmSample | None = None
         self._sample_t = math.nan  # the physics state _sample belongs to
@@ -370,23 +372,13 @@ class Simulation:
         if self.user is not None and self.arm is not None:
             base = self.robot.lead_base_pose_world()
             self._sample = couple_user_and_lead(
-                self.user, self.arm, max(t, 1e-9), dt, base, self.world, self._user_body_clearance
+                self.user, self.arm, max(t, 1e-9), dt, base, self.world, self._user_body
             )
             self._sample_t = self.t
             if not self._sample.reached:
                 self.stats.lead_out_of_reach += 1
         self.stats.physics_steps += 1
         self._check_collisions()
-
-    def _user_body_clearance(self, points: FloatArray) -> FloatArray:
-        """Clearance for the user's body: the world's obstacles and the robot's footprint
-        (a person walks round the robot; the collision check counts touching it)."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        pose = self.robot.pose
-        radius = self.config.scenario.robot.footprint_radius
-        to_robot = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) - radius
-        out: FloatArray = np.minimum(self.world.clearance(pts), to_robot)
-        return out
 
     def _check_collisions(self) -> None:
         st = self.stats
@@ -469,6 +461,31 @@ class Simulation:
 
     def _measure_odometry(self, t: float) -> InputMessage | None:
         return self.odometry.measure(t, self.robot)
+
+
+class _UserBodyObstacles:
+    """What the user's body walks round: the world's obstacles and the robot's footprint
+    (a person walks round the robot; the collision check counts touching it)."""
+
+    __slots__ = ("_radius", "_robot", "_world")
+
+    def __init__(self, world: World, robot: DiffDriveRobot) -> None:
+        self._world = world
+        self._robot = robot
+        self._radius = robot.config.footprint_radius
+
+    def clearance(self, points: FloatArray) -> FloatArray:
+        """Clearance of (N, 2) or (2,) world points, m, (N,)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        pose = self._robot.pose
+        if pts.shape[0] == 1:
+            # the walk's one point a tick, in floats
+            x, y = pts[0].tolist()
+            to_robot = math.hypot(x - pose.x, y - pose.y) - self._radius
+            return np.array((min(self._world._clearance_point(x, y), to_robot),))
+        to_robot_all = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) - self._radius
+        out: FloatArray = np.minimum(self._world.clearance(pts), to_robot_all)
+        return out
 
 
 def _float32_scan(scan: LaserScan) -> LaserScan:

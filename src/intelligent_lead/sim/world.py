@@ -56,6 +56,8 @@ _EPS = 1e-12
 _SPHERE_TRACE_STEPS = 256
 _EXACT_SEARCH_CELLS = 16
 """Cells searched each way for the exact grid clearance of one point."""
+_RECENT_POINTS = 4
+"""Points whose clearance :meth:`World._clearance_one` remembers."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -213,6 +215,9 @@ class World:
             (cx, cy, r)
             for (cx, cy), r in zip(self._cyl_c.tolist(), self._cyl_r.tolist(), strict=True)
         ]
+        # the world is static: the clearances of the last few points looked up, for the
+        # points asked twice a tick (the user's walk, then the collision check)
+        self._recent: dict[tuple[float, float], float] = {}
 
     @classmethod
     def from_occupancy(
@@ -413,6 +418,16 @@ class World:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if pts.shape[0] == 1 and not self._box_c.shape[0] and self._sdf is None:
             return np.array((self._clearance_one(*pts[0].tolist()),))
+        return self._clearance_many(pts)
+
+    def _clearance_point(self, x: float, y: float) -> float:
+        """:meth:`clearance` of the one point ``(x, y)``, m (floats where it can)."""
+        if not self._box_c.shape[0] and self._sdf is None:
+            return self._clearance_one(x, y)
+        return float(self._clearance_many(np.array(((x, y),)))[0])
+
+    def _clearance_many(self, pts: FloatArray) -> FloatArray:
+        """:meth:`clearance` of (N, 2) points by arrays."""
         best = self._shape_clearance(pts)
         if self._sdf is not None:
             best = np.minimum(best, self._grid_clearance(pts, outside=np.inf))
@@ -502,6 +517,10 @@ class World:
         """:meth:`clearance` of one point of a world of walls and cylinders, in floats."""
         if not (math.isfinite(px) and math.isfinite(py)):
             raise InvalidInputError("clearance points must be finite")
+        key = (px, py)
+        best = self._recent.get(key)
+        if best is not None:
+            return best
         best = math.inf
         for ax, ay, ex, ey, ee in self._seg_list:
             wx = px - ax
@@ -514,6 +533,9 @@ class World:
             d = math.hypot(px - cx, py - cy) - r
             if d < best:
                 best = d
+        if len(self._recent) >= _RECENT_POINTS:
+            self._recent.clear()
+        self._recent[key] = best
         return best
 
     def collides(self, point: FloatArray | tuple[float, float], radius: float) -> bool:
