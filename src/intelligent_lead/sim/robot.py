@@ -259,7 +259,7 @@ class DiffDriveRobot:
         self._x = float(start.x)
         self._y = float(start.y)
         self._yaw = float(start.yaw)
-        self._wheels = np.zeros(2)  # servo rim speeds [left, right], m/s
+        self._wheels = (0.0, 0.0)  # servo rim speeds (left, right), m/s
         self._ground = (0.0, 0.0)  # slipped ground speeds (left, right), m/s
         self._distance = 0.0
         self._mount_tf = {name: m.matrix() for name, m in config.mounts.items()}
@@ -285,7 +285,7 @@ class DiffDriveRobot:
     @property
     def wheel_speeds(self) -> tuple[float, float]:
         """Servo rim speeds (left, right), m/s: what the wheel encoders measure."""
-        return (float(self._wheels[0]), float(self._wheels[1]))
+        return self._wheels
 
     @property
     def distance(self) -> float:
@@ -305,16 +305,20 @@ class DiffDriveRobot:
         # the servo lag and limits in plain floats (the same operations as on arrays)
         vmax, amax = cfg.max_wheel_speed, cfg.max_wheel_accel * dt
         decay = math.exp(-dt / cfg.servo_time_constant)
-        wl, wr = self._wheels.tolist()
+        wl, wr = self._wheels
         ul = min(max(command.left, -vmax), vmax)
         ur = min(max(command.right, -vmax), vmax)
         dl = min(max(ul + (wl - ul) * decay - wl, -amax), amax)
         dr = min(max(ur + (wr - ur) * decay - wr, -amax), amax)
-        self._wheels = np.array((wl + dl, wr + dr))
-        slip = 1.0 + cfg.slip_std * self._rng.standard_normal(2) if cfg.slip_std > 0 else 1.0
-        gl, gr = (self._wheels * slip).tolist()
+        wl, wr = wl + dl, wr + dr
+        self._wheels = (wl, wr)
+        if cfg.slip_std > 0:
+            nl, nr = self._rng.standard_normal(2).tolist()
+            gl, gr = wl * (1.0 + cfg.slip_std * nl), wr * (1.0 + cfg.slip_std * nr)
+        else:
+            gl, gr = wl, wr
         self._ground = (gl, gr)
-        v, w = self.velocity
+        v, w = (gl + gr) / 2.0, (gr - gl) / cfg.wheel_base  # self.velocity
         th = self._yaw
         if abs(w) > 1e-9:
             self._x += v / w * (math.sin(th + w * dt) - math.sin(th))
