@@ -156,7 +156,7 @@ class WalkingUser:
         self._speed = 0.0  # |velocity|, kept with it (read several times per step)
         self._yaw = 0.0
         self._cos_yaw, self._sin_yaw = 1.0, 0.0
-        self._rotation = planar_rotation(0.0)
+        self._rotation_now: FloatArray | None = None
         self._set_yaw(float(start.yaw))
         self._bend = 0.0
         self._phase = 0.0
@@ -267,12 +267,21 @@ class WalkingUser:
         return -1.0 if self._config.handedness is Handedness.RIGHT else 1.0
 
     def _set_yaw(self, yaw: float) -> None:
-        """Set the heading and its rotation (read by every body point of the step)."""
+        """Set the heading, its cosine and sine (read by every body point of the step)."""
         self._yaw = yaw
         self._cos_yaw, self._sin_yaw = math.cos(yaw), math.sin(yaw)
-        rotation = planar_rotation(yaw)
-        rotation.setflags(write=False)
-        self._rotation = rotation
+        self._rotation_now = None
+
+    @property
+    def _rotation(self) -> FloatArray:
+        """``Rz(yaw)`` 3×3, read-only; made when first asked for after a turn (the
+        skeleton and the hanging arm ask at their own rates, the walk not at all)."""
+        rotation = self._rotation_now
+        if rotation is None:
+            rotation = planar_rotation(self._yaw)
+            rotation.setflags(write=False)
+            self._rotation_now = rotation
+        return rotation
 
     def _update_gait(self) -> None:
         """Recompute the bob and sway after the phase or the speed changed."""
@@ -383,6 +392,8 @@ class WalkingUser:
 
     # ------------------------------------------------------------------ behaviour
     def _active(self, t: float, event: UserEvent) -> bool:
+        if not self._events:
+            return False  # the usual run: four questions a tick, none to look at
         return any(e.event is event and e.active(t) for e in self._events)
 
     # ------------------------------------------------------------------ stepping
@@ -547,15 +558,14 @@ class WalkingUser:
             self._jerk *= math.exp(-dt / 0.1)  # the arm recovers within ~0.1 s
         self._stumbling = stumbling
 
-    def _desired_velocity(self, t: float, over_speed: bool) -> FloatArray:
+    def _desired_velocity(self, t: float, over_speed: bool) -> tuple[float, float]:
         """Where the user wants to walk (world, m/s) before the acceleration limit."""
         cfg = self._config
         pull = self._pull_delay.read(t) if self._holding else None
         if over_speed:
-            out: FloatArray = cfg.over_speed * self._rotation[:2, 0]
-            return out
+            return (cfg.over_speed * self._cos_yaw, cfg.over_speed * self._sin_yaw)
         if self._behaviour is UserBehaviour.GESTURES or pull is None:
-            return np.zeros(2)
+            return (0.0, 0.0)
         # walk so as to cancel the (delayed) pull: the wrist back at its neutral grip
         gain = cfg.position_gain
         dx, dy = gain * float(pull[0]), gain * float(pull[1])
@@ -569,19 +579,20 @@ class WalkingUser:
         if norm > cfg.comfortable_speed:
             k = cfg.comfortable_speed / norm
             dx, dy = dx * k, dy * k
-        return np.array((dx, dy))
+        return (dx, dy)
 
     def _walk(self, t: float, dt: float, clearance: ClearanceFn | None) -> None:
         """Accelerate toward the desired velocity, face the walking direction, move."""
         cfg = self._config
         over_speed = self._active(t, UserEvent.OVER_SPEED)
         speed_limit = cfg.over_speed if over_speed else cfg.max_speed
-        desired = self._desired_velocity(t, over_speed)
+        desired_x, desired_y = self._desired_velocity(t, over_speed)
         if self._stumbling:
-            desired = desired * cfg.stumble_speed_factor
+            desired_x *= cfg.stumble_speed_factor
+            desired_y *= cfg.stumble_speed_factor
         # planar vectors in floats: numpy's per-call cost exceeds this arithmetic
         v0x, v0y = self._velocity.tolist()
-        dvx, dvy = (desired - self._velocity).tolist()
+        dvx, dvy = desired_x - v0x, desired_y - v0y
         dv_norm = math.sqrt(dvx * dvx + dvy * dvy)
         if dv_norm > cfg.max_acceleration * dt:
             k = cfg.max_acceleration * dt / dv_norm
@@ -603,7 +614,7 @@ class WalkingUser:
             turn = wrap_angle(facing - self._yaw)
             rate = min(max(_YAW_GAIN * turn, -cfg.max_yaw_rate), cfg.max_yaw_rate)
             self._set_yaw(wrap_angle(self._yaw + rate * dt))
-        mx, my = self._move(np.array((vx * dt, vy * dt)), clearance).tolist()
+        mx, my = self._move_xy(vx * dt, vy * dt, clearance)
         mx, my = mx / dt, my / dt
         self._velocity = np.array((mx, my))
         self._speed = math.sqrt(mx * mx + my * my)
@@ -638,6 +649,11 @@ class WalkingUser:
         """Move the body by ``displacement`` (world, m) unless it would enter an
         obstacle; slides along the free axis, else stays. Returns the actual move."""
         dx, dy = displacement.tolist()
+        out: FloatArray = np.array(self._move_xy(dx, dy, clearance))
+        return out
+
+    def _move_xy(self, dx: float, dy: float, clearance: ClearanceFn | None) -> tuple[float, float]:
+        """:meth:`_move` of the displacement ``(dx, dy)`` in floats."""
         px, py = self._position.tolist()
         ax, ay = dx, dy
         if clearance is not None and dx * dx + dy * dy > 0.0:
@@ -658,7 +674,7 @@ class WalkingUser:
                 self._counters.in_contact = False
         self._position = np.array((px + ax, py + ay))
         self._counters.distance_walked += math.sqrt(ax * ax + ay * ay)
-        return np.array((ax, ay))
+        return (ax, ay)
 
     def grasp(
         self, handle_world: FloatArray, world: SupportsClearance | ClearanceFn | None = None
