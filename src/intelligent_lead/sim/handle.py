@@ -154,6 +154,7 @@ class LeadArmState:
         frames = joint_transforms(chain, np.zeros(chain.n_joints))
         # the first joint's link is a fixed offset to the shoulder of the chain
         self._center = np.asarray(frames[1][:3, 3], dtype=np.float64)
+        self._center_xyz: tuple[float, float, float] = tuple(self._center.tolist())
         first = float(math.hypot(chain.links[0].a, chain.links[0].d))
         self._radius = chain_reach(chain) - first
         self._solves = 0
@@ -241,18 +242,27 @@ class LeadArmState:
         cfg = self.config
         reached, shortfall = True, 0.0
         if wrist is not None:
-            rot = base[:3, :3]
-            target = rot.T @ (wrist - base[:3, 3])  # the wrist in lead_base
+            # 3-vectors in floats (the same products and sums as numpy's on them)
+            (r00, r01, r02, bx), (r10, r11, r12, by), (r20, r21, r22, bz), _ = base.tolist()
+            wx, wy, wz = wrist.tolist()
+            vx, vy, vz = wx - bx, wy - by, wz - bz
+            # the wrist in lead_base: Rᵀ (wrist − base origin)
+            tx = r00 * vx + r10 * vy + r20 * vz
+            ty = r01 * vx + r11 * vy + r21 * vz
+            tz = r02 * vx + r12 * vy + r22 * vz
             limit = self._radius - cfg.reach_margin
-            offset = target - self._center
-            distance = math.sqrt(float(offset.dot(offset)))
+            cx, cy, cz = self._center_xyz
+            ox, oy, oz = tx - cx, ty - cy, tz - cz
+            distance = math.sqrt(ox * ox + oy * oy + oz * oz)
             iterations = cfg.ik_max_iter
             if distance > limit:
                 self._out_of_reach += 1
-                target = self._center + offset * (limit / distance)
+                k = limit / distance
+                tx, ty, tz = cx + ox * k, cy + oy * k, cz + oz * k
                 # near the stretched (singular) pose DLS converges slowly; the boundary
                 # point needs no sub-millimetre accuracy, so spend fewer iterations on it
                 iterations = min(iterations, 10)
+            target = np.array((tx, ty, tz))
             self._solves += 1
             try:
                 result = self._solve(target, self._q, iterations)
@@ -273,8 +283,9 @@ class LeadArmState:
                     self._ik_failures += 1
             handle_base = self._fk().copy()
             handle_world = base @ handle_base  # (2.7): T_world_S = T_world_B T_S^B(q)
-            gap = handle_world[:3, 3] - wrist
-            shortfall = math.sqrt(float(gap.dot(gap)))
+            hx, hy, hz = handle_world[:3, 3].tolist()
+            gx, gy, gz = hx - wx, hy - wy, hz - wz
+            shortfall = math.sqrt(gx * gx + gy * gy + gz * gz)
             reached = shortfall <= max(10.0 * cfg.ik_tolerance, 1e-4)
             if reached:
                 shortfall = 0.0
