@@ -180,6 +180,7 @@ class WalkingUser:
         self._gesture = np.zeros(3)
         self._jerk = np.zeros(3)
         self._jerk_target = np.zeros(3)
+        self._jerk_thrown = False  # the jerk is exactly zero until the first stumble
         self._stumbling = False
         self._counters = _Counters()
         self._desired_wrist = self._neutral_wrist()
@@ -515,12 +516,12 @@ class WalkingUser:
         if handle is not None and self._holding:
             # the pull the hand feels: how far the lead has moved the handle from where
             # the user put the wrist (zero while the lead is slack and the robot still)
-            self._pull_delay.push(t, handle - self._desired_wrist)
+            self._pull_delay._push_owned(t, handle - self._desired_wrist)
 
     def _feel_anchor(self, t: float, felt: FloatArray) -> None:
         """Feed the anchor and the robot's forward direction, (6,), into the delay line
-        (and the LEADER's eyes)."""
-        self._anchor_delay.push(t, felt)
+        (and the LEADER's eyes); ``felt`` is kept."""
+        self._anchor_delay._push_owned(t, felt)
         if self._leader is not None:
             self._leader.observe(t, felt)
 
@@ -554,14 +555,15 @@ class WalkingUser:
         if stumbling:
             # the hand is thrown toward the jerk within ~50 ms (no step in position)
             self._jerk += (self._jerk_target - self._jerk) * (1.0 - math.exp(-dt / 0.05))
-        else:
+            self._jerk_thrown = True
+        elif self._jerk_thrown:
             self._jerk *= math.exp(-dt / 0.1)  # the arm recovers within ~0.1 s
         self._stumbling = stumbling
 
     def _desired_velocity(self, t: float, over_speed: bool) -> tuple[float, float]:
         """Where the user wants to walk (world, m/s) before the acceleration limit."""
         cfg = self._config
-        pull = self._pull_delay.read(t) if self._holding else None
+        pull = self._pull_delay._peek(t) if self._holding else None
         if over_speed:
             return (cfg.over_speed * self._cos_yaw, cfg.over_speed * self._sin_yaw)
         if self._behaviour is UserBehaviour.GESTURES or pull is None:
@@ -569,7 +571,7 @@ class WalkingUser:
         # walk so as to cancel the (delayed) pull: the wrist back at its neutral grip
         gain = cfg.position_gain
         dx, dy = gain * float(pull[0]), gain * float(pull[1])
-        felt = self._anchor_delay.read(t)
+        felt = self._anchor_delay._peek(t)
         # FOLLOWER and LEADER both walk in the robot's track; the LEADER steers it with
         # gestures (its route sets them), the FOLLOWER only follows
         if felt is not None:

@@ -40,18 +40,27 @@ class DelayLine:
 
     def push(self, t: float, value: FloatArray) -> None:
         """Append ``value`` observed at ``t`` (s); times must not go backwards."""
+        self._push_owned(t, np.array(value, dtype=np.float64))
+
+    def _push_owned(self, t: float, value: FloatArray) -> None:
+        """:meth:`push` of a float64 array the caller hands over (kept, not copied)."""
         if self._buffer and t < self._buffer[-1][0]:
             raise TimestampError(f"delay line time went backwards: {t} < {self._buffer[-1][0]}")
-        self._buffer.append((t, np.array(value, dtype=np.float64)))
+        self._buffer.append((t, value))
 
     def read(self, t: float) -> FloatArray | None:
         """The value seen ``delay`` seconds before ``t``; None if nothing was pushed."""
+        value = self._peek(t)
+        return None if value is None else value.copy()
+
+    def _peek(self, t: float) -> FloatArray | None:
+        """:meth:`read` without the copy (the caller must not modify the array)."""
         if not self._buffer:
             return None
         cutoff = t - self._delay
         while len(self._buffer) > 1 and self._buffer[1][0] <= cutoff + 1e-12:
             self._buffer.popleft()
-        return self._buffer[0][1].copy()
+        return self._buffer[0][1]
 
     def clear(self) -> None:
         """Forget everything (e.g. when the signal disappears)."""
