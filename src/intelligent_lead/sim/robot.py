@@ -277,6 +277,11 @@ class DiffDriveRobot:
         return Pose2D(self._t, self._x, self._y, self._yaw)
 
     @property
+    def position(self) -> tuple[float, float]:
+        """True planar position (x, y) in world, m (:attr:`pose` without the heading)."""
+        return (self._x, self._y)
+
+    @property
     def velocity(self) -> tuple[float, float]:
         """True body velocity (v m/s, ω rad/s) over the last step, slip included."""
         left, right = self._ground

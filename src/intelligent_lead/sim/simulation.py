@@ -382,9 +382,9 @@ class Simulation:
 
     def _check_collisions(self) -> None:
         st = self.stats
-        truth_robot = self.robot.pose
+        rx, ry = self.robot.position
         radius = self.config.scenario.robot.footprint_radius
-        clear = self.world.clearance_at(truth_robot.x, truth_robot.y) - radius
+        clear = self.world.clearance_at(rx, ry) - radius
         st.min_robot_clearance = min(st.min_robot_clearance, clear)
         hit = clear < 0.0
         if hit and not st.robot_in_collision:
@@ -394,11 +394,7 @@ class Simulation:
             pose = self.user.pose
             uclear = self.world.clearance_at(pose.x, pose.y) - self.user.config.body_radius
             # the user touching the robot's footprint counts too
-            gap = (
-                math.hypot(pose.x - truth_robot.x, pose.y - truth_robot.y)
-                - radius
-                - self.user.config.body_radius
-            )
+            gap = math.hypot(pose.x - rx, pose.y - ry) - radius - self.user.config.body_radius
             uclear = min(uclear, gap)
             st.min_user_clearance = min(st.min_user_clearance, uclear)
             uhit = uclear < 0.0
@@ -477,13 +473,13 @@ class _UserBodyObstacles:
     def clearance(self, points: FloatArray) -> FloatArray:
         """Clearance of (N, 2) or (2,) world points, m, (N,)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        pose = self._robot.pose
+        rx, ry = self._robot.position
         if pts.shape[0] == 1:
             # the walk's one point a tick, in floats
             x, y = pts[0].tolist()
-            to_robot = math.hypot(x - pose.x, y - pose.y) - self._radius
+            to_robot = math.hypot(x - rx, y - ry) - self._radius
             return np.array((min(self._world._clearance_point(x, y), to_robot),))
-        to_robot_all = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) - self._radius
+        to_robot_all = np.hypot(pts[:, 0] - rx, pts[:, 1] - ry) - self._radius
         out: FloatArray = np.minimum(self._world.clearance(pts), to_robot_all)
         return out
 
