@@ -43,6 +43,8 @@ from intelligent_lead.errors import ConfigurationError, InvalidInputError, Times
 from intelligent_lead.messages import Joint, Pose2D, check_time, check_vector
 from intelligent_lead.sim.user_body import (
     DelayLine,
+    Vec3,
+    _elbow_xyz,
     clearance_of,
     planar_rotation,
     solve_elbow,
@@ -88,7 +90,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-_UP = np.array([0.0, 0.0, 1.0])
 _YAW_GAIN = 2.0
 """Rate (1/s) at which the body turns toward its walking direction (first-order)."""
 _FACING_SPEED = 0.2
@@ -352,10 +353,11 @@ class WalkingUser:
         m = min(max(d, lo), hi)
         return np.array((sx + rx / d * m, sy + ry / d * m, sz + rz / d * m))
 
-    def _elbow_preference(self, side: float) -> FloatArray:
-        outward = self._rotation[:, 1] * side
-        pref: FloatArray = -_UP + 0.5 * outward
-        return pref
+    def _elbow_preference(self, side: float) -> Vec3:
+        """Down and outward: ``−up + 0.5 side · (body left)``."""
+        c, s = self._cos_yaw, self._sin_yaw
+        # each component as numpy adds the two 3-vectors (−up = (−0, −0, −1))
+        return (-0.0 + 0.5 * (-s * side), -0.0 + 0.5 * (c * side), -1.0 + 0.5 * (0.0 * side))
 
     def skeleton_world(self) -> dict[Joint, FloatArray]:
         """Head, shoulders, torso, elbows and wrists, world frame, m (OpenNI joints)."""
@@ -370,26 +372,37 @@ class WalkingUser:
             -1.0: (Joint.RIGHT_SHOULDER, Joint.RIGHT_ELBOW, Joint.RIGHT_WRIST),
         }
         for arm_side, (j_shoulder, j_elbow, j_wrist) in names.items():
-            shoulder = self._shoulder(arm_side)
+            shoulder = self._shoulder_xyz(arm_side)
             if arm_side == side and self._holding:
                 wrist = self._wrist
-                elbow = solve_elbow(
-                    shoulder, wrist, cfg.upper_arm, cfg.forearm, self._elbow_preference(arm_side)
+                wx, wy, wz = wrist.tolist()
+                pref = self._elbow_preference(arm_side)
+                elbow = np.array(
+                    _elbow_xyz(shoulder, (wx, wy, wz), cfg.upper_arm, cfg.forearm, pref)
                 )
             else:
-                elbow, wrist = self._hanging_arm(shoulder, arm_side)
-            joints[j_shoulder] = shoulder
+                elbow, wrist = self._hanging_arm(np.array(shoulder), arm_side)
+            joints[j_shoulder] = np.array(shoulder)
             joints[j_elbow] = elbow
             joints[j_wrist] = wrist
         return joints
 
     def _hanging_arm(self, shoulder: FloatArray, side: float) -> tuple[FloatArray, FloatArray]:
-        rot = self._rotation
-        upper_dir = -_UP + 0.1 * side * rot[:, 1]
-        fore_dir = -_UP + 0.2 * rot[:, 0]
-        elbow = shoulder + self._config.upper_arm * upper_dir / np.linalg.norm(upper_dir)
-        wrist = elbow + self._config.forearm * fore_dir / np.linalg.norm(fore_dir)
-        return elbow, wrist
+        """Elbow and wrist of an arm hanging from ``shoulder``, slightly out and forward."""
+        cfg = self._config
+        c, s = self._cos_yaw, self._sin_yaw
+        # −up + 0.1 side · (body left) and −up + 0.2 · (body forward), as numpy adds them
+        k = 0.1 * side
+        ux, uy, uz = -0.0 + k * -s, -0.0 + k * c, -1.0 + k * 0.0
+        fx, fy, fz = -0.0 + 0.2 * c, -0.0 + 0.2 * s, -1.0 + 0.2 * 0.0
+        u = math.sqrt(ux * ux + uy * uy + uz * uz)
+        f = math.sqrt(fx * fx + fy * fy + fz * fz)
+        sx, sy, sz = shoulder.tolist()
+        ua, fa = cfg.upper_arm, cfg.forearm
+        ex, ey, ez = sx + ua * ux / u, sy + ua * uy / u, sz + ua * uz / u
+        return np.array((ex, ey, ez)), np.array(
+            (ex + fa * fx / f, ey + fa * fy / f, ez + fa * fz / f)
+        )
 
     # ------------------------------------------------------------------ behaviour
     def _active(self, t: float, event: UserEvent) -> bool:

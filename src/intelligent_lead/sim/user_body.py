@@ -18,6 +18,7 @@ from intelligent_lead.sim.user_config import ClearanceFn, SupportsClearance
 __all__ = ["DelayLine", "clearance_of", "planar_rotation", "solve_elbow", "wrap_angle"]
 
 FloatArray = NDArray[np.float64]
+Vec3 = tuple[float, float, float]
 
 
 class DelayLine:
@@ -95,24 +96,46 @@ def solve_elbow(
     Raises:
         InvalidInputError: the distance is outside ``[|L_UA − L_LA|, L_UA + L_LA]``.
     """
-    r = wrist - shoulder
-    d = float(np.linalg.norm(r))
+    elbow = _elbow_xyz(_xyz(shoulder), _xyz(wrist), upper_arm, forearm, _xyz(preferred))
+    return np.array(elbow)
+
+
+def _xyz(v: FloatArray) -> Vec3:
+    x, y, z = np.asarray(v, dtype=np.float64).tolist()
+    return (x, y, z)
+
+
+def _elbow_xyz(
+    shoulder: Vec3, wrist: Vec3, upper_arm: float, forearm: float, preferred: Vec3
+) -> Vec3:
+    """:func:`solve_elbow` in floats: numpy's element-wise operations and 3-term dot
+    products in the same order, so the same bits."""
+    sx, sy, sz = shoulder
+    rx, ry, rz = wrist[0] - sx, wrist[1] - sy, wrist[2] - sz
+    d = math.sqrt(rx * rx + ry * ry + rz * rz)
     if not (abs(upper_arm - forearm) - 1e-12 <= d <= upper_arm + forearm + 1e-12) or d == 0.0:
         raise InvalidInputError(
             f"shoulder–wrist distance {d:.4f} m outside the arm's range "
             f"[{abs(upper_arm - forearm):.4f}, {upper_arm + forearm:.4f}]"
         )
-    axis = r / d
+    ax, ay, az = rx / d, ry / d, rz / d
     a = (upper_arm**2 - forearm**2 + d**2) / (2.0 * d)  # (4.2)'s triangle
     h = math.sqrt(max(upper_arm**2 - a**2, 0.0))
-    perp = preferred - float(np.dot(preferred, axis)) * axis
-    if float(np.linalg.norm(perp)) < 1e-9:
+    px, py, pz = _off_axis(preferred, ax, ay, az)
+    norm = math.sqrt(px * px + py * py + pz * pz)
+    if norm < 1e-9:
         # preferred along the arm: any perpendicular will do; pick one deterministically
-        trial = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        perp = trial - float(np.dot(trial, axis)) * axis
-    perp = perp / float(np.linalg.norm(perp))
-    result: FloatArray = shoulder + a * axis + h * perp
-    return result
+        trial = (1.0, 0.0, 0.0) if abs(ax) < 0.9 else (0.0, 1.0, 0.0)
+        px, py, pz = _off_axis(trial, ax, ay, az)
+        norm = math.sqrt(px * px + py * py + pz * pz)
+    px, py, pz = px / norm, py / norm, pz / norm
+    return (sx + a * ax + h * px, sy + a * ay + h * py, sz + a * az + h * pz)
+
+
+def _off_axis(v: Vec3, ax: float, ay: float, az: float) -> Vec3:
+    """``v − (v · a) a`` for a unit axis ``a``."""
+    k = v[0] * ax + v[1] * ay + v[2] * az
+    return (v[0] - k * ax, v[1] - k * ay, v[2] - k * az)
 
 
 def clearance_of(world: SupportsClearance | ClearanceFn | None) -> ClearanceFn | None:
