@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from intelligent_lead._checks import all_finite
 from intelligent_lead.errors import InvalidInputError
 
 __all__ = ["invert_transform", "make_transform", "transform_points"]
@@ -21,7 +22,7 @@ def _as_transform(t: ArrayLike) -> FloatArray:
     m = np.asarray(t, dtype=np.float64)
     if m.ndim < 2 or m.shape[-2:] != (4, 4):
         raise InvalidInputError(f"a homogeneous transform has shape (..., 4, 4), got {m.shape}")
-    if not np.all(np.isfinite(m)):
+    if not all_finite(m):
         raise InvalidInputError("transform has a NaN or an infinity")
     return m
 
@@ -62,6 +63,18 @@ def invert_transform(transform: ArrayLike) -> FloatArray:
         ``T_a^b``, shape (..., 4, 4).
     """
     t = _as_transform(transform)
+    if t.shape == (4, 4) and t.flags.c_contiguous:
+        # one transform (the simulator's truth at every control tick) in floats: the sums
+        # in the einsum's order on this layout, without its set-up
+        (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = t.tolist()
+        return np.array(
+            (
+                (r00, r10, r20, -(r00 * x + r10 * y + r20 * z)),
+                (r01, r11, r21, -(r01 * x + r11 * y + r21 * z)),
+                (r02, r12, r22, -(r02 * x + r12 * y + r22 * z)),
+                (0.0, 0.0, 0.0, 1.0),
+            )
+        )
     rt = np.swapaxes(t[..., :3, :3], -1, -2)
     return make_transform(rt, -np.einsum("...ij,...j->...i", rt, t[..., :3, 3]))
 
