@@ -336,8 +336,10 @@ class Simulation:
         q = None
         if self.user is not None:
             inv = invert_transform(self.robot.lead_base_pose_world())
+            point = np.ones(4)  # homogeneous coordinates of each joint in turn
             for joint, p in self.user.skeleton_world().items():
-                joints[joint] = (inv @ np.append(p, 1.0))[:3]
+                point[:3] = p
+                joints[joint] = (inv @ point)[:3]
             wrist = joints.get(_wrist_joint(self.user))
             body = joints[Joint.LEFT_SHOULDER] + joints[Joint.RIGHT_SHOULDER] + joints[Joint.TORSO]
             distance = float(np.linalg.norm(body) / 3.0)  # (4.9) on the truth
