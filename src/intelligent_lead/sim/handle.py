@@ -332,12 +332,24 @@ def couple_user_and_lead(
     Returns:
         The lead's state at ``t``.
     """
-    # the inputs are checked once here; what the tick computes from them (the handle
-    # from FK, the wrist the user decides) goes to the user and the lead unchecked
-    t = check_time(t)
-    base = _check_pose(lead_base_pose_world)
     clearance = clearance_of(world)
     body = clearance if body_world is None else clearance_of(body_world)
+    return _couple(user, arm, check_time(t), dt, _check_pose(lead_base_pose_world), clearance, body)
+
+
+def _couple(
+    user: WalkingUser,
+    arm: LeadArmState,
+    t: float,
+    dt: float,
+    base: FloatArray,
+    clearance: ClearanceFn | None,
+    body: ClearanceFn | None,
+) -> LeadArmSample:
+    """:func:`couple_user_and_lead` of a finite time and 4×4 base pose, with the clearance
+    functions resolved (the simulator's physics step calls this on its own values)."""
+    # what the tick computes from its inputs (the handle from FK, the wrist the user
+    # decides) goes to the user and the lead unchecked
     handle_now = (base @ arm._fk())[:3, 3]
     # the anchor and the robot's forward direction (lead_base y) as the hand feels them
     felt = np.concatenate([base[:3, 3], base[:3, 1]])

@@ -41,7 +41,7 @@ from intelligent_lead.sim.handle import (
     LeadArmConfig,
     LeadArmSample,
     LeadArmState,
-    couple_user_and_lead,
+    _couple,
 )
 from intelligent_lead.sim.robot import DiffDriveRobot
 from intelligent_lead.sim.scenario import Scenario
@@ -372,9 +372,16 @@ class Simulation:
             self.robot.step(self._command, dt)
             self._t_ns = round(t * 1e9)
         if self.user is not None and self.arm is not None:
+            # the robot's own finite pose and times: the coupling's checks are skipped
             base = self.robot.lead_base_pose_world()
-            self._sample = couple_user_and_lead(
-                self.user, self.arm, max(t, 1e-9), dt, base, self.world, self._user_body
+            self._sample = _couple(
+                self.user,
+                self.arm,
+                max(t, 1e-9),
+                dt,
+                base,
+                self.world.clearance,
+                self._user_body.clearance,
             )
             self._sample_t = self.t
             if not self._sample.reached:
@@ -393,10 +400,10 @@ class Simulation:
             st.robot_collisions += 1
         st.robot_in_collision = hit
         if self.user is not None:
-            pose = self.user.pose
-            uclear = self.world.clearance_at(pose.x, pose.y) - self.user.config.body_radius
+            ux, uy = self.user.position
+            uclear = self.world.clearance_at(ux, uy) - self.user.config.body_radius
             # the user touching the robot's footprint counts too
-            gap = math.hypot(pose.x - rx, pose.y - ry) - radius - self.user.config.body_radius
+            gap = math.hypot(ux - rx, uy - ry) - radius - self.user.config.body_radius
             uclear = min(uclear, gap)
             st.min_user_clearance = min(st.min_user_clearance, uclear)
             uhit = uclear < 0.0

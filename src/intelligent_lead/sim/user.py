@@ -209,6 +209,12 @@ class WalkingUser:
         return Pose2D(self._t, float(self._position[0]), float(self._position[1]), self._yaw)
 
     @property
+    def position(self) -> tuple[float, float]:
+        """Floor position (x, y), world frame, m (:attr:`pose` without the heading)."""
+        x, y = self._position.tolist()
+        return (x, y)
+
+    @property
     def velocity(self) -> FloatArray:
         """Planar body velocity, world frame, m/s, (2,)."""
         return self._velocity.copy()
