@@ -215,6 +215,16 @@ class World:
             (cx, cy, r)
             for (cx, cy), r in zip(self._cyl_c.tolist(), self._cyl_r.tolist(), strict=True)
         ]
+        self._box_list = [
+            (cx, cy, ca, sa, hx, hy)
+            for (cx, cy), ca, sa, (hx, hy) in zip(
+                self._box_c.tolist(),
+                self._box_cos.tolist(),
+                self._box_sin.tolist(),
+                self._box_half.tolist(),
+                strict=True,
+            )
+        ]
         # the world is static: the clearances of the last few points looked up, for the
         # points asked twice a tick (the user's walk, then the collision check)
         self._recent: dict[tuple[float, float], float] = {}
@@ -416,13 +426,13 @@ class World:
             ``resolution/√2``); :meth:`clearance_at` is exact near a grid's obstacles.
         """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        if pts.shape[0] == 1 and not self._box_c.shape[0] and self._sdf is None:
+        if pts.shape[0] == 1 and self._sdf is None:
             return np.array((self._clearance_one(*pts[0].tolist()),))
         return self._clearance_many(pts)
 
     def _clearance_point(self, x: float, y: float) -> float:
         """:meth:`clearance` of the one point ``(x, y)``, m (floats where it can)."""
-        if not self._box_c.shape[0] and self._sdf is None:
+        if self._sdf is None:
             return self._clearance_one(x, y)
         return float(self._clearance_many(np.array(((x, y),)))[0])
 
@@ -467,16 +477,9 @@ class World:
         itself (not its cell's centre) to the nearest occupied cell's square (see
         :meth:`_grid_clearance_exact`); the collision checks score a robot by it.
         """
-        if not self._box_c.shape[0] and self._sdf is None:
-            return self._clearance_one(x, y)
         if self._sdf is None:
-            return float(self.clearance(np.array([[x, y]]))[0])
-        shapes = (
-            float(self._shape_clearance(np.array([[x, y]]))[0])
-            if self._box_c.shape[0]
-            else self._clearance_one(x, y)
-        )
-        return min(shapes, self._grid_clearance_exact(x, y))
+            return self._clearance_one(x, y)
+        return min(self._clearance_one(x, y), self._grid_clearance_exact(x, y))
 
     def _grid_clearance_exact(self, x: float, y: float) -> float:
         """Distance from ``(x, y)`` to the nearest occupied cell (a square), m.
@@ -514,7 +517,8 @@ class World:
         return float(np.hypot(qx, qy).min())
 
     def _clearance_one(self, px: float, py: float) -> float:
-        """:meth:`clearance` of one point of a world of walls and cylinders, in floats."""
+        """:meth:`clearance` of one point to the walls, cylinders and boxes, in floats
+        (math.hypot, where the arrays take numpy's: the two differ by an ulp at most)."""
         if not (math.isfinite(px) and math.isfinite(py)):
             raise InvalidInputError("clearance points must be finite")
         key = (px, py)
@@ -531,6 +535,14 @@ class World:
                 best = d
         for cx, cy, r in self._cyl_list:
             d = math.hypot(px - cx, py - cy) - r
+            if d < best:
+                best = d
+        for cx, cy, ca, sa, hx, hy in self._box_list:
+            rx = px - cx
+            ry = py - cy
+            qx = abs(ca * rx + sa * ry) - hx
+            qy = abs(-sa * rx + ca * ry) - hy
+            d = math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
             if d < best:
                 best = d
         if len(self._recent) >= _RECENT_POINTS:
