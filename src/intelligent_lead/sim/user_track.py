@@ -45,7 +45,7 @@ class TrackFollower:
         self._gain = gain
         self._breadcrumbs = breadcrumbs
         self._prev: tuple[float, FloatArray] | None = None
-        self._crumbs: list[FloatArray] = []
+        self._crumbs: list[tuple[float, float]] = []  # the anchor's path, oldest first
 
     def velocity(self, t: float, anchor: FloatArray, position: FloatArray) -> FloatArray:
         """Planar walking velocity (world, m/s) toward the track point.
@@ -71,14 +71,13 @@ class TrackFollower:
                 tx = ax - self._distance * fx / norm
                 ty = ay - self._distance * fy / norm
                 return np.array((vx + self._gain * (tx - px), vy + self._gain * (ty - py)))
-            target = self.breadcrumb(anchor[:2], position)
-            rel = position - anchor[:2]
-            gap = float(np.linalg.norm(rel))
+            px, py = position.tolist()
+            tx, ty = self._breadcrumb_xy(ax, ay, px, py)
+            rx, ry = px - ax, py - ay
+            gap = math.sqrt(rx * rx + ry * ry)
             if 1e-9 < gap < self._distance:
-                unit = rel / gap
-                target = anchor[:2] + unit * self._distance
-            track: FloatArray = np.array((vx, vy)) + self._gain * (target - position)
-            return track
+                tx, ty = ax + rx / gap * self._distance, ay + ry / gap * self._distance
+            return np.array((vx + self._gain * (tx - px), vy + self._gain * (ty - py)))
         velocity = np.array((vx, vy))
         rel = anchor[:2] - position
         dist = float(np.linalg.norm(rel))
@@ -94,18 +93,31 @@ class TrackFollower:
         Straight-line, not along the path: when the robot turns on the spot its anchor
         circles the robot, and a point measured along that circle would be inside it.
         """
+        ax, ay = np.asarray(anchor, dtype=np.float64).tolist()
+        px, py = np.asarray(position, dtype=np.float64).tolist()
+        return np.array(self._breadcrumb_xy(ax, ay, px, py))
+
+    def _breadcrumb_xy(self, ax: float, ay: float, px: float, py: float) -> tuple[float, float]:
+        """:meth:`breadcrumb` of the anchor ``(ax, ay)`` and the user ``(px, py)`` in floats
+        (the path is searched point by point: numpy's per-call cost would dominate)."""
+        distance = self._distance
         crumbs = self._crumbs
-        if not crumbs or float(np.linalg.norm(anchor - crumbs[-1])) > _CRUMB_SPACING:
-            crumbs.append(anchor.copy())
+        if crumbs:
+            lx, ly = crumbs[-1]
+            dx, dy = ax - lx, ay - ly
+        if not crumbs or math.sqrt(dx * dx + dy * dy) > _CRUMB_SPACING:
+            crumbs.append((ax, ay))
             if len(crumbs) > _CRUMBS_KEPT:
                 del crumbs[: _CRUMBS_KEPT // 4]
-        for point in reversed(crumbs):
-            gap = float(np.linalg.norm(point - anchor))
-            if gap >= self._distance:
-                out: FloatArray = anchor + (point - anchor) * (self._distance / gap)
-                return out
+        for cx, cy in reversed(crumbs):
+            dx, dy = cx - ax, cy - ay
+            gap = math.sqrt(dx * dx + dy * dy)
+            if gap >= distance:
+                k = distance / gap
+                return (ax + dx * k, ay + dy * k)
         # no track that far back yet: keep the distance along the line to the user
-        rel = position - anchor
-        norm = float(np.linalg.norm(rel))
-        back: FloatArray = anchor if norm < 1e-9 else anchor + rel / norm * self._distance
-        return back
+        rx, ry = px - ax, py - ay
+        norm = math.sqrt(rx * rx + ry * ry)
+        if norm < 1e-9:
+            return (ax, ay)
+        return (ax + rx / norm * distance, ay + ry / norm * distance)
