@@ -107,6 +107,14 @@ class LeaderSteering:
         self._leader = config.leader
         self._rng = rng
         self._points = np.asarray(route.waypoints, dtype=np.float64)
+        # the route's length after each waypoint, by the same numpy sum as before (asked
+        # at every step, changing only when the next waypoint does)
+        self._tail_length = [
+            float(np.sum(np.linalg.norm(np.diff(self._points[i:], axis=0), axis=1)))
+            if len(self._points) - i > 1
+            else 0.0
+            for i in range(len(self._points))
+        ]
         self._seen = DelayLine(self._leader.reaction_delay)
         self._index = 0
         self._lap = 0
@@ -242,11 +250,9 @@ class LeaderSteering:
 
     def _remaining_path(self, centre: FloatArray) -> float:
         """Path left in this lap from the robot's centre, m."""
-        pts = self._points
-        rest = float(np.linalg.norm(pts[self._index] - centre))
-        tail = pts[self._index :]
-        if len(tail) > 1:
-            rest += float(np.sum(np.linalg.norm(np.diff(tail, axis=0), axis=1)))
+        rest = float(np.linalg.norm(self._points[self._index] - centre))
+        if len(self._points) - self._index > 1:
+            rest += self._tail_length[self._index]
         return rest
 
     def _polyline_ahead(self, centre: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
