@@ -36,10 +36,11 @@ from intelligent_lead.kinematics.dh import (
     forward_kinematics,
     joint_transforms,
 )
-from intelligent_lead.kinematics.ik import IKResult, solve_ik
+from intelligent_lead.kinematics.ik import IKResult, _solve_revolute_position, solve_ik
 from intelligent_lead.kinematics.lead_arm import THESIS_LEAD
 from intelligent_lead.messages import check_time, check_vector
 from intelligent_lead.sim.user import ClearanceFn, SupportsClearance, WalkingUser
+from intelligent_lead.sim.user_body import clearance_of
 
 __all__ = [
     "DEFAULT_INITIAL_Q",
@@ -153,6 +154,7 @@ class LeadArmState:
         frames = joint_transforms(chain, np.zeros(chain.n_joints))
         # the first joint's link is a fixed offset to the shoulder of the chain
         self._center = np.asarray(frames[1][:3, 3], dtype=np.float64)
+        self._center_xyz: tuple[float, float, float] = tuple(self._center.tolist())
         first = float(math.hypot(chain.links[0].a, chain.links[0].d))
         self._radius = chain_reach(chain) - first
         self._solves = 0
@@ -161,6 +163,17 @@ class LeadArmState:
         self._fk_cache: tuple[FloatArray, FloatArray] | None = None  # (q, FK(q))
 
     def _solve(self, target: FloatArray, q0: FloatArray, iterations: int) -> IKResult:
+        chain = self.config.chain
+        if chain._all_revolute:
+            # the target and q0 are this class's own finite (3,) and (n,) arrays
+            return _solve_revolute_position(
+                chain,
+                target,
+                q0,
+                max_iter=iterations,
+                tol=self.config.ik_tolerance,
+                raise_on_failure=False,
+            )
         return solve_ik(
             self.config.chain,
             target,
@@ -221,24 +234,35 @@ class LeadArmState:
         Returns:
             The lead's state after the move.
         """
-        t = check_time(t)
-        base = _check_pose(lead_base_pose_world)
+        wrist = None if wrist_world is None else check_vector("wrist_world", wrist_world, 3)
+        return self._track(check_time(t), _check_pose(lead_base_pose_world), wrist)
+
+    def _track(self, t: float, base: FloatArray, wrist: FloatArray | None) -> LeadArmSample:
+        """:meth:`track` of checked values: a finite time, 4×4 and (3,) wrist."""
         cfg = self.config
         reached, shortfall = True, 0.0
-        if wrist_world is not None:
-            wrist = check_vector("wrist_world", wrist_world, 3)
-            rot = base[:3, :3]
-            target = rot.T @ (wrist - base[:3, 3])  # the wrist in lead_base
+        if wrist is not None:
+            # 3-vectors in floats (the same products and sums as numpy's on them)
+            (r00, r01, r02, bx), (r10, r11, r12, by), (r20, r21, r22, bz), _ = base.tolist()
+            wx, wy, wz = wrist.tolist()
+            vx, vy, vz = wx - bx, wy - by, wz - bz
+            # the wrist in lead_base: Rᵀ (wrist − base origin)
+            tx = r00 * vx + r10 * vy + r20 * vz
+            ty = r01 * vx + r11 * vy + r21 * vz
+            tz = r02 * vx + r12 * vy + r22 * vz
             limit = self._radius - cfg.reach_margin
-            offset = target - self._center
-            distance = math.sqrt(float(offset.dot(offset)))
+            cx, cy, cz = self._center_xyz
+            ox, oy, oz = tx - cx, ty - cy, tz - cz
+            distance = math.sqrt(ox * ox + oy * oy + oz * oz)
             iterations = cfg.ik_max_iter
             if distance > limit:
                 self._out_of_reach += 1
-                target = self._center + offset * (limit / distance)
+                k = limit / distance
+                tx, ty, tz = cx + ox * k, cy + oy * k, cz + oz * k
                 # near the stretched (singular) pose DLS converges slowly; the boundary
                 # point needs no sub-millimetre accuracy, so spend fewer iterations on it
                 iterations = min(iterations, 10)
+            target = np.array((tx, ty, tz))
             self._solves += 1
             try:
                 result = self._solve(target, self._q, iterations)
@@ -259,8 +283,9 @@ class LeadArmState:
                     self._ik_failures += 1
             handle_base = self._fk().copy()
             handle_world = base @ handle_base  # (2.7): T_world_S = T_world_B T_S^B(q)
-            gap = handle_world[:3, 3] - wrist
-            shortfall = math.sqrt(float(gap.dot(gap)))
+            hx, hy, hz = handle_world[:3, 3].tolist()
+            gx, gy, gz = hx - wx, hy - wy, hz - wz
+            shortfall = math.sqrt(gx * gx + gy * gy + gz * gz)
             reached = shortfall <= max(10.0 * cfg.ik_tolerance, 1e-4)
             if reached:
                 shortfall = 0.0
@@ -275,7 +300,7 @@ class LeadArmState:
             reached=reached,
             shortfall=shortfall,
             tension=cfg.pull_stiffness * shortfall,
-            holding=wrist_world is not None,
+            holding=wrist is not None,
         )
 
 
@@ -307,17 +332,29 @@ def couple_user_and_lead(
     Returns:
         The lead's state at ``t``.
     """
-    handle_now = arm.handle_pose_world(lead_base_pose_world)[:3, 3]
-    user.step(
-        t,
-        dt,
-        handle_now,
-        world,
-        anchor_world=lead_base_pose_world[:3, 3],
-        anchor_forward=lead_base_pose_world[:3, 1],  # lead_base y = the robot's forward
-        body_world=body_world,
-    )
-    sample = arm.track(t, lead_base_pose_world, user.desired_wrist_world)
+    clearance = clearance_of(world)
+    body = clearance if body_world is None else clearance_of(body_world)
+    return _couple(user, arm, check_time(t), dt, _check_pose(lead_base_pose_world), clearance, body)
+
+
+def _couple(
+    user: WalkingUser,
+    arm: LeadArmState,
+    t: float,
+    dt: float,
+    base: FloatArray,
+    clearance: ClearanceFn | None,
+    body: ClearanceFn | None,
+) -> LeadArmSample:
+    """:func:`couple_user_and_lead` of a finite time and 4×4 base pose, with the clearance
+    functions resolved (the simulator's physics step calls this on its own values)."""
+    # what the tick computes from its inputs (the handle from FK, the wrist the user
+    # decides) goes to the user and the lead unchecked
+    handle_now = (base @ arm._fk())[:3, 3]
+    # the anchor and the robot's forward direction (lead_base y) as the hand feels them
+    felt = np.concatenate([base[:3, 3], base[:3, 1]])
+    user._step_coupled(t, dt, handle_now, felt, clearance, body)
+    sample = arm._track(t, base, user.desired_wrist_world)
     if user.holding and sample.holding:
-        user.grasp(sample.handle_position_world, world if body_world is None else body_world)
+        user._grasp(sample.handle_position_world, body)
     return sample

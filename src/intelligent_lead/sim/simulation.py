@@ -41,7 +41,7 @@ from intelligent_lead.sim.handle import (
     LeadArmConfig,
     LeadArmSample,
     LeadArmState,
-    couple_user_and_lead,
+    _couple,
 )
 from intelligent_lead.sim.robot import DiffDriveRobot
 from intelligent_lead.sim.scenario import Scenario
@@ -63,6 +63,7 @@ from intelligent_lead.sim.user import (
     UserConfig,
     WalkingUser,
 )
+from intelligent_lead.sim.world import World
 
 __all__ = [
     "MessageFilter",
@@ -203,6 +204,7 @@ class Simulation:
         self.force = ForceSensor(s.force, rngs[7])
         self.odometry = WheelOdometrySensor(s.odometry, rngs[8])
         self.user, self.arm = self._make_user(rngs[9])
+        self._user_body = _UserBodyObstacles(self.world, self.robot)
         self._command = WheelCommand(t=0.0, left=0.0, right=0.0)
         self._sample: LeadArmSample | None = None
         self._sample_t = math.nan  # the physics state _sample belongs to
@@ -334,8 +336,10 @@ class Simulation:
         q = None
         if self.user is not None:
             inv = invert_transform(self.robot.lead_base_pose_world())
+            point = np.ones(4)  # homogeneous coordinates of each joint in turn
             for joint, p in self.user.skeleton_world().items():
-                joints[joint] = (inv @ np.append(p, 1.0))[:3]
+                point[:3] = p
+                joints[joint] = (inv @ point)[:3]
             wrist = joints.get(_wrist_joint(self.user))
             body = joints[Joint.LEFT_SHOULDER] + joints[Joint.RIGHT_SHOULDER] + joints[Joint.TORSO]
             distance = float(np.linalg.norm(body) / 3.0)  # (4.9) on the truth
@@ -368,9 +372,16 @@ class Simulation:
             self.robot.step(self._command, dt)
             self._t_ns = round(t * 1e9)
         if self.user is not None and self.arm is not None:
+            # the robot's own finite pose and times: the coupling's checks are skipped
             base = self.robot.lead_base_pose_world()
-            self._sample = couple_user_and_lead(
-                self.user, self.arm, max(t, 1e-9), dt, base, self.world, self._user_body_clearance
+            self._sample = _couple(
+                self.user,
+                self.arm,
+                max(t, 1e-9),
+                dt,
+                base,
+                self.world.clearance,
+                self._user_body.clearance,
             )
             self._sample_t = self.t
             if not self._sample.reached:
@@ -378,35 +389,21 @@ class Simulation:
         self.stats.physics_steps += 1
         self._check_collisions()
 
-    def _user_body_clearance(self, points: FloatArray) -> FloatArray:
-        """Clearance for the user's body: the world's obstacles and the robot's footprint
-        (a person walks round the robot; the collision check counts touching it)."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        pose = self.robot.pose
-        radius = self.config.scenario.robot.footprint_radius
-        to_robot = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) - radius
-        out: FloatArray = np.minimum(self.world.clearance(pts), to_robot)
-        return out
-
     def _check_collisions(self) -> None:
         st = self.stats
-        truth_robot = self.robot.pose
+        rx, ry = self.robot.position
         radius = self.config.scenario.robot.footprint_radius
-        clear = self.world.clearance_at(truth_robot.x, truth_robot.y) - radius
+        clear = self.world.clearance_at(rx, ry) - radius
         st.min_robot_clearance = min(st.min_robot_clearance, clear)
         hit = clear < 0.0
         if hit and not st.robot_in_collision:
             st.robot_collisions += 1
         st.robot_in_collision = hit
         if self.user is not None:
-            pose = self.user.pose
-            uclear = self.world.clearance_at(pose.x, pose.y) - self.user.config.body_radius
+            ux, uy = self.user.position
+            uclear = self.world.clearance_at(ux, uy) - self.user.config.body_radius
             # the user touching the robot's footprint counts too
-            gap = (
-                math.hypot(pose.x - truth_robot.x, pose.y - truth_robot.y)
-                - radius
-                - self.user.config.body_radius
-            )
+            gap = math.hypot(ux - rx, uy - ry) - radius - self.user.config.body_radius
             uclear = min(uclear, gap)
             st.min_user_clearance = min(st.min_user_clearance, uclear)
             uhit = uclear < 0.0
@@ -469,6 +466,31 @@ class Simulation:
 
     def _measure_odometry(self, t: float) -> InputMessage | None:
         return self.odometry.measure(t, self.robot)
+
+
+class _UserBodyObstacles:
+    """What the user's body walks round: the world's obstacles and the robot's footprint
+    (a person walks round the robot; the collision check counts touching it)."""
+
+    __slots__ = ("_radius", "_robot", "_world")
+
+    def __init__(self, world: World, robot: DiffDriveRobot) -> None:
+        self._world = world
+        self._robot = robot
+        self._radius = robot.config.footprint_radius
+
+    def clearance(self, points: FloatArray) -> FloatArray:
+        """Clearance of (N, 2) or (2,) world points, m, (N,)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        rx, ry = self._robot.position
+        if pts.shape[0] == 1:
+            # the walk's one point a tick, in floats
+            x, y = pts[0].tolist()
+            to_robot = math.hypot(x - rx, y - ry) - self._radius
+            return np.array((min(self._world._clearance_point(x, y), to_robot),))
+        to_robot_all = np.hypot(pts[:, 0] - rx, pts[:, 1] - ry) - self._radius
+        out: FloatArray = np.minimum(self._world.clearance(pts), to_robot_all)
+        return out
 
 
 def _float32_scan(scan: LaserScan) -> LaserScan:

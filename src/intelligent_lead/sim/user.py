@@ -43,6 +43,8 @@ from intelligent_lead.errors import ConfigurationError, InvalidInputError, Times
 from intelligent_lead.messages import Joint, Pose2D, check_time, check_vector
 from intelligent_lead.sim.user_body import (
     DelayLine,
+    Vec3,
+    _elbow_xyz,
     clearance_of,
     planar_rotation,
     solve_elbow,
@@ -88,7 +90,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-_UP = np.array([0.0, 0.0, 1.0])
 _YAW_GAIN = 2.0
 """Rate (1/s) at which the body turns toward its walking direction (first-order)."""
 _FACING_SPEED = 0.2
@@ -156,7 +157,7 @@ class WalkingUser:
         self._speed = 0.0  # |velocity|, kept with it (read several times per step)
         self._yaw = 0.0
         self._cos_yaw, self._sin_yaw = 1.0, 0.0
-        self._rotation = planar_rotation(0.0)
+        self._rotation_now: FloatArray | None = None
         self._set_yaw(float(start.yaw))
         self._bend = 0.0
         self._phase = 0.0
@@ -180,6 +181,7 @@ class WalkingUser:
         self._gesture = np.zeros(3)
         self._jerk = np.zeros(3)
         self._jerk_target = np.zeros(3)
+        self._jerk_thrown = False  # the jerk is exactly zero until the first stumble
         self._stumbling = False
         self._counters = _Counters()
         self._desired_wrist = self._neutral_wrist()
@@ -205,6 +207,12 @@ class WalkingUser:
     def pose(self) -> Pose2D:
         """Floor position (between the feet) and heading, world frame."""
         return Pose2D(self._t, float(self._position[0]), float(self._position[1]), self._yaw)
+
+    @property
+    def position(self) -> tuple[float, float]:
+        """Floor position (x, y), world frame, m (:attr:`pose` without the heading)."""
+        x, y = self._position.tolist()
+        return (x, y)
 
     @property
     def velocity(self) -> FloatArray:
@@ -267,12 +275,21 @@ class WalkingUser:
         return -1.0 if self._config.handedness is Handedness.RIGHT else 1.0
 
     def _set_yaw(self, yaw: float) -> None:
-        """Set the heading and its rotation (read by every body point of the step)."""
+        """Set the heading, its cosine and sine (read by every body point of the step)."""
         self._yaw = yaw
         self._cos_yaw, self._sin_yaw = math.cos(yaw), math.sin(yaw)
-        rotation = planar_rotation(yaw)
-        rotation.setflags(write=False)
-        self._rotation = rotation
+        self._rotation_now = None
+
+    @property
+    def _rotation(self) -> FloatArray:
+        """``Rz(yaw)`` 3×3, read-only; made when first asked for after a turn (the
+        skeleton and the hanging arm ask at their own rates, the walk not at all)."""
+        rotation = self._rotation_now
+        if rotation is None:
+            rotation = planar_rotation(self._yaw)
+            rotation.setflags(write=False)
+            self._rotation_now = rotation
+        return rotation
 
     def _update_gait(self) -> None:
         """Recompute the bob and sway after the phase or the speed changed."""
@@ -342,10 +359,11 @@ class WalkingUser:
         m = min(max(d, lo), hi)
         return np.array((sx + rx / d * m, sy + ry / d * m, sz + rz / d * m))
 
-    def _elbow_preference(self, side: float) -> FloatArray:
-        outward = self._rotation[:, 1] * side
-        pref: FloatArray = -_UP + 0.5 * outward
-        return pref
+    def _elbow_preference(self, side: float) -> Vec3:
+        """Down and outward: ``−up + 0.5 side · (body left)``."""
+        c, s = self._cos_yaw, self._sin_yaw
+        # each component as numpy adds the two 3-vectors (−up = (−0, −0, −1))
+        return (-0.0 + 0.5 * (-s * side), -0.0 + 0.5 * (c * side), -1.0 + 0.5 * (0.0 * side))
 
     def skeleton_world(self) -> dict[Joint, FloatArray]:
         """Head, shoulders, torso, elbows and wrists, world frame, m (OpenNI joints)."""
@@ -360,29 +378,42 @@ class WalkingUser:
             -1.0: (Joint.RIGHT_SHOULDER, Joint.RIGHT_ELBOW, Joint.RIGHT_WRIST),
         }
         for arm_side, (j_shoulder, j_elbow, j_wrist) in names.items():
-            shoulder = self._shoulder(arm_side)
+            shoulder = self._shoulder_xyz(arm_side)
             if arm_side == side and self._holding:
                 wrist = self._wrist
-                elbow = solve_elbow(
-                    shoulder, wrist, cfg.upper_arm, cfg.forearm, self._elbow_preference(arm_side)
+                wx, wy, wz = wrist.tolist()
+                pref = self._elbow_preference(arm_side)
+                elbow = np.array(
+                    _elbow_xyz(shoulder, (wx, wy, wz), cfg.upper_arm, cfg.forearm, pref)
                 )
             else:
-                elbow, wrist = self._hanging_arm(shoulder, arm_side)
-            joints[j_shoulder] = shoulder
+                elbow, wrist = self._hanging_arm(np.array(shoulder), arm_side)
+            joints[j_shoulder] = np.array(shoulder)
             joints[j_elbow] = elbow
             joints[j_wrist] = wrist
         return joints
 
     def _hanging_arm(self, shoulder: FloatArray, side: float) -> tuple[FloatArray, FloatArray]:
-        rot = self._rotation
-        upper_dir = -_UP + 0.1 * side * rot[:, 1]
-        fore_dir = -_UP + 0.2 * rot[:, 0]
-        elbow = shoulder + self._config.upper_arm * upper_dir / np.linalg.norm(upper_dir)
-        wrist = elbow + self._config.forearm * fore_dir / np.linalg.norm(fore_dir)
-        return elbow, wrist
+        """Elbow and wrist of an arm hanging from ``shoulder``, slightly out and forward."""
+        cfg = self._config
+        c, s = self._cos_yaw, self._sin_yaw
+        # −up + 0.1 side · (body left) and −up + 0.2 · (body forward), as numpy adds them
+        k = 0.1 * side
+        ux, uy, uz = -0.0 + k * -s, -0.0 + k * c, -1.0 + k * 0.0
+        fx, fy, fz = -0.0 + 0.2 * c, -0.0 + 0.2 * s, -1.0 + 0.2 * 0.0
+        u = math.sqrt(ux * ux + uy * uy + uz * uz)
+        f = math.sqrt(fx * fx + fy * fy + fz * fz)
+        sx, sy, sz = shoulder.tolist()
+        ua, fa = cfg.upper_arm, cfg.forearm
+        ex, ey, ez = sx + ua * ux / u, sy + ua * uy / u, sz + ua * uz / u
+        return np.array((ex, ey, ez)), np.array(
+            (ex + fa * fx / f, ey + fa * fy / f, ez + fa * fz / f)
+        )
 
     # ------------------------------------------------------------------ behaviour
     def _active(self, t: float, event: UserEvent) -> bool:
+        if not self._events:
+            return False  # the usual run: four questions a tick, none to look at
         return any(e.event is event and e.active(t) for e in self._events)
 
     # ------------------------------------------------------------------ stepping
@@ -425,29 +456,67 @@ class WalkingUser:
             TimestampError: ``t`` earlier than the previous step.
         """
         t = check_time(t)
+        self._check_step(t, dt)
+        handle = None if handle_world is None else check_vector("handle_world", handle_world, 3)
+        clearance = clearance_of(world)
+        body = clearance if body_world is None else clearance_of(body_world)
+        self._counters.steps += 1
+        self._feel(t, handle)
+        if anchor_world is not None and self._holding:
+            anchor = check_vector("anchor_world", anchor_world, 3)
+            forward = (
+                np.zeros(3)
+                if anchor_forward is None
+                else check_vector("anchor_forward", anchor_forward, 3)
+            )
+            self._feel_anchor(t, np.concatenate([anchor, forward]))
+        self._act(t, dt, clearance, body)
+
+    def _step_coupled(
+        self,
+        t: float,
+        dt: float,
+        handle: FloatArray,
+        felt: FloatArray,
+        clearance: ClearanceFn | None,
+        body: ClearanceFn | None,
+    ) -> None:
+        """:meth:`step` of the lead coupling, on values it checked or computed itself.
+
+        Args:
+            t: time at the end of the step (finite), s.
+            dt: step length, s.
+            handle: the handle now, world, m, (3,), finite.
+            felt: the anchor and the robot's forward direction, (6,), finite (kept).
+            clearance: the world's clearance function.
+            body: what the body walks round.
+        """
+        self._check_step(t, dt)
+        self._counters.steps += 1
+        self._feel(t, handle)
+        if self._holding:
+            self._feel_anchor(t, felt)
+        self._act(t, dt, clearance, body)
+
+    def _check_step(self, t: float, dt: float) -> None:
         if not (math.isfinite(dt) and dt > 0):
             raise InvalidInputError(f"dt must be positive, got {dt}")
         if t < self._t:
             raise TimestampError(f"user time went backwards: {t} < {self._t}")
-        handle = None if handle_world is None else check_vector("handle_world", handle_world, 3)
-        clearance = clearance_of(world)
-        self._counters.steps += 1
-        self._feel(t, handle, anchor_world, anchor_forward)
+
+    def _act(
+        self, t: float, dt: float, clearance: ClearanceFn | None, body: ClearanceFn | None
+    ) -> None:
+        """The step after feeling the lead: gesture, posture, walk and wrist."""
         gesture, bending, lowering = self._decide_gesture(t, clearance)
         self._gesture = gesture
         self._update_posture(t, dt, bending)
-        self._walk(t, dt, clearance if body_world is None else clearance_of(body_world))
+        self._walk(t, dt, body)
         self._t = t
         self._place_wrist(gesture + self._jerk, lowering)
 
-    def _feel(
-        self,
-        t: float,
-        handle: FloatArray | None,
-        anchor_world: FloatArray | None,
-        anchor_forward: FloatArray | None,
-    ) -> None:
-        """Let go or grasp again, and feed what the hand feels into the delay lines."""
+    def _feel(self, t: float, handle: FloatArray | None) -> None:
+        """Let go or grasp again, and feed the handle's pull into its delay line."""
         cfg = self._config
         if self._active(t, UserEvent.LET_GO):
             if self._holding:
@@ -466,18 +535,14 @@ class WalkingUser:
         if handle is not None and self._holding:
             # the pull the hand feels: how far the lead has moved the handle from where
             # the user put the wrist (zero while the lead is slack and the robot still)
-            self._pull_delay.push(t, handle - self._desired_wrist)
-        if anchor_world is not None and self._holding:
-            anchor = check_vector("anchor_world", anchor_world, 3)
-            forward = (
-                np.zeros(3)
-                if anchor_forward is None
-                else check_vector("anchor_forward", anchor_forward, 3)
-            )
-            felt = np.concatenate([anchor, forward])
-            self._anchor_delay.push(t, felt)
-            if self._leader is not None:
-                self._leader.observe(t, felt)
+            self._pull_delay._push_owned(t, handle - self._desired_wrist)
+
+    def _feel_anchor(self, t: float, felt: FloatArray) -> None:
+        """Feed the anchor and the robot's forward direction, (6,), into the delay line
+        (and the LEADER's eyes); ``felt`` is kept."""
+        self._anchor_delay._push_owned(t, felt)
+        if self._leader is not None:
+            self._leader.observe(t, felt)
 
     def _decide_gesture(
         self, t: float, clearance: ClearanceFn | None
@@ -509,23 +574,23 @@ class WalkingUser:
         if stumbling:
             # the hand is thrown toward the jerk within ~50 ms (no step in position)
             self._jerk += (self._jerk_target - self._jerk) * (1.0 - math.exp(-dt / 0.05))
-        else:
+            self._jerk_thrown = True
+        elif self._jerk_thrown:
             self._jerk *= math.exp(-dt / 0.1)  # the arm recovers within ~0.1 s
         self._stumbling = stumbling
 
-    def _desired_velocity(self, t: float, over_speed: bool) -> FloatArray:
+    def _desired_velocity(self, t: float, over_speed: bool) -> tuple[float, float]:
         """Where the user wants to walk (world, m/s) before the acceleration limit."""
         cfg = self._config
-        pull = self._pull_delay.read(t) if self._holding else None
+        pull = self._pull_delay._peek(t) if self._holding else None
         if over_speed:
-            out: FloatArray = cfg.over_speed * self._rotation[:2, 0]
-            return out
+            return (cfg.over_speed * self._cos_yaw, cfg.over_speed * self._sin_yaw)
         if self._behaviour is UserBehaviour.GESTURES or pull is None:
-            return np.zeros(2)
+            return (0.0, 0.0)
         # walk so as to cancel the (delayed) pull: the wrist back at its neutral grip
         gain = cfg.position_gain
         dx, dy = gain * float(pull[0]), gain * float(pull[1])
-        felt = self._anchor_delay.read(t)
+        felt = self._anchor_delay._peek(t)
         # FOLLOWER and LEADER both walk in the robot's track; the LEADER steers it with
         # gestures (its route sets them), the FOLLOWER only follows
         if felt is not None:
@@ -535,19 +600,20 @@ class WalkingUser:
         if norm > cfg.comfortable_speed:
             k = cfg.comfortable_speed / norm
             dx, dy = dx * k, dy * k
-        return np.array((dx, dy))
+        return (dx, dy)
 
     def _walk(self, t: float, dt: float, clearance: ClearanceFn | None) -> None:
         """Accelerate toward the desired velocity, face the walking direction, move."""
         cfg = self._config
         over_speed = self._active(t, UserEvent.OVER_SPEED)
         speed_limit = cfg.over_speed if over_speed else cfg.max_speed
-        desired = self._desired_velocity(t, over_speed)
+        desired_x, desired_y = self._desired_velocity(t, over_speed)
         if self._stumbling:
-            desired = desired * cfg.stumble_speed_factor
+            desired_x *= cfg.stumble_speed_factor
+            desired_y *= cfg.stumble_speed_factor
         # planar vectors in floats: numpy's per-call cost exceeds this arithmetic
         v0x, v0y = self._velocity.tolist()
-        dvx, dvy = (desired - self._velocity).tolist()
+        dvx, dvy = desired_x - v0x, desired_y - v0y
         dv_norm = math.sqrt(dvx * dvx + dvy * dvy)
         if dv_norm > cfg.max_acceleration * dt:
             k = cfg.max_acceleration * dt / dv_norm
@@ -569,7 +635,7 @@ class WalkingUser:
             turn = wrap_angle(facing - self._yaw)
             rate = min(max(_YAW_GAIN * turn, -cfg.max_yaw_rate), cfg.max_yaw_rate)
             self._set_yaw(wrap_angle(self._yaw + rate * dt))
-        mx, my = self._move(np.array((vx * dt, vy * dt)), clearance).tolist()
+        mx, my = self._move_xy(vx * dt, vy * dt, clearance)
         mx, my = mx / dt, my / dt
         self._velocity = np.array((mx, my))
         self._speed = math.sqrt(mx * mx + my * my)
@@ -604,6 +670,11 @@ class WalkingUser:
         """Move the body by ``displacement`` (world, m) unless it would enter an
         obstacle; slides along the free axis, else stays. Returns the actual move."""
         dx, dy = displacement.tolist()
+        out: FloatArray = np.array(self._move_xy(dx, dy, clearance))
+        return out
+
+    def _move_xy(self, dx: float, dy: float, clearance: ClearanceFn | None) -> tuple[float, float]:
+        """:meth:`_move` of the displacement ``(dx, dy)`` in floats."""
         px, py = self._position.tolist()
         ax, ay = dx, dy
         if clearance is not None and dx * dx + dy * dy > 0.0:
@@ -624,7 +695,7 @@ class WalkingUser:
                 self._counters.in_contact = False
         self._position = np.array((px + ax, py + ay))
         self._counters.distance_walked += math.sqrt(ax * ax + ay * ay)
-        return np.array((ax, ay))
+        return (ax, ay)
 
     def grasp(
         self, handle_world: FloatArray, world: SupportsClearance | ClearanceFn | None = None
@@ -641,7 +712,10 @@ class WalkingUser:
         """
         if not self._holding:
             return
-        handle = check_vector("handle_world", handle_world, 3)
+        self._grasp(check_vector("handle_world", handle_world, 3), world)
+
+    def _grasp(self, handle: FloatArray, world: SupportsClearance | ClearanceFn | None) -> None:
+        """:meth:`grasp` of a finite (3,) handle while holding."""
         cfg = self._config
         lo, hi = cfg.arm_reach
         sx, sy, sz = self._shoulder_xyz(self._side())
