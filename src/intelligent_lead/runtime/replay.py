@@ -464,9 +464,8 @@ def _is_input(rec: LogRecord) -> bool:
 
 
 def _replay(
-    log_path: str | Path,
+    reader: LogReader,
     system_config: SystemConfig | None,
-    remap: Mapping[str, str] | None,
     control_rate_hz: float | None,
     mode: DriveMode | None,
     *,
@@ -482,7 +481,6 @@ def _replay(
     replayed outputs, those after the last tick at the end), ``on_output`` every replayed
     output (topic, message), ``on_row`` each tick's recorded and replayed values lined up.
     """
-    reader = LogReader(log_path, remap)
     stored = read_run_metadata(reader)
     if system_config is None:
         if stored is None:
@@ -542,7 +540,7 @@ def _last_input_tick(reader: LogReader, clock: ControlClock) -> float:
     """The first tick at or after the log's last input (a user's bag records no ticks)."""
     last = 0.0
     for rec in reader.messages(set(INPUT_TOPICS)):
-        if isinstance(rec.value, INPUT_TOPICS[rec.topic]):
+        if _is_input(rec):
             last = rec.t
     k = 1
     while clock.tick(k) < last:
@@ -560,10 +558,11 @@ def replay_log(
 ) -> ReplayResult:
     """Run a fresh system on the inputs of a log and line its outputs up with the log's.
 
-    Everything is kept in memory (about 0.75 MB per second of a guide-dog log): for a
-    long log use :func:`replay_to`, which writes as it goes. The inputs are delivered at
-    their bag times (:class:`LogPlant`); the ticks run to the last recorded wheel
-    command, or for a bag without outputs to the first tick at or after its last input.
+    Everything is kept in memory (about 0.3 MB per second of a guide-dog log, traced with
+    ``tracemalloc``): for a long log use :func:`replay_to`, which writes as it goes. The
+    inputs are delivered at their bag times (:class:`LogPlant`); the ticks run to the last
+    recorded wheel command, or for a bag without outputs to the first tick at or after its
+    last input.
 
     Args:
         log_path: the bag directory (or its ``.mcap``).
@@ -585,9 +584,8 @@ def replay_log(
             recorded.append(rec)
 
     run = _replay(
-        log_path,
+        LogReader(log_path, remap),
         system_config,
-        remap,
         control_rate_hz,
         mode,
         on_record=on_record,
@@ -636,9 +634,8 @@ def replay_to(
     reader = LogReader(log_path, remap)
     with ReplayFiles(out_dir, reader.metadata()) as files:
         run = _replay(
-            log_path,
+            reader,
             system_config,
-            remap,
             control_rate_hz,
             mode,
             on_record=files.recorded,

@@ -22,6 +22,7 @@ from typing import Self
 
 from intelligent_lead.atomic import atomic_write
 from intelligent_lead.io.bag import LogRecord, LogWriter
+from intelligent_lead.io.ros_convert import seconds_to_ns
 from intelligent_lead.messages import LEAD_OUTPUT_VALUES, LeadOutput, VelocityCommand, WheelCommand
 
 __all__ = [
@@ -35,7 +36,6 @@ __all__ = [
     "TickRows",
     "compared_values",
     "gap",
-    "tick_key",
 ]
 
 REPLAY_PREFIX = "/replay"
@@ -59,11 +59,6 @@ outputs were received after their stamps); ours arrive at their own tick."""
 
 Row = tuple[float, Mapping[str, float], Mapping[str, float]]
 """(tick time s, recorded values by name, replayed values by name); absent names have none."""
-
-
-def tick_key(t: float) -> int:
-    """The integer-nanosecond key of a tick (the grid ticks and bag stamps share)."""
-    return round(t * 1e9)
 
 
 def compared_values(msg: object) -> Iterator[tuple[str, float]]:
@@ -112,7 +107,8 @@ class Differences:
 class TickRows:
     """Recorded and replayed values lined up by control tick, handed on row by row.
 
-    Values are filed under the tick of their own stamp; a value whose stamp is no tick
+    Values are filed under the tick of their own stamp (both on the bag's
+    integer-nanosecond grid, ``seconds_to_ns``); a value whose stamp is no tick
     of the replay is not compared. A tick's row is handed to ``emit`` once
     :data:`ROW_WINDOW` later ticks have run (or at :meth:`close`), in tick order.
 
@@ -140,7 +136,7 @@ class TickRows:
         values = dict(compared_values(msg))
         if not values:
             return
-        key = tick_key(float(msg.t))  # type: ignore[attr-defined]  # every output has t
+        key = seconds_to_ns(float(msg.t))  # type: ignore[attr-defined]  # every output has t
         if key <= self._done_key:
             return  # its tick was handed on (or lies before it): not a replayed tick
         self._values[which].setdefault(key, {}).update(values)
@@ -158,7 +154,7 @@ class TickRows:
 
     def _hand_on(self, n: int) -> None:
         for t in self._open[:n]:
-            key = tick_key(t)
+            key = seconds_to_ns(t)
             for values in self._values.values():
                 # values stamped between the previous tick and this one match no tick
                 for stale in [k for k in values if k < key]:
