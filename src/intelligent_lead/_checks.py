@@ -21,16 +21,17 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["all_finite", "diagonal_non_negative"]
+__all__ = ["SMALL_ARRAY", "all_finite", "diagonal_non_negative"]
 
-_SMALL = 16
-"""Up to this many elements a Python sum of the list beats numpy's two calls."""
+SMALL_ARRAY = 16
+"""Up to this many elements a Python sum (or min) of the list beats numpy's calls."""
 
 
 def all_finite(a: NDArray[np.floating] | NDArray[np.integer]) -> bool:
     """True when every element of the numeric array ``a`` is finite (True when empty)."""
-    # Python floats overflow to inf without a warning, where numpy's reduction warns
-    if a.size <= _SMALL and math.isfinite(sum(a.ravel().tolist())):
+    # Python floats overflow to inf without a warning, where numpy's reduction warns; a
+    # vector (the messages' case) needs no ravel
+    if a.size <= SMALL_ARRAY and math.isfinite(sum((a if a.ndim == 1 else a.ravel()).tolist())):
         return True
     return bool(np.isfinite(a).all())
 

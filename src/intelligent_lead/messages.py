@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from intelligent_lead._checks import _SMALL, all_finite
+from intelligent_lead._checks import SMALL_ARRAY, all_finite
 from intelligent_lead.errors import InvalidInputError
 
 __all__ = [
@@ -241,8 +241,7 @@ def check_vector(name: str, value: object, size: int) -> FloatArray:
         arr = np.array(value, dtype=np.float64)  # a private copy
     if arr.shape != (size,):
         raise InvalidInputError(f"{name} must have shape ({size},), got {arr.shape}")
-    # all_finite's test inlined: a 1-D vector needs no ravel, and this runs per message
-    if not (size <= _SMALL and math.isfinite(sum(arr.tolist()))) and not all_finite(arr):
+    if not all_finite(arr):
         raise InvalidInputError(f"{name} must be finite, got {arr}")
     arr.setflags(write=False)  # read-only (setflags is cheaper than the flags attribute)
     return arr
@@ -270,7 +269,7 @@ class EncoderReading:
                 f"counts must be a 1-D integer array, got {arr.dtype}{arr.shape}"
             )
         # Python's min of a few counts beats numpy's reduction (a chain has about eight)
-        if (min(arr.tolist()) if arr.size <= _SMALL else arr.min()) < 0:
+        if (min(arr.tolist()) if arr.size <= SMALL_ARRAY else arr.min()) < 0:
             raise InvalidInputError(f"encoder counts must be non-negative, got {arr}")
         arr = arr.astype(np.int64, copy=True)
         arr.setflags(write=False)
